@@ -1,0 +1,211 @@
+"""The safe expression language of problem files: an ``ast`` walk into CasADi SX.
+
+Accepted: numbers, names from a given table, ``+ - * / ** ^`` (``^`` is power), unary ``-``/``+``,
+parentheses, calls of the whitelisted functions below and the constant ``pi``. A constraint is
+``A <= B``, ``A >= B``, ``A == B`` or ``lo <= A <= hi`` with constant ``lo``/``hi``.
+Nothing is ever passed to ``eval``/``exec``; any other syntax is an :class:`ExpressionError`.
+"""
+
+from __future__ import annotations
+
+import ast
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+import casadi as ca
+
+#: name -> (number of arguments, CasADi function)
+FUNCTIONS: dict[str, tuple[int, object]] = {
+    "sin": (1, ca.sin),
+    "cos": (1, ca.cos),
+    "tan": (1, ca.tan),
+    "asin": (1, ca.asin),
+    "acos": (1, ca.acos),
+    "atan": (1, ca.atan),
+    "atan2": (2, ca.atan2),
+    "sinh": (1, ca.sinh),
+    "cosh": (1, ca.cosh),
+    "tanh": (1, ca.tanh),
+    "exp": (1, ca.exp),
+    "log": (1, ca.log),
+    "sqrt": (1, ca.sqrt),
+    "abs": (1, ca.fabs),
+    "sign": (1, ca.sign),
+    "min": (2, ca.fmin),
+    "max": (2, ca.fmax),
+}
+CONSTANTS = {"pi": math.pi}
+
+#: longest expression string accepted; keeps the parser's work bounded
+MAX_LENGTH = 10_000
+
+
+class ExpressionError(ValueError):
+    """An expression string that is not in the language, or names something unknown."""
+
+
+@dataclass
+class Constraint:
+    """``lo <= expr <= hi`` (``lo == hi`` for an equality)."""
+
+    expr: ca.SX
+    lo: float
+    hi: float
+    text: str = ""
+
+
+def _known_list(names: Mapping[str, object]) -> str:
+    known = sorted(names) + sorted(CONSTANTS)
+    return ", ".join(known) if known else "(none)"
+
+
+class _Walker:
+    def __init__(self, names: Mapping[str, object], text: str):
+        self.names = names
+        self.text = text
+
+    def fail(self, node: ast.AST, what: str) -> ExpressionError:
+        col = getattr(node, "col_offset", None)
+        where = f" at column {col + 1}" if col is not None else ""
+        return ExpressionError(f"{what}{where} in {self.text!r}")
+
+    def visit(self, node: ast.AST):
+        if isinstance(node, ast.Expression):
+            return self.visit(node.body)
+        if isinstance(node, ast.Constant):
+            if isinstance(node.value, bool) or not isinstance(node.value, (int, float)):
+                raise self.fail(node, f"only numbers are allowed as constants, found {node.value!r}")
+            return ca.SX(float(node.value))
+        if isinstance(node, ast.Name):
+            if node.id in self.names:
+                value = self.names[node.id]
+                return value if isinstance(value, ca.SX) else ca.SX(float(value))
+            if node.id in CONSTANTS:
+                return ca.SX(CONSTANTS[node.id])
+            if node.id in FUNCTIONS:
+                raise self.fail(node, f"function {node.id!r} used without arguments")
+            raise self.fail(
+                node, f"unknown name {node.id!r}; known names are: {_known_list(self.names)}"
+            )
+        if isinstance(node, ast.BinOp):
+            a, b = self.visit(node.left), self.visit(node.right)
+            op = node.op
+            if isinstance(op, ast.Add):
+                return a + b
+            if isinstance(op, ast.Sub):
+                return a - b
+            if isinstance(op, ast.Mult):
+                return a * b
+            if isinstance(op, ast.Div):
+                return a / b
+            if isinstance(op, ast.Pow):
+                return a**b
+            raise self.fail(node, f"operator {type(op).__name__} is not allowed")
+        if isinstance(node, ast.UnaryOp):
+            a = self.visit(node.operand)
+            if isinstance(node.op, ast.USub):
+                return -a
+            if isinstance(node.op, ast.UAdd):
+                return a
+            raise self.fail(node, f"operator {type(node.op).__name__} is not allowed")
+        if isinstance(node, ast.Call):
+            if not isinstance(node.func, ast.Name):
+                raise self.fail(node, "only calls of the built-in functions are allowed")
+            name = node.func.id
+            if name not in FUNCTIONS:
+                raise self.fail(
+                    node,
+                    f"unknown function {name!r}; allowed functions are: {', '.join(FUNCTIONS)}",
+                )
+            if node.keywords:
+                raise self.fail(node, f"{name}() takes no keyword arguments")
+            arity, fn = FUNCTIONS[name]
+            if len(node.args) != arity:
+                raise self.fail(node, f"{name}() takes {arity} argument(s), found {len(node.args)}")
+            return fn(*[self.visit(a) for a in node.args])
+        if isinstance(node, ast.Attribute):
+            raise self.fail(node, "attribute access is not allowed")
+        if isinstance(node, ast.Subscript):
+            raise self.fail(node, "indexing is not allowed")
+        if isinstance(node, ast.Compare):
+            raise self.fail(node, "a comparison is only allowed as a whole constraint")
+        raise self.fail(node, f"{type(node).__name__} syntax is not allowed")
+
+
+def _parse_tree(text: str) -> ast.Expression:
+    if len(text) > MAX_LENGTH:
+        raise ExpressionError(f"expression longer than {MAX_LENGTH} characters")
+    # ``^`` means power with power's precedence; Python would parse it as a low-precedence XOR.
+    # The language has no strings, so a textual swap cannot change any other token.
+    try:
+        return ast.parse(text.strip().replace("^", "**"), mode="eval")
+    except SyntaxError as exc:
+        raise ExpressionError(f"not a valid expression: {text!r} ({exc.msg})") from None
+
+
+def parse_expression(text: str | int | float, names: Mapping[str, object]) -> ca.SX:
+    """Return the SX scalar of an expression string over ``names`` (name -> SX or number)."""
+    if isinstance(text, bool):
+        raise ExpressionError(f"expected an expression, found boolean {text}")
+    if isinstance(text, (int, float)):
+        return ca.SX(float(text))
+    if not isinstance(text, str):
+        raise ExpressionError(f"expected an expression string, found {type(text).__name__}")
+    tree = _parse_tree(text)
+    return _Walker(names, text).visit(tree)
+
+
+def _constant_value(expr: ca.SX) -> float | None:
+    if expr.is_constant():
+        return float(ca.evalf(expr))
+    return None
+
+
+def parse_constraint(text: str, names: Mapping[str, object]) -> Constraint:
+    """Return ``lo <= expr <= hi`` for ``A <= B``, ``A >= B``, ``A == B`` or ``lo <= A <= hi``."""
+    if not isinstance(text, str):
+        raise ExpressionError(f"expected a constraint string, found {type(text).__name__}")
+    tree = _parse_tree(text)
+    node = tree.body
+    if not isinstance(node, ast.Compare):
+        raise ExpressionError(f"a constraint needs <=, >= or ==, found none in {text!r}")
+    walker = _Walker(names, text)
+    ops = node.ops
+    for op in ops:
+        if isinstance(op, (ast.Lt, ast.Gt)):
+            raise ExpressionError(f"strict < and > are not constraints; use <= or >= in {text!r}")
+        if not isinstance(op, (ast.LtE, ast.GtE, ast.Eq)):
+            raise ExpressionError(f"comparison {type(op).__name__} not allowed in {text!r}")
+    sides = [walker.visit(node.left)] + [walker.visit(c) for c in node.comparators]
+    if len(ops) == 1:
+        a, b = sides
+        op = ops[0]
+        if isinstance(op, ast.Eq):
+            if _constant_value(b) is not None:
+                v = _constant_value(b)
+                return Constraint(a, v, v, text)
+            return Constraint(a - b, 0.0, 0.0, text)
+        lhs, rhs = (a, b) if isinstance(op, ast.LtE) else (b, a)  # lhs <= rhs
+        lo_const, hi_const = _constant_value(lhs), _constant_value(rhs)
+        if hi_const is not None:
+            return Constraint(lhs, -math.inf, hi_const, text)
+        if lo_const is not None:
+            return Constraint(rhs, lo_const, math.inf, text)
+        return Constraint(lhs - rhs, -math.inf, 0.0, text)
+    if len(ops) == 2 and all(type(o) is type(ops[0]) for o in ops) and not isinstance(
+        ops[0], ast.Eq
+    ):
+        lo, mid, hi = sides if isinstance(ops[0], ast.LtE) else sides[::-1]
+        lo_v, hi_v = _constant_value(lo), _constant_value(hi)
+        if lo_v is None or hi_v is None:
+            raise ExpressionError(f"in 'lo <= A <= hi' both bounds must be constants: {text!r}")
+        if lo_v > hi_v:
+            raise ExpressionError(f"lower bound {lo_v} exceeds upper bound {hi_v} in {text!r}")
+        return Constraint(mid, lo_v, hi_v, text)
+    raise ExpressionError(f"expected 'A <= B', 'A >= B', 'A == B' or 'lo <= A <= hi': {text!r}")
+
+
+def names_in(expr: ca.SX) -> set[str]:
+    """Return the names of the free symbols an SX expression depends on."""
+    return {s.name() for s in ca.symvar(expr)}
