@@ -1,0 +1,17 @@
+"""hybridopt: trajectory optimization of hybrid systems on CasADi + Ipopt, with checked answers."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from .config import ConfigError, load_problem
+from .problem import Problem
+from .solution import Solution
+
+__all__ = ["ConfigError", "Problem", "Solution", "load"]
+__version__ = "0.1.0"
+
+
+def load(path: str | Path, out: str | None = None) -> Problem:
+    """Return the problem in the YAML file ``path`` (raises :class:`ConfigError` if malformed)."""
+    return load_problem(path, out_override=out)

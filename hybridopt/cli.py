@@ -1,0 +1,148 @@
+"""The ``hybridopt`` command: parse, call the library, print, set the exit code.
+
+Exit codes: 0 converged, 1 solver failure, 2 bad file or bad arguments.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import traceback
+from collections.abc import Callable
+from pathlib import Path
+
+EXIT_OK, EXIT_SOLVER, EXIT_INPUT = 0, 1, 2
+
+
+class InputError(Exception):
+    """Bad input detected outside the problem-file loader (paths, options)."""
+
+
+def _fail_input(messages: list[str]) -> int:
+    for m in messages:
+        print(f"error: {m}", file=sys.stderr)
+    return EXIT_INPUT
+
+
+def _run(fn: Callable[[argparse.Namespace], int], args: argparse.Namespace) -> int:
+    """Run a subcommand, turning known failures into messages and exit codes."""
+    from .config import ConfigError
+    from .guess import GuessError
+    from .io import OutputError
+
+    try:
+        return fn(args)
+    except ConfigError as exc:
+        return _fail_input(exc.messages)
+    except (OutputError, GuessError, InputError) as exc:
+        return _fail_input([str(exc)])
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return EXIT_SOLVER
+    except Exception as exc:  # noqa: BLE001 - the last line of defence against a traceback
+        if os.environ.get("HYBRIDOPT_DEBUG"):
+            traceback.print_exc()
+        print(f"error: internal failure: {type(exc).__name__}: {exc} "
+              "(set HYBRIDOPT_DEBUG=1 for the traceback)", file=sys.stderr)
+        return EXIT_SOLVER
+
+
+def _load(args: argparse.Namespace):
+    from .config import load_problem
+
+    return load_problem(args.file, out_override=getattr(args, "out", None))
+
+
+def _summary_table(summary: dict) -> str:
+    r = summary.get("residuals", {})
+    rows = [
+        ("status", summary.get("status")),
+        ("objective", f"{summary.get('objective'):.8g}"),
+        ("iterations", summary.get("iterations")),
+        ("build / solve [s]", f"{summary.get('build_seconds', 0):.3f} / {summary.get('solve_seconds', 0):.3f}"),
+        ("total duration [s]", f"{summary.get('total_duration', float('nan')):.6g}"),
+        ("max defect", f"{r.get('max_defect', 0):.2e}"),
+        ("max guard violation", f"{r.get('max_guard_violation', 0):.2e}"),
+        ("max path violation", f"{r.get('max_path_violation', 0):.2e}"),
+        ("max jump violation", f"{r.get('max_jump_violation', 0):.2e}"),
+    ]
+    if "max_complementarity" in r and summary.get("method") == "contact-implicit":
+        rows.append(("max complementarity", f"{r['max_complementarity']:.2e}"))
+    v = summary.get("verification")
+    if isinstance(v, dict) and "ok" in v:
+        rows.append(("verification", "ok" if v["ok"] else "FAILED"))
+    width = max(len(k) for k, _ in rows)
+    return "\n".join(f"  {k:<{width}}  {v}" for k, v in rows)
+
+
+def cmd_check(args: argparse.Namespace) -> int:
+    problem = _load(args)
+    print(problem.describe())
+    print("ok: the file is valid")
+    return EXIT_OK
+
+
+def cmd_solve(args: argparse.Namespace) -> int:
+    from .io import OutputDir
+
+    problem = _load(args)
+    out = problem.output
+    if args.animate:
+        out.animate = True
+    planned = ["summary.json"] + (["solution.csv"] if out.csv else []) + \
+        (["solution.png"] if out.plot else []) + (["animation.gif"] if out.animate else [])
+    OutputDir(out.dir, force=args.force).check(planned)  # refuse before spending solve time
+    if not args.quiet:
+        print(problem.describe())
+        print()
+    try:
+        solution = problem.solve(verbose=not args.quiet)
+    except RuntimeError as exc:
+        text = str(exc)
+        if "option" in text.lower() or "nlpsol" in text.lower():
+            raise InputError(f"{problem.source}: solver: Ipopt refused the options: "
+                             f"{text.splitlines()[-1] if text else text}") from None
+        raise
+    files = solution.write(out.dir, csv=out.csv, plot=out.plot, animate=out.animate, force=args.force)
+    print()
+    print(f"{problem.name}: {'converged' if solution.success else 'NOT CONVERGED'}")
+    print(_summary_table(solution.summary))
+    print("wrote " + ", ".join(str(f) for f in files))
+    if not solution.success:
+        print(f"error: the solver did not converge: {solution.summary.get('status')}", file=sys.stderr)
+        return EXIT_SOLVER
+    return EXIT_OK
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="hybridopt", description=__doc__.splitlines()[0])
+    sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    s = sub.add_parser("solve", help="solve a problem file and write CSV, JSON and plots")
+    s.add_argument("file", type=Path, help="problem file (YAML)")
+    s.add_argument("--out", help="output directory (overrides output.dir)")
+    s.add_argument("--animate", action="store_true", help="also write animation.gif")
+    s.add_argument("--force", action="store_true", help="overwrite files hybridopt did not write")
+    s.add_argument("--quiet", action="store_true", help="no Ipopt progress")
+    s.set_defaults(func=cmd_solve)
+
+    c = sub.add_parser("check", help="validate a problem file and print what it would build")
+    c.add_argument("file", type=Path)
+    c.set_defaults(func=cmd_check)
+    return p
+
+
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # argparse exits 2 on bad arguments, 0 on --help
+        return int(exc.code or 0)
+    return _run(args.func, args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,87 @@
+"""Ipopt through ``casadi.nlpsol``: options, status, timing."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+#: Ipopt statuses that count as a converged solve
+SUCCESS_STATUSES = {"Solve_Succeeded", "Solved_To_Acceptable_Level"}
+
+DEFAULT_IPOPT = {
+    "sb": "yes",  # no banner
+    "print_level": 5,
+    "print_user_options": "no",
+    "max_iter": 3000,
+}
+
+
+@dataclass
+class NLPResult:
+    """Ipopt's answer and how it got there."""
+
+    w: np.ndarray
+    lam_x: np.ndarray
+    lam_g: np.ndarray
+    objective: float
+    status: str
+    success: bool
+    iterations: int
+    build_seconds: float
+    solve_seconds: float
+    stats: dict[str, Any] = field(default_factory=dict)
+
+
+def ipopt_options(user: dict[str, Any] | None, verbose: bool = True) -> dict[str, Any]:
+    """Return Ipopt options: the defaults, then the problem file's ``solver`` mapping."""
+    opts = dict(DEFAULT_IPOPT)
+    if not verbose:
+        opts["print_level"] = 0
+    opts.update(user or {})
+    return opts
+
+
+def build_solver(w: ca.SX, f: ca.SX, g: ca.SX, options: dict[str, Any]) -> ca.Function:
+    """Return an Ipopt ``nlpsol`` for ``min f(w) s.t. g(w)`` (an SX NLP)."""
+    nlp = {"x": w, "f": f, "g": g}
+    return ca.nlpsol("solver", "ipopt", nlp, {"ipopt": options, "print_time": False})
+
+
+def solve_nlp(
+    solver: ca.Function,
+    x0: np.ndarray,
+    lbx: np.ndarray,
+    ubx: np.ndarray,
+    lbg: np.ndarray,
+    ubg: np.ndarray,
+    build_seconds: float = 0.0,
+    lam_x0: np.ndarray | None = None,
+    lam_g0: np.ndarray | None = None,
+) -> NLPResult:
+    """Run ``solver`` from ``x0`` and return the result with Ipopt's status and timing."""
+    args = dict(x0=x0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
+    if lam_x0 is not None:
+        args["lam_x0"] = lam_x0
+    if lam_g0 is not None:
+        args["lam_g0"] = lam_g0
+    start = time.perf_counter()
+    sol = solver(**args)
+    elapsed = time.perf_counter() - start
+    stats = solver.stats()
+    status = str(stats.get("return_status", "unknown"))
+    return NLPResult(
+        w=np.asarray(sol["x"]).ravel(),
+        lam_x=np.asarray(sol["lam_x"]).ravel(),
+        lam_g=np.asarray(sol["lam_g"]).ravel(),
+        objective=float(sol["f"]),
+        status=status,
+        success=status in SUCCESS_STATUSES and bool(stats.get("success", True)),
+        iterations=int(stats.get("iter_count", -1)),
+        build_seconds=build_seconds,
+        solve_seconds=elapsed,
+        stats={k: v for k, v in stats.items() if isinstance(v, (int, float, str, bool))},
+    )

@@ -1,0 +1,127 @@
+"""YAML to plain Python data, with the line of every field and no object construction.
+
+The document is composed into nodes by PyYAML's safe composer, then turned into dicts, lists
+and scalars here. Only the standard scalar tags (str, int, float, bool, null) and plain
+mappings/sequences are accepted, so a ``!!python/...`` tag is an error, never a call.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import yaml
+
+Path = tuple[str | int, ...]
+
+_ALLOWED_SCALAR_TAGS = {
+    "tag:yaml.org,2002:str",
+    "tag:yaml.org,2002:int",
+    "tag:yaml.org,2002:float",
+    "tag:yaml.org,2002:bool",
+    "tag:yaml.org,2002:null",
+}
+_MAP_TAG = "tag:yaml.org,2002:map"
+_SEQ_TAG = "tag:yaml.org,2002:seq"
+
+#: largest problem file read at all; a problem file is a page or two of text
+MAX_BYTES = 2_000_000
+MAX_NODES = 200_000
+
+
+class YAMLProblem(ValueError):
+    """The text is not YAML we accept; ``line`` is 1-based when known."""
+
+    def __init__(self, message: str, line: int | None = None, path: Path = ()):
+        super().__init__(message)
+        self.line = line
+        self.path = path
+
+
+@dataclass
+class Document:
+    """Plain data and the source line of each field path."""
+
+    data: Any
+    lines: dict[Path, int] = field(default_factory=dict)
+
+    def line(self, path: Path) -> int | None:
+        """Return the line of ``path``, or of its nearest enclosing field."""
+        p = tuple(path)
+        while p:
+            if p in self.lines:
+                return self.lines[p]
+            p = p[:-1]
+        return self.lines.get((), None)
+
+
+def format_path(path: Path) -> str:
+    """Return ``sequence[2].knots`` for ``("sequence", 2, "knots")``."""
+    out = ""
+    for part in path:
+        if isinstance(part, int):
+            out += f"[{part}]"
+        else:
+            out += ("." if out else "") + str(part)
+    return out or "(top level)"
+
+
+def _scalar(node: yaml.ScalarNode, constructor: yaml.constructor.SafeConstructor, path: Path):
+    if node.tag not in _ALLOWED_SCALAR_TAGS:
+        raise YAMLProblem(
+            f"YAML tag {node.tag!r} is not allowed (only plain values, lists and mappings)",
+            node.start_mark.line + 1, path)
+    return constructor.construct_object(node)
+
+
+def _convert(node: yaml.Node, path: Path, lines: dict, constructor, depth: int = 0):
+    if depth > 50:
+        raise YAMLProblem("nesting deeper than 50 levels", node.start_mark.line + 1, path)
+    lines[path] = node.start_mark.line + 1
+    if len(lines) > MAX_NODES:  # aliases can expand a small file into a huge tree
+        raise YAMLProblem(f"more than {MAX_NODES} values in the file", node.start_mark.line + 1, path)
+    if isinstance(node, yaml.ScalarNode):
+        return _scalar(node, constructor, path)
+    if isinstance(node, yaml.SequenceNode):
+        if node.tag != _SEQ_TAG:
+            raise YAMLProblem(f"YAML tag {node.tag!r} is not allowed", node.start_mark.line + 1, path)
+        return [_convert(n, path + (i,), lines, constructor, depth + 1) for i, n in enumerate(node.value)]
+    if isinstance(node, yaml.MappingNode):
+        if node.tag != _MAP_TAG:
+            raise YAMLProblem(f"YAML tag {node.tag!r} is not allowed", node.start_mark.line + 1, path)
+        out: dict = {}
+        for knode, vnode in node.value:
+            if not isinstance(knode, yaml.ScalarNode):
+                raise YAMLProblem("mapping keys must be plain names", knode.start_mark.line + 1, path)
+            key = _scalar(knode, constructor, path)
+            if not isinstance(key, str):
+                key = str(key) if key is not None else "null"
+            if key in out:
+                raise YAMLProblem(f"key {key!r} appears twice", knode.start_mark.line + 1, path + (key,))
+            out[key] = _convert(vnode, path + (key,), lines, constructor, depth + 1)
+        return out
+    raise YAMLProblem("unsupported YAML node", node.start_mark.line + 1, path)
+
+
+def load_text(text: str) -> Document:
+    """Return the plain data of one YAML document with its field lines."""
+    if len(text) > MAX_BYTES:
+        raise YAMLProblem(f"file larger than {MAX_BYTES} bytes")
+    try:
+        loader = yaml.SafeLoader(text)
+        try:
+            root = loader.get_single_node()
+        finally:
+            loader.dispose()
+    except yaml.MarkedYAMLError as exc:
+        mark = exc.problem_mark or exc.context_mark
+        line = mark.line + 1 if mark else None
+        what = exc.problem or exc.context or "syntax error"
+        raise YAMLProblem(f"YAML syntax error: {what}", line) from None
+    except yaml.YAMLError as exc:
+        raise YAMLProblem(f"YAML error: {exc}") from None
+    if root is None:
+        return Document(None, {})
+    lines: dict[Path, int] = {}
+    constructor = yaml.constructor.SafeConstructor()
+    return Document(_convert(root, (), lines, constructor), lines)
