@@ -35,8 +35,9 @@ def build() -> HybridModel:
     jyy = m.param("Jyy", 0.0023)
     jzz = m.param("Jzz", 0.0040)
 
-    bounds = {"qw": (-1, 1), "qx": (-1, 1), "qy": (-1, 1), "qz": (-1, 1)}
-    x = ca.vertcat(*[m.state(n, bounds.get(n)) for n in STATES])
+    # quaternion components stay unbounded: a bound active at |q| = 1 beside a unit-norm
+    # constraint makes the two constraints' gradients parallel (LICQ fails for Ipopt)
+    x = ca.vertcat(*[m.state(n) for n in STATES])
     u = ca.vertcat(*[m.input(n, (0.0, U_MAX)) for n in INPUTS])
 
     q, v, w = x[3:7], x[7:10], x[10:13]
