@@ -326,6 +326,7 @@ def simulate_hybrid(
     events: list[Event] = []
     last_fire: dict[tuple[str, str, str], float] = {}
     held: dict[str, ca.Function] = {}
+    surface: dict[str, float] = {}  # guards just fired, with the level (≤ 0) they fired at
     settled: float | None = None
     stopped: str | None = None
 
@@ -362,7 +363,6 @@ def simulate_hybrid(
 
     record(t, x)
     h_try = opt.step
-    h_cap = math.inf
     i_stop = 0
     while t < t_end - 1e-14:
         if len(events) >= opt.max_events:
@@ -385,7 +385,7 @@ def simulate_hybrid(
             i_stop += 1
         t_next_stop = stops[i_stop] if i_stop < len(stops) else t_end
         t_limit = min(t_next_stop, t_sched, t_end)
-        h = min(opt.step if opt.method == "rk4" else h_try, t_limit - t, h_cap)
+        h = min(opt.step if opt.method == "rk4" else h_try, t_limit - t)
         x_new, err = do_step(it, t, x, h)
         if opt.method == "rk45":
             scale = opt.atol + opt.rtol * np.maximum(np.abs(x), np.abs(x_new))
@@ -414,41 +414,41 @@ def simulate_hybrid(
                 x_new = _project(held[g], x_new, u_at(t + h))
         # guard crossings
         best: tuple[float, str] | None = None
-        retry = False
         if it.guard_names:
             g_old = np.array(it.phi(x)).ravel()
             g_new = np.array(it.phi(x_new)).ravel()
             for k, g in enumerate(it.guard_names):
-                if g in held or g_new[k] >= 0 or g_old[k] < -opt.guard_tol:
+                ref = surface.get(g, 0.0)
+                if g_new[k] > 0:
+                    surface.pop(g, None)
+                if g in held or g_new[k] >= 0 or g_old[k] < ref - opt.guard_tol:
                     continue
 
-                def fun(tau: float, k: int = k) -> float:
-                    return float(np.array(it.phi(do_step(it, t, x, tau)[0])).ravel()[k])
+                def fun(tau: float, k: int = k, it: _ModeIntegrator = it, t0: float = t,
+                        x0: np.ndarray = x) -> float:
+                    return float(np.array(it.phi(do_step(it, t0, x0, tau)[0])).ravel()[k])
 
                 if g_old[k] > 0:
                     tau = _find_root(fun, 0.0, h, g_old[k], g_new[k], opt.event_tol)
-                elif g_new[k] < -opt.guard_tol:
-                    # starting on the surface: a lift-off and return inside the step, or penetration
-                    found = _return_crossing(fun, h, g_new[k], opt.event_tol)
-                    if found is None:
-                        if h > _SURFACE_SAMPLES * opt.event_tol:
-                            retry = True
-                            continue
-                        tau = 0.0
-                    else:
-                        tau = found
                 else:
-                    continue
+                    # starting on the surface: a lift-off and return inside the step (found by
+                    # sampling), else penetration, which counts once it exceeds guard_tol
+                    found = _return_crossing(fun, h, g_new[k], opt.event_tol)
+                    level = ref - opt.guard_tol
+                    if found is not None:
+                        tau = found
+                    elif g_new[k] < level:
+                        tau = _find_root(lambda s, f=fun, c=level: f(s) - c, 0.0, h,
+                                         g_old[k] - level, g_new[k] - level, opt.event_tol)
+                    else:
+                        continue
                 if best is None or tau < best[0]:
                     best = (tau, g)
-        if retry and (best is None or best[0] > 0):
-            h_cap = h / _SURFACE_SAMPLES
-            h_try = min(h_try, h_cap)
-            continue
         if best is not None:
             tau, g = best
             x_e, _ = do_step(it, t, x, tau) if tau > 0 else (x, None)
             t_e = t + tau
+            surface[g] = min(0.0, float(model.guard_function(g)(x_e)))
             targets = it.watched[g]
             target = targets[0]
             key = (mode, target, g)
@@ -468,7 +468,6 @@ def simulate_hybrid(
                 x = switch(t_e, x_e, target, g, "guard")
             t = t_e
             continue
-        h_cap = math.inf
         t = t + h if t + h < t_limit - 1e-14 else t_limit
         x = x_new
         if t in out_set or abs(t - t_end) < 1e-14:

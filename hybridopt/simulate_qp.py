@@ -19,6 +19,7 @@ QPs alternate (staggered projections) until the impulses stop changing.
 from __future__ import annotations
 
 import contextlib
+import ctypes
 import math
 import os
 import sys
@@ -55,6 +56,13 @@ class StepResult:
     iterations: int
 
 
+def _libc_fflush() -> None:
+    try:
+        ctypes.CDLL(None).fflush(None)
+    except (OSError, AttributeError):
+        pass
+
+
 @contextlib.contextmanager
 def _quiet_stdout() -> Iterator[None]:
     """Silence C-level stdout (qpOASES prints a banner when it is constructed)."""
@@ -63,7 +71,10 @@ def _quiet_stdout() -> Iterator[None]:
     try:
         with open(os.devnull, "w") as null:
             os.dup2(null.fileno(), 1)
-            yield
+            try:
+                yield
+            finally:
+                _libc_fflush()
     finally:
         os.dup2(saved, 1)
         os.close(saved)
@@ -122,6 +133,12 @@ class TimeStepper:
                                         {"h": ca.Sparsity.dense(self.nf, self.nf),
                                          "a": ca.Sparsity(0, self.nf)},
                                         _solver_options(self.opt.solver))
+        # solver memory is created on the first call: make that call here, silenced
+        self.normal_qp(h=np.eye(self.nq), g=np.zeros(self.nq), a=np.zeros((self.nc, self.nq)),
+                       lba=np.full(self.nc, -np.inf), uba=np.full(self.nc, np.inf))
+        if self.friction_qp is not None:
+            self.friction_qp(h=np.eye(self.nf), g=np.zeros(self.nf), lbx=-np.ones(self.nf),
+                             ubx=np.ones(self.nf))
 
     def terms(self, q: np.ndarray, v: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, ...]:
         """Return M, F, φ, J_n, J_t at (q, v, u) as numpy arrays."""
@@ -152,9 +169,9 @@ class TimeStepper:
         p0 = M @ v + h * F
         beta = np.zeros(self.nf)
         v_new, lam = self._normal(M, p0, phi, Jn, h)
-        it = 0
+        iters = 0
         if self.nf:
-            for it in range(1, self.opt.friction_iters + 1):
+            for iters in range(1, self.opt.friction_iters + 1):  # noqa: B007 (reported below)
                 v_star = np.linalg.solve(M, p0 + Jn.T @ lam)
                 bound = self.mu * lam[[self.contact_names.index(n) for n in self.friction_names]]
                 beta_new = self._tangent(M, v_star, Jt, bound)
@@ -167,7 +184,7 @@ class TimeStepper:
         tangent = np.zeros(self.nc)
         for k, n in enumerate(self.friction_names):
             tangent[self.contact_names.index(n)] = beta[k]
-        return StepResult(q + h * v_new, v_new, lam, tangent, it)
+        return StepResult(q + h * v_new, v_new, lam, tangent, iters)
 
 
 def simulate_time_stepping(
@@ -203,7 +220,8 @@ def simulate_time_stepping(
             break
         res = stepper.step(q, v, u)
         imp_n[k], imp_t[k] = res.impulse_normal, res.impulse_tangent
-        active = [c for c, lam in zip(stepper.contact_names, res.impulse_normal) if lam > stepper.opt.contact_tol]
+        active = [c for c, lam in zip(stepper.contact_names, res.impulse_normal)
+                  if lam > stepper.opt.contact_tol]
         mode = "+".join(active) if active else "free"
         if k > 0 and mode != prev:
             events.append(Event(t, None, prev, mode, "contact"))

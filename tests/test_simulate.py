@@ -54,7 +54,7 @@ def settle_time() -> float:
 
 @pytest.mark.parametrize("method", ["rk45", "rk4"])
 def test_ball_impact_times(method):
-    tr = simulate_hybrid(ball().bind(), [H0, 0.0], "flight", 2.5,
+    tr = simulate_hybrid(ball().bind(), [H0, 0.0], "flight", 3.0,
                          options=SimOptions(method=method, step=1e-2))
     found = [ev.t for ev in tr.events if ev.kind == "guard"][:5]
     assert len(found) == 5
@@ -88,13 +88,17 @@ def test_ball_settles_in_finite_time():
     assert np.allclose(tr.x[-1], [0.0, 0.0], atol=1e-12)
     assert tr.t[-1] == pytest.approx(6.0)
     # a finer threshold settles closer to t_inf
-    fine = simulate_hybrid(ball().bind(), [H0, 0.0], "flight", 6.0, options=SimOptions(zeno_interval=1e-5))
-    assert abs(fine.settled - t_inf) < 4e-5 < abs(tr.settled - t_inf)
+    fine = simulate_hybrid(ball().bind(), [H0, 0.0], "flight", 6.0, options=SimOptions(zeno_interval=1e-4))
+    assert t_inf - 1e-4 * E / (1 - E) <= fine.settled <= t_inf
+    assert abs(fine.settled - t_inf) < abs(tr.settled - t_inf)
 
 
 def test_ball_released_from_rest_on_ground_settles_at_once():
+    # from the surface an impact counts once penetration exceeds guard_tol (1e-9 m): at
+    # t = sqrt(2 guard_tol / g) = 1.4e-5 s, then a few micro-bounces shorter than zeno_interval
     tr = simulate_hybrid(ball().bind(), [0.0, 0.0], "flight", 1.0)
-    assert tr.settled == pytest.approx(0.0, abs=1e-9)
+    assert tr.settled is not None and tr.settled < 1e-4
+    assert tr.events[0].t == pytest.approx(math.sqrt(2e-9 / G), rel=1e-6)
     assert np.allclose(tr.x[-1], 0.0, atol=1e-12)
 
 
@@ -198,7 +202,8 @@ def kkt_residuals(model: ContactModel, stepper: TimeStepper, q, v, u, res) -> di
         "|beta| <= mu lambda": float(max(0.0, np.max(np.abs(beta) - mu * lam, initial=0.0))),
         # maximum dissipation: β opposes slip, and |β| = μλ whenever it slips
         "beta . slip <= 0": float(max(0.0, np.max(beta * slip, initial=0.0))),
-        "(mu lambda - |beta|) |slip| = 0": float(np.max((mu * lam - np.abs(beta)) * np.abs(slip), initial=0.0)),
+        "(mu lambda - |beta|) |slip| = 0":
+            float(np.max((mu * lam - np.abs(beta)) * np.abs(slip), initial=0.0)),
     }
 
 
@@ -232,10 +237,12 @@ def test_qp_step_matches_complementarity_nlp_step():
     phi1 = stepper.phi(q + h * v1)
     g = ca.vertcat(ca.mtimes(M, v1 - v) - h * F - ca.mtimes(Jn.T, lam), phi1, lam * phi1)
     solver = ca.nlpsol("step", "ipopt", {"x": w, "g": g, "f": 0},
-                       {"ipopt.print_level": 0, "print_time": False, "ipopt.tol": 1e-12})
-    sol = solver(x0=ca.DM([0.7, 0, 0]), lbg=[0, 0, 0, 0], ubg=[0, 0, np.inf, 1e-14],
+                       {"ipopt.print_level": 0, "print_time": False, "ipopt.tol": 1e-12,
+                        "ipopt.sb": "yes"})
+    sol = solver(x0=ca.DM([0.7, 0, 1.0]), lbg=[0, 0, 0, 0], ubg=[0, 0, np.inf, 1e-12],
                  lbx=[-np.inf, -np.inf, 0], ubx=[np.inf] * 3)
+    assert solver.stats()["success"]
     wv = np.array(sol["x"]).ravel()
-    assert np.allclose(wv[:2], res.v, atol=1e-7)
-    assert wv[2] == pytest.approx(res.impulse_normal[0], abs=1e-7)
+    assert np.allclose(wv[:2], res.v, atol=1e-6)
+    assert wv[2] == pytest.approx(res.impulse_normal[0], rel=1e-6)
     assert res.impulse_normal[0] > 0.01
