@@ -60,7 +60,8 @@ def _summary_table(summary: dict) -> str:
         ("status", summary.get("status")),
         ("objective", f"{summary.get('objective'):.8g}"),
         ("iterations", summary.get("iterations")),
-        ("build / solve [s]", f"{summary.get('build_seconds', 0):.3f} / {summary.get('solve_seconds', 0):.3f}"),
+        ("build / solve [s]",
+         f"{summary.get('build_seconds', 0):.3f} / {summary.get('solve_seconds', 0):.3f}"),
         ("total duration [s]", f"{summary.get('total_duration', float('nan')):.6g}"),
         ("max defect", f"{r.get('max_defect', 0):.2e}"),
         ("max guard violation", f"{r.get('max_guard_violation', 0):.2e}"),
@@ -115,6 +116,36 @@ def cmd_solve(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def cmd_track(args: argparse.Namespace) -> int:
+    from .io import OutputDir
+    from .lqr import LQRError
+    from .track import OUTPUT_FILES, TrackingError, describe, track_problem, write_outputs
+
+    problem = _load(args)
+    out = problem.output
+    planned = list(OUTPUT_FILES) + (["solution.csv", "solution.png"] if args.solution is None else [])
+    OutputDir(out.dir, force=args.force).check(planned)
+    try:
+        solution, result = track_problem(problem, args.solution, verbose=not args.quiet)
+    except (TrackingError, LQRError) as exc:
+        raise InputError(str(exc)) from None
+    written = []
+    if solution is not None:
+        written += solution.write(out.dir, csv=out.csv, plot=out.plot, force=args.force)
+        print(f"{problem.name}: {'converged' if solution.success else 'NOT CONVERGED'}")
+        print(_summary_table(solution.summary))
+        if result is None:
+            print(f"error: the solver did not converge ({solution.summary.get('status')}); "
+                  "nothing to track", file=sys.stderr)
+            return EXIT_SOLVER
+    files = write_outputs(result, out.dir, solution.summary if solution is not None else None)
+    OutputDir(out.dir).record(files)
+    print(f"{problem.name}: tracking")
+    print(describe(result))
+    print("wrote " + ", ".join(dict.fromkeys(str(f) for f in [*written, *files])))
+    return EXIT_OK
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="hybridopt", description=__doc__.splitlines()[0])
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
@@ -130,6 +161,14 @@ def build_parser() -> argparse.ArgumentParser:
     c = sub.add_parser("check", help="validate a problem file and print what it would build")
     c.add_argument("file", type=Path)
     c.set_defaults(func=cmd_check)
+
+    k = sub.add_parser("track", help="solve (or load) a trajectory and track it with TVLQR in closed loop")
+    k.add_argument("file", type=Path, help="problem file (YAML) with a `tracking:` section")
+    k.add_argument("--out", help="output directory (overrides output.dir)")
+    k.add_argument("--solution", help="track this solution.csv instead of solving")
+    k.add_argument("--force", action="store_true", help="overwrite files hybridopt did not write")
+    k.add_argument("--quiet", action="store_true", help="no Ipopt progress")
+    k.set_defaults(func=cmd_track)
     return p
 
 

@@ -32,6 +32,7 @@ from .diagnostics import (
 )
 from .model import ContactModel, HybridModel, ModelError, PathConstraint
 from .problem import OutputOptions, Problem
+from .track_spec import check_tracking
 from .transcribe.hybrid import PhaseSpec
 from .yamlsafe import Document, YAMLProblem, load_text
 
@@ -48,6 +49,7 @@ DEFAULT_KNOTS = 20
 
 #: further top-level sections: name -> check(report, value, model) returning the parsed value
 SECTION_CHECKS: dict[str, Callable[[Report, Any, Any], Any]] = {}
+SECTION_CHECKS["tracking"] = check_tracking  # `hybridopt track`: reference, perturb, Q, R, ...
 
 
 def _read(path: Path, report: Report) -> Document | None:
@@ -314,11 +316,34 @@ def _solver(report: Report, value: Any) -> dict:
     for k, v in value.items():
         if isinstance(v, bool):
             out[k] = "yes" if v else "no"
-        elif isinstance(v, (int, float, str)):
+        elif isinstance(v, (int, float)):
             out[k] = v
+        elif isinstance(v, str):
+            try:  # a quoted number is still meant as a number
+                out[k] = float(v)
+            except ValueError:
+                out[k] = v
         else:
             report.expected(("solver", k), "a number or a word (an Ipopt option value)", v)
+    for k, v in out.items():
+        problem = _ipopt_refuses(k, v)
+        if problem:
+            report.error(("solver", k), f"Ipopt does not accept {k} = {v!r}: {problem}")
     return out
+
+
+def _ipopt_refuses(key: str, value: Any) -> str | None:
+    """Return why Ipopt refuses the option ``key: value``, or None if it takes it."""
+    x = ca.SX.sym("x")
+    try:
+        s = ca.nlpsol("probe", "ipopt", {"x": x, "f": x**2},
+                      {"ipopt": {key: value, "print_level": 0, "sb": "yes", "max_iter": 0},
+                       "print_time": False})
+        s(x0=0)
+    except RuntimeError as exc:
+        lines = [ln.strip() for ln in str(exc).splitlines() if ln.strip()]
+        return lines[-1] if lines else "unknown option or wrong value type"
+    return None
 
 
 def _output(report: Report, value: Any, name: str, out_override: str | None) -> OutputOptions:
@@ -420,8 +445,12 @@ def load_problem(path: str | Path, out_override: str | None = None) -> Problem:
             report.expected(("guess",), "'linear' or {csv: PATH}", g)
 
     # the model needs a valid method; name errors further down need the model
-    model = _resolve_model(report, data, path.parent, name, method)
-    report.raise_if_any()
+    # a fresh report: the model's builders ask "any errors yet?" about the model alone
+    model_report = Report(report.file, doc)
+    model = _resolve_model(model_report, data, path.parent, name, method)
+    report.messages += model_report.messages
+    if model is None:
+        report.raise_if_any()
 
     T_sym = ca.SX.sym("T")
     phases: list[PhaseSpec] = []

@@ -18,6 +18,8 @@ from .solution import PhaseSolution, Solution
 from .solve import build_solver, ipopt_options, solve_nlp
 from .transcribe.hybrid import HybridTranscription, PhaseSpec, PhaseTrajectory
 
+WARM_START_IPOPT = {"mu_init": 1e-5, "bound_push": 1e-6, "bound_frac": 1e-6}
+
 
 @dataclass
 class OutputOptions:
@@ -81,7 +83,12 @@ class Problem:
             return solve_contact_implicit(self, verbose=verbose)
         start = time.perf_counter()
         tr = self.transcribe()
-        solver = build_solver(tr.w, tr.f, tr.g, ipopt_options(self.solver, verbose))
+        options = dict(self.solver)
+        if self.guess != "linear":
+            # a guess from an earlier solution is near a solution: start the barrier low and let
+            # variables sit near their bounds, or Ipopt first pushes them away (user options win)
+            options = {**WARM_START_IPOPT, **options}
+        solver = build_solver(tr.w, tr.f, tr.g, ipopt_options(options, verbose))
         w0 = self.initial_guess(tr)
         build = time.perf_counter() - start
         res = solve_nlp(solver, w0, tr.lbw, tr.ubw, tr.lbg, tr.ubg, build_seconds=build)
@@ -108,7 +115,11 @@ class Problem:
             "total_duration": float(sum(t.duration for t in trajs)),
             "residuals": residuals.as_dict(),
         }
-        return self.solution_from(trajs, summary)
+        solution = self.solution_from(trajs, summary)
+        from .verify import attach_verification
+
+        attach_verification(solution)  # replay through the event-based simulator; never raises
+        return solution
 
     def solution_from(self, trajs: list[PhaseTrajectory], summary: dict[str, Any]) -> Solution:
         """Return the Solution holding ``trajs`` with state and input names attached."""
@@ -139,7 +150,7 @@ class Problem:
             return "\n".join(lines)
         lines.append(f"model     {m.name}: states {', '.join(m.state_names)}; "
                      f"inputs {', '.join(m.input_names) or '(none)'}")
-        lines.append(f"modes     " + "; ".join(
+        lines.append("modes     " + "; ".join(
             f"{k} (contact: {', '.join(v.contact) or 'none'})" for k, v in m.modes.items()))
         lines.append("transitions " + "; ".join(
             f"{a}->{b}" + (f" on {t.guard}" if t.guard else "") for (a, b), t in m.transitions.items())

@@ -7,6 +7,7 @@ mappings/sequences are accepted, so a ``!!python/...`` tag is an error, never a 
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -21,6 +22,7 @@ _ALLOWED_SCALAR_TAGS = {
     "tag:yaml.org,2002:bool",
     "tag:yaml.org,2002:null",
 }
+_EXPONENT = re.compile(r"^[-+]?(\d+\.?\d*|\.\d+)[eE][-+]?\d+$")
 _MAP_TAG = "tag:yaml.org,2002:map"
 _SEQ_TAG = "tag:yaml.org,2002:seq"
 
@@ -71,7 +73,11 @@ def _scalar(node: yaml.ScalarNode, constructor: yaml.constructor.SafeConstructor
         raise YAMLProblem(
             f"YAML tag {node.tag!r} is not allowed (only plain values, lists and mappings)",
             node.start_mark.line + 1, path)
-    return constructor.construct_object(node)
+    value = constructor.construct_object(node)
+    # YAML 1.1 reads 1e-8 (no dot) as text; a person writing a tolerance means a number
+    if node.tag == "tag:yaml.org,2002:str" and node.style is None and _EXPONENT.match(value):
+        return float(value)
+    return value
 
 
 def _convert(node: yaml.Node, path: Path, lines: dict, constructor, depth: int = 0):
