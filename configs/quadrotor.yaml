@@ -22,3 +22,11 @@ constraints:
 cost:
   running: "u1^2 + u2^2 + u3^2 + u4^2"
 solver: {max_iter: 500}
+tracking:
+  reference: trajectory
+  perturb: {x: 0.06, y: -0.08, attitude: {roll: 10}}   # 10 cm and 10° off the start
+  Q: {x: 10, y: 10, z: 10, attitude: 10}               # velocities and rates: 1
+  R: 1
+  duration: 3.0                                         # the trajectory's own length
+  dt: 0.01
+  substeps: 10
