@@ -10,6 +10,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+from matplotlib.patches import Patch  # noqa: E402
 
 from . import io  # noqa: E402
 
@@ -67,16 +68,20 @@ def plot_solution(solution, path: str | Path) -> Path:
         ax = fig.add_subplot(len(groups), ncols, r * ncols + 1)
         _shade(ax, solution, colors)
         for j, n in enumerate(names):
-            t = np.concatenate([p.t for p in solution.phases] + [[np.nan]] * 0)
-            values = []
+            # a NaN between phases breaks the line, so a jump is not drawn as a steep segment
+            t, values = [], []
             for p in solution.phases:
                 src = p.states if n in p.states else p.inputs if n in p.inputs else p.extra
-                values.append(src.get(n, np.full(len(p.t), np.nan)))
-            ax.plot(t, np.concatenate(values), label=n, color=f"C{j % 10}", lw=1.4)
+                t += [p.t, [np.nan]]
+                values += [src.get(n, np.full(len(p.t), np.nan)), [np.nan]]
+            ax.plot(np.concatenate(t), np.concatenate(values), label=n, color=f"C{j % 10}", lw=1.4)
         ax.set_title(title, fontsize=10)
         ax.set_xlabel("t [s]")
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=7, ncol=min(4, len(names)), loc="best")
+        handles, _ = ax.get_legend_handles_labels()
+        if r == 0:  # which shade is which mode
+            handles += [Patch(color=c, label=f"mode {m}") for m, c in colors.items()]
+        ax.legend(handles=handles, fontsize=7, ncol=min(4, len(handles)), loc="best")
     if drawing is not None:
         ax = fig.add_subplot(1, 2, 2)
         _draw_paths(ax, solution, drawing)
@@ -87,27 +92,53 @@ def plot_solution(solution, path: str | Path) -> Path:
     return _save(fig, path)
 
 
+def _points(ph, names: list[str]) -> tuple[np.ndarray, np.ndarray]:
+    """Return a phase's times and state matrix at every collocation point (knots if none)."""
+    if ph.points_t is not None and ph.points_X is not None and len(ph.points_t):
+        return np.asarray(ph.points_t), np.asarray(ph.points_X)
+    return np.asarray(ph.t), ph.state_matrix(names)
+
+
 def _series(solution, name: str) -> np.ndarray:
-    return np.concatenate([p.states[name] for p in solution.phases])
+    """Return one state over all collocation points of all phases, in time order."""
+    i = solution.state_names.index(name)
+    return np.concatenate([_points(p, solution.state_names)[1][i] for p in solution.phases])
+
+
+def _contact_points(solution, drawing) -> dict[str, tuple[list[float], list[float]]]:
+    """Return, per drawn body, where it touches the ground: knots of modes with a contact set
+    and the states at guarded switches (impacts), kept where the body is at ground height."""
+    model = getattr(solution.problem, "model", None)
+    modes = getattr(model, "modes", {}) or {}
+    transitions = getattr(model, "transitions", {}) or {}
+    contact_modes = {m for m, mode in modes.items() if mode.contact}
+    ground = drawing.ground or 0.0
+    out: dict[str, tuple[list[float], list[float]]] = {}
+    for b in drawing.bodies:
+        xs, zs = [], []
+        for i, p in enumerate(solution.phases):
+            labels = p.modes or [p.mode] * len(p.t)
+            picks = [k for k, lab in enumerate(labels) if lab in contact_modes or lab == "contact"]
+            if i + 1 < len(solution.phases):
+                tr = transitions.get((p.mode, solution.phases[i + 1].mode))
+                if tr is not None and tr.guard is not None:
+                    picks.append(len(p.t) - 1)
+            for k in picks:
+                x, z = float(p.states[b.x][k]), float(p.states[b.z][k])
+                if abs(z - ground) < max(0.05, b.radius):
+                    xs.append(x)
+                    zs.append(z)
+        if xs:
+            out[b.name] = (xs, zs)
+    return out
 
 
 def _draw_paths(ax, solution, drawing) -> None:
     for i, b in enumerate(drawing.bodies):
         ax.plot(_series(solution, b.x), _series(solution, b.z), color=b.color or f"C{i}", lw=1.2,
                 label=f"{b.name} path")
-    # contact points: the drawn bodies' positions at knots of modes with a non-empty contact set
-    model = solution.problem.model
-    contact_modes = {m for m, mode in getattr(model, "modes", {}).items() if mode.contact}
-    for b in drawing.bodies:
-        xs, zs = [], []
-        for p in solution.phases:
-            labels = p.modes or [p.mode] * len(p.t)
-            for k, lab in enumerate(labels):
-                if lab in contact_modes or lab == "contact":
-                    xs.append(p.states[b.x][k])
-                    zs.append(p.states[b.z][k])
-        if xs and abs(np.mean(zs) - (drawing.ground or 0.0)) < 0.05:
-            ax.plot(xs, zs, "v", color="k", ms=5, label=f"{b.name} contact")
+    for name, (xs, zs) in _contact_points(solution, drawing).items():
+        ax.plot(xs, zs, "v", color="k", ms=5, label=f"{name} contact")
     if drawing.ground is not None:
         ax.axhline(drawing.ground, color="0.3", lw=2)
     ax.set_aspect("equal", adjustable="datalim")
@@ -119,13 +150,20 @@ def _draw_paths(ax, solution, drawing) -> None:
 
 
 def _sample(solution, fps: float) -> tuple[np.ndarray, list[np.ndarray], list[str]]:
-    """Return frame times, per-frame state vectors and mode labels (at real-time speed)."""
+    """Return frame times, per-frame state vectors and mode labels (at real-time speed).
+
+    States are interpolated linearly through every collocation point of the phase holding t.
+    """
     t0, t1 = solution.phases[0].t[0], solution.phases[-1].t[-1]
-    times = np.arange(t0, t1 + 1e-12, 1.0 / fps)
+    n = int(np.floor((t1 - t0) * fps + 1e-9)) + 1
+    times = t0 + np.arange(n) / fps
+    if times[-1] < t1 - 1e-9:  # always show the final state
+        times = np.append(times, t1)
     states, modes = [], []
     for t in times:
         ph = next((p for p in solution.phases if p.t[0] <= t <= p.t[-1]), solution.phases[-1])
-        states.append(np.array([np.interp(t, ph.t, ph.states[n]) for n in solution.state_names]))
+        pt, PX = _points(ph, solution.state_names)
+        states.append(np.array([np.interp(t, pt, row) for row in PX]))
         if ph.modes:
             k = int(np.clip(np.searchsorted(ph.t, t), 0, len(ph.t) - 1))
             modes.append(ph.modes[k])
@@ -135,7 +173,11 @@ def _sample(solution, fps: float) -> tuple[np.ndarray, list[np.ndarray], list[st
 
 
 def animate_solution(solution, path: str | Path, fps: float = 25.0) -> Path | None:
-    """Write ``animation.gif`` of the motion at real-time speed; None without a drawing."""
+    """Write ``animation.gif`` of the motion at real-time speed; None without a drawing.
+
+    Each frame draws the ground, the links (legs) and the bodies, over the faint full paths,
+    with the time and the current mode written in the corner.
+    """
     from matplotlib.animation import FuncAnimation, PillowWriter
 
     drawing = _drawing(solution)
@@ -146,17 +188,31 @@ def animate_solution(solution, path: str | Path, fps: float = 25.0) -> Path | No
     idx = {n: i for i, n in enumerate(solution.state_names)}
     xs = np.concatenate([_series(solution, b.x) for b in drawing.bodies])
     zs = np.concatenate([_series(solution, b.z) for b in drawing.bodies])
-    pad = 0.3
-    fig, ax = plt.subplots(figsize=(7, 4))
-    ax.set_xlim(xs.min() - pad, xs.max() + pad)
-    ax.set_ylim(min(zs.min(), drawing.ground or 0.0) - pad, zs.max() + pad)
-    ax.set_aspect("equal")
+    pad = 0.2 + max(b.radius for b in drawing.bodies)
+    ground = drawing.ground if drawing.ground is not None else zs.min()
+    xlim = (xs.min() - pad, xs.max() + pad)
+    zlim = (min(zs.min(), ground) - pad, zs.max() + 1.6 * pad)  # room for the label
+    width = 8.0
+    height = float(np.clip(width * (zlim[1] - zlim[0]) / (xlim[1] - xlim[0]), 2.2, 6.0))
+    fig, ax = plt.subplots(figsize=(width, height))
+    ax.set_xlim(*xlim)
+    ax.set_ylim(*zlim)
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("z [m]")
     if drawing.ground is not None:
+        ax.axhspan(zlim[0] - 1.0, drawing.ground, color="0.85", lw=0)
         ax.axhline(drawing.ground, color="0.3", lw=2)
-    links = [ax.plot([], [], color="0.2", lw=2)[0] for _ in drawing.links]
-    discs = [ax.plot([], [], "o", ms=6 + 60 * b.radius, color=b.color)[0] for b in drawing.bodies]
-    label = ax.text(0.02, 0.95, "", transform=ax.transAxes, va="top")
+    for b in drawing.bodies:
+        ax.plot(_series(solution, b.x), _series(solution, b.z), color=b.color, lw=0.8, alpha=0.3)
+    for _, (cx, cz) in _contact_points(solution, drawing).items():
+        ax.plot(cx, cz, "v", color="k", ms=4, alpha=0.5)
+    links = [ax.plot([], [], color="0.2", lw=3, solid_capstyle="round")[0] for _ in drawing.links]
+    discs = [ax.plot([], [], "o", ms=6 + 60 * b.radius, color=b.color, zorder=5)[0]
+             for b in drawing.bodies]
+    label = ax.text(0.02, 0.95, "", transform=ax.transAxes, va="top", family="monospace")
     names = {b.name: b for b in drawing.bodies}
+    fig.tight_layout()
 
     def frame(k):
         s = states[k]
@@ -165,7 +221,7 @@ def animate_solution(solution, path: str | Path, fps: float = 25.0) -> Path | No
         for line, (a, b) in zip(links, drawing.links):
             A, B = names[a], names[b]
             line.set_data([s[idx[A.x]], s[idx[B.x]]], [s[idx[A.z]], s[idx[B.z]]])
-        label.set_text(f"t = {times[k]:.2f} s   mode: {modes[k]}")
+        label.set_text(f"t = {times[k]:5.2f} s   mode: {modes[k]}")
         return [*discs, *links, label]
 
     anim = FuncAnimation(fig, frame, frames=len(times), blit=True)
