@@ -146,6 +146,62 @@ def cmd_track(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _parse_assignments(items: list[str] | None, what: str) -> dict[str, float]:
+    out: dict[str, float] = {}
+    for item in items or []:
+        name, sep, value = item.partition("=")
+        try:
+            if not sep:
+                raise ValueError
+            out[name.strip()] = float(value)
+        except ValueError:
+            raise InputError(f"{what} {item!r}: expected NAME=NUMBER") from None
+    return out
+
+
+def cmd_simulate(args: argparse.Namespace) -> int:
+    from .io import OutputDir, write_json
+    from .simulate import PlanError, SimOptions, format_run, simulate_problem
+
+    problem = _load(args)
+    out = Path(problem.output.dir) if args.out else Path(problem.output.dir) / "simulation"
+    OutputDir(out, force=args.force).check(["simulation.csv", "summary.json"])
+    if args.duration is not None and not args.duration > 0:
+        raise InputError(f"--duration must be positive, found {args.duration}")
+    if args.step is not None and not args.step > 0:
+        raise InputError(f"--step must be positive, found {args.step}")
+    options = SimOptions(method=args.integrator, **({"step": args.step} if args.step else {}))
+    qp = None
+    if args.step and args.method == "time-stepping":
+        from .simulate_qp import QPOptions
+
+        qp = QPOptions(h=args.step)
+    try:
+        run = simulate_problem(problem, args.inputs, args.duration, args.method,
+                               _parse_assignments(args.initial, "--initial"), options, qp)
+    except (PlanError, ValueError) as exc:
+        raise InputError(str(exc)) from None
+    files = [run.trajectory.to_csv(out / "simulation.csv"),
+             write_json(out / "summary.json", {"problem": problem.name, **run.summary()})]
+    OutputDir(out).record(files)
+    print(format_run(run))
+    print("wrote " + ", ".join(str(f) for f in files))
+    return EXIT_OK if run.trajectory.stopped is None else EXIT_SOLVER
+
+
+def cmd_verify(args: argparse.Namespace) -> int:
+    from .simulate import PlanError
+    from .verify import VerifyOptions, format_block, verify_directory
+
+    opts = VerifyOptions(**{k: v for k, v in (("atol", args.atol), ("rtol", args.rtol)) if v is not None})
+    try:
+        block = verify_directory(args.dir, args.problem, opts)
+    except PlanError as exc:
+        raise InputError(str(exc)) from None
+    print(format_block(block))
+    return EXIT_OK if block.get("ok") else EXIT_SOLVER
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="hybridopt", description=__doc__.splitlines()[0])
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
@@ -169,6 +225,28 @@ def build_parser() -> argparse.ArgumentParser:
     k.add_argument("--force", action="store_true", help="overwrite files hybridopt did not write")
     k.add_argument("--quiet", action="store_true", help="no Ipopt progress")
     k.set_defaults(func=cmd_track)
+
+    m = sub.add_parser("simulate", help="simulate a problem file's model (events, or QP time stepping)")
+    m.add_argument("file", type=Path, help="problem file (YAML): model, initial state, sequence")
+    m.add_argument("--inputs", help="a solution.csv (or results directory) whose inputs drive the model")
+    m.add_argument("--duration", type=float, help="seconds (default: the solution's, or the sum of "
+                   "the fixed durations or upper bounds)")
+    m.add_argument("--method", choices=["events", "time-stepping"],
+                   help="events (hybrid models, default) or time-stepping (contact models, default)")
+    m.add_argument("--integrator", choices=["rk45", "rk4"], default="rk45", help="event-based integrator")
+    m.add_argument("--step", type=float, help="RK4 step, RK45 first step, or the time-stepping h")
+    m.add_argument("--initial", action="append", metavar="NAME=VALUE", help="set an initial state")
+    m.add_argument("--out", help="output directory (default: <output.dir>/simulation)")
+    m.add_argument("--force", action="store_true", help="overwrite files hybridopt did not write")
+    m.set_defaults(func=cmd_simulate)
+
+    v = sub.add_parser("verify", help="replay a results directory's inputs through the simulator")
+    v.add_argument("dir", type=Path, help="output directory of a solve (solution.csv, summary.json)")
+    v.add_argument("--problem", type=Path, help="problem file (default: the one summary.json names)")
+    v.add_argument("--atol", type=float, help="absolute state tolerance (default 1e-2)")
+    v.add_argument("--rtol", type=float, help="tolerance relative to each state's largest magnitude "
+                   "(default 5e-2)")
+    v.set_defaults(func=cmd_verify)
     return p
 
 

@@ -25,7 +25,6 @@ after every step) until the free dynamics would move the state off the surface (
 
 from __future__ import annotations
 
-import csv
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -119,6 +118,7 @@ class SimOptions:
     guard_tol: float = 1e-9  # penetration that counts as a crossing when starting on a surface
     zeno_interval: float = 1e-3  # successive impacts closer than this settle into contact
     output_dt: float | None = None  # sample spacing of the output; default duration / 200
+    output_times: Sequence[float] | None = None  # explicit sample times instead of a grid
     max_events: int = 10_000
 
 
@@ -130,6 +130,7 @@ class Trajectory:
     input_names: list[str]
     t: np.ndarray
     modes: list[str]
+    phases: np.ndarray  # stretch index per row: the number of switches before it
     x: np.ndarray  # (rows, nx)
     u: np.ndarray  # (rows, nu)
     events: list[Event]
@@ -149,19 +150,14 @@ class Trajectory:
                 seq.append(ev.target)
         return seq
 
-    def to_csv(self, path: str | Path) -> None:
-        """Write ``t, mode, states..., inputs..., extra...`` one row per sample."""
-        path = Path(path)
-        tmp = path.with_suffix(path.suffix + ".tmp")
+    def to_csv(self, path: str | Path) -> Path:
+        """Write ``t, mode, states..., inputs..., extra...`` one row per sample, atomically."""
+        from .io import write_csv
+
         names = list(self.extra)
-        with open(tmp, "w", newline="") as fh:
-            w = csv.writer(fh)
-            w.writerow(["t", "mode", *self.state_names, *self.input_names, *names])
-            for i in range(len(self.t)):
-                w.writerow([repr(float(self.t[i])), self.modes[i],
-                            *(repr(float(v)) for v in self.x[i]), *(repr(float(v)) for v in self.u[i]),
-                            *(repr(float(self.extra[n][i])) for n in names)])
-        tmp.replace(path)
+        rows = ([float(self.t[i]), self.modes[i], *map(float, self.x[i]), *map(float, self.u[i]),
+                 *(float(self.extra[n][i]) for n in names)] for i in range(len(self.t)))
+        return write_csv(path, ["t", "mode", *self.state_names, *self.input_names, *names], rows)
 
     def summary(self) -> dict:
         return {
@@ -303,10 +299,14 @@ def simulate_hybrid(
         return integrators[m]
 
     t_end = t0 + duration
-    dt_out = opt.output_dt or duration / 200
-    n_out = max(1, int(math.floor(duration / dt_out + 1e-9)))
-    out_times = t0 + dt_out * np.arange(1, n_out + 1)
-    if out_times[-1] < t_end - 1e-12:
+    if opt.output_times is not None:
+        out_times = np.unique(np.asarray(opt.output_times, dtype=float))
+        out_times = out_times[(out_times > t0) & (out_times < t_end)]
+    else:
+        dt_out = opt.output_dt or duration / 200
+        n_out = max(1, int(math.floor(duration / dt_out + 1e-9)))
+        out_times = t0 + dt_out * np.arange(1, n_out + 1)
+    if out_times.size == 0 or out_times[-1] < t_end - 1e-12:
         out_times = np.append(out_times, t_end)
     out_times[-1] = min(out_times[-1], t_end)
     bps = np.asarray(getattr(inputs, "breakpoints", np.zeros(0)), dtype=float)
@@ -320,6 +320,7 @@ def simulate_hybrid(
     t = t0
     phase = 0
     rows_t: list[float] = []
+    rows_p: list[int] = []
     rows_m: list[str] = []
     rows_x: list[np.ndarray] = []
     rows_u: list[np.ndarray] = []
@@ -335,6 +336,7 @@ def simulate_hybrid(
 
     def record(tt: float, xx: np.ndarray) -> None:
         rows_t.append(tt)
+        rows_p.append(phase)
         rows_m.append(mode)
         rows_x.append(xx.copy())
         rows_u.append(u_at(tt))
@@ -477,6 +479,7 @@ def simulate_hybrid(
         input_names=list(model.input_names),
         t=np.array(rows_t),
         modes=rows_m,
+        phases=np.array(rows_p, dtype=int),
         x=np.array(rows_x).reshape(len(rows_t), model.nx),
         u=np.array(rows_u).reshape(len(rows_t), model.nu),
         events=events,

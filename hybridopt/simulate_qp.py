@@ -237,6 +237,7 @@ def simulate_time_stepping(
         input_names=list(model.input_names),
         t=np.array(ts),
         modes=modes,
+        phases=np.zeros(len(ts), dtype=int),
         x=np.array(xs),
         u=np.array(us).reshape(len(ts), model.nu),
         events=events,
