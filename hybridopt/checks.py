@@ -60,13 +60,13 @@ def measure_hybrid(
         M = tr.X.shape[1]
         N = (M - 1) // s
         h = tr.duration / N
-        F = _numeric(model.dynamics_function(tr.mode).map(M), tr.X, tr.U)
+        F = _numeric(model.mapped(model.dynamics_function(tr.mode), M), tr.X, tr.U)
         for d in scheme.defects(h, point_blocks(tr.X, s, N), point_blocks(F, s, N)):
             res.max_defect = max(res.max_defect, float(np.max(np.abs(d))) if d.size else 0.0)
         knots = tr.X[:, ::s]
         contact = set(model.modes[tr.mode].contact)
         for g in model.guards:
-            phi = _numeric(model.guard_function(g).map(N + 1), knots).ravel()
+            phi = _numeric(model.mapped(model.guard_function(g), N + 1), knots).ravel()
             v = np.max(np.abs(phi)) if g in contact else max(0.0, -np.min(phi))
             res.max_guard_violation = max(res.max_guard_violation, float(v))
         cons = model.constraints_for(tr.mode) + [c for c in constraints

@@ -325,19 +325,20 @@ def _solver(report: Report, value: Any) -> dict:
                 out[k] = v
         else:
             report.expected(("solver", k), "a number or a word (an Ipopt option value)", v)
-    for k, v in out.items():
-        problem = _ipopt_refuses(k, v)
-        if problem:
-            report.error(("solver", k), f"Ipopt does not accept {k} = {v!r}: {problem}")
+    if out and _ipopt_refuses(out):  # one probe for all; find the culprits only on failure
+        for k, v in out.items():
+            problem = _ipopt_refuses({k: v})
+            if problem:
+                report.error(("solver", k), f"Ipopt does not accept {k} = {v!r}: {problem}")
     return out
 
 
-def _ipopt_refuses(key: str, value: Any) -> str | None:
-    """Return why Ipopt refuses the option ``key: value``, or None if it takes it."""
+def _ipopt_refuses(options: dict[str, Any]) -> str | None:
+    """Return why Ipopt refuses ``options``, or None if it takes them."""
     x = ca.SX.sym("x")
     try:
         s = ca.nlpsol("probe", "ipopt", {"x": x, "f": x**2},
-                      {"ipopt": {key: value, "print_level": 0, "sb": "yes", "max_iter": 0},
+                      {"ipopt": {**options, "print_level": 0, "sb": "yes", "max_iter": 0},
                        "print_time": False})
         s(x0=0)
     except RuntimeError as exc:

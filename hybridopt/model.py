@@ -326,6 +326,13 @@ class HybridModel(_Symbols):
             self._functions[key] = ca.Function(f"g_{source}_{target}", [self.x], [tr.jump], ["x"], ["xplus"])
         return self._functions[key]
 
+    def mapped(self, fn: ca.Function, n: int) -> ca.Function:
+        """Return ``fn.map(n)``, built once per function and count."""
+        key = ("map", fn.name(), n)
+        if key not in self._functions:
+            self._functions[key] = fn.map(n)
+        return self._functions[key]
+
     def constraints_for(self, mode: str) -> list[PathConstraint]:
         """Return the model's path constraints that apply in ``mode``."""
         return [c for c in self.constraints if c.modes is None or mode in c.modes]

@@ -75,8 +75,8 @@ class Problem:
 
         return guess_from_csv(tr, Path(self.guess))
 
-    def solve(self, verbose: bool = False) -> Solution:
-        """Build the NLP, run Ipopt, unpack and measure the answer."""
+    def solve(self, verbose: bool = False, verify: bool = True) -> Solution:
+        """Build the NLP, run Ipopt, unpack and measure the answer (and replay it, ``verify``)."""
         if self.method == "contact-implicit":
             from .transcribe.contact import solve_contact_implicit
 
@@ -116,9 +116,10 @@ class Problem:
             "residuals": residuals.as_dict(),
         }
         solution = self.solution_from(trajs, summary)
-        from .verify import attach_verification
+        if verify:
+            from .verify import attach_verification
 
-        attach_verification(solution)  # replay through the event-based simulator; never raises
+            attach_verification(solution)  # replay through the event-based simulator; never raises
         return solution
 
     def solution_from(self, trajs: list[PhaseTrajectory], summary: dict[str, Any]) -> Solution:

@@ -22,6 +22,8 @@ _ALLOWED_SCALAR_TAGS = {
     "tag:yaml.org,2002:bool",
     "tag:yaml.org,2002:null",
 }
+# libyaml's composer when PyYAML was built with it: same nodes and marks, several times faster
+_Loader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
 _EXPONENT = re.compile(r"^[-+]?(\d+\.?\d*|\.\d+)[eE][-+]?\d+$")
 _MAP_TAG = "tag:yaml.org,2002:map"
 _SEQ_TAG = "tag:yaml.org,2002:seq"
@@ -75,7 +77,7 @@ def _scalar(node: yaml.ScalarNode, constructor: yaml.constructor.SafeConstructor
             node.start_mark.line + 1, path)
     value = constructor.construct_object(node)
     # YAML 1.1 reads 1e-8 (no dot) as text; a person writing a tolerance means a number
-    if node.tag == "tag:yaml.org,2002:str" and node.style is None and _EXPONENT.match(value):
+    if node.tag == "tag:yaml.org,2002:str" and not node.style and _EXPONENT.match(value):
         return float(value)
     return value
 
@@ -114,7 +116,7 @@ def load_text(text: str) -> Document:
     if len(text) > MAX_BYTES:
         raise YAMLProblem(f"file larger than {MAX_BYTES} bytes")
     try:
-        loader = yaml.SafeLoader(text)
+        loader = _Loader(text)
         try:
             root = loader.get_single_node()
         finally:

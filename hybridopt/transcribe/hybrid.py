@@ -195,7 +195,7 @@ class HybridTranscription:
             tpts = t0 + T * ca.DM(self.fractions(ph)).T  # 1 × M
 
             # dynamics: one Function mapped over all points of the phase
-            f = model.dynamics_function(ph.mode).map(M)
+            f = model.mapped(model.dynamics_function(ph.mode), M)
             F = f(X, U)
             for k, d in enumerate(scheme.defects(h, point_blocks(X, s, N), point_blocks(F, s, N))):
                 add(f"phase {ph.index} ({ph.mode}) defects[{k}]", d, 0.0, 0.0)
@@ -204,7 +204,7 @@ class HybridTranscription:
             knots = X[:, ::s]
             contact = set(model.modes[ph.mode].contact)
             for gname in model.guards:
-                phi = model.guard_function(gname).map(N + 1)(knots)
+                phi = model.mapped(model.guard_function(gname), N + 1)(knots)
                 if gname in contact:
                     add(f"phase {ph.index} ({ph.mode}) guard {gname} == 0", phi, 0.0, 0.0)
                 else:
