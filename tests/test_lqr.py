@@ -169,3 +169,31 @@ def test_hover_lqr_recovers_from_large_tilt_and_offset(quad):
     assert np.linalg.norm(x[:3] - xh[:3]) < 0.01
     assert np.degrees(qt.angle(x[3:7], xh[3:7])) < 0.5
     assert np.linalg.norm(x[7:]) < 0.01
+
+
+def test_two_quaternion_layout_two_free_bodies():
+    """Two rigid bodies with torque inputs: 14 states, 2 frozen norm directions, 12 reduced."""
+    import casadi as ca
+
+    x, u = ca.SX.sym("x", 14), ca.SX.sym("u", 6)
+    q1, w1, q2, w2 = x[0:4], x[4:7], x[7:11], x[11:14]
+    j = ca.DM([1.0, 2.0, 3.0])
+    f = ca.Function("f", [x, u], [ca.vertcat(qt.kinematics(q1, w1), (u[0:3] - ca.cross(w1, j * w1)) / j,
+                                             qt.kinematics(q2, w2), u[3:6])])
+    names = ("a0", "a1", "a2", "a3", "p", "q", "r", "b0", "b1", "b2", "b3", "s", "t", "v")
+    layout = lqr.StateLayout(names, {"A": names[0:4], "B": names[7:11]})
+    assert layout.nr == 12
+    assert layout.reduced_names[:3] == ("A.x", "A.y", "A.z")
+    assert layout.reduced_names[6:9] == ("B.x", "B.y", "B.z")
+    lin = lqr.Linearization.of(f, layout, dt=0.05)
+    xbar = np.concatenate([qt.from_euler(0.2, 0.1, -0.4), np.zeros(3),
+                           qt.from_euler(-1.0, 0.3, 2.0), np.zeros(3)])
+    A, B = lin.naive(xbar, np.zeros(6))
+    assert lqr.controllability_rank(A, B) == 12  # 14 - 2 norm directions
+    ctrl = lqr.lqr_about(lin, xbar, np.zeros(6), {"A": 100, "B": 100}, 0.1 * np.eye(6))
+    x = xbar.copy()
+    x[0:4] = qt.retract(xbar[0:4], [0.3, -0.2, 0.1])
+    x[7:11] = qt.retract(xbar[7:11], [-0.4, 0.1, 0.2])
+    for k in range(200):
+        x = np.array(lin.step(x, ctrl(k * lin.dt, x))).ravel()
+    assert qt.angle(x[0:4], xbar[0:4]) < 1e-4 and qt.angle(x[7:11], xbar[7:11]) < 1e-4

@@ -167,3 +167,12 @@ def test_reference_interpolation_is_exact_for_cubics():
     X, U = ref.sample(ts)
     assert np.allclose(X[:, 0], ts**3 - ts, atol=1e-13)
     assert np.allclose(U[:, 0], 2 * ts, atol=1e-13)
+
+
+def test_tracking_without_the_quaternion_layout_is_refused_in_words(tmp_path, capsys):
+    """`quaternions: {}` treats qw..qz as 4 plain states: the naive LQR, refused (exit 2)."""
+    path = write_config(tmp_path, {"reference": "hover", "hover": {"z": 1, "qw": 1}, "quaternions": {}})
+    assert main(["track", str(path), "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert "no stabilizing LQR gain" in err and "12 of its 13" in err and "quaternion" in err
+    assert "Traceback" not in err
