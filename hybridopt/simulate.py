@@ -378,6 +378,7 @@ def simulate_problem(
             qp.h = float(d) / int(problem.horizon["knots"])
         nq = model.nq
         traj = simulate_time_stepping(model, x0[:nq], x0[nq:], T, inputs=_TimeOnly(signal), options=qp, t0=t0)
+        start_mode = traj.modes[0]
     else:
         schedule = plan.schedule(model) if plan is not None else []
         traj = simulate_hybrid(model, x0, start_mode, T, inputs=signal, schedule=schedule,

@@ -205,8 +205,8 @@ def simulate_time_stepping(
     v = np.asarray(v0, dtype=float).ravel().copy()
     nc = stepper.nc
     ts, modes, xs, us = [], [], [], []
-    imp_n = np.zeros((n + 1, nc))
-    imp_t = np.zeros((n + 1, nc))
+    imp_n = np.full((n + 1, nc), np.nan)  # row k: the step from t_k; the last row has none
+    imp_t = np.full((n + 1, nc), np.nan)
     events: list[Event] = []
     prev = "free"
     for k in range(n + 1):

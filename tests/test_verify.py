@@ -1,0 +1,232 @@
+"""Replay checks: good solutions pass, corrupted ones fail loudly; the simulate/verify commands."""
+
+from __future__ import annotations
+
+import json
+import math
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import hybridopt
+from hybridopt.cli import main
+from hybridopt.simulate import Plan, PlanInput, PlannedPhase
+from hybridopt.verify import attach_verification, verify_solution
+
+ROOT = Path(__file__).resolve().parents[1]
+BALL = ROOT / "configs" / "ball.yaml"
+HOPPER = ROOT / "configs" / "hopper.yaml"
+HAVE_HOPPER = HOPPER.is_file() and (ROOT / "problems" / "hopper.py").is_file()
+
+
+@pytest.fixture(scope="module")
+def ball_solution():
+    sol = hybridopt.load(BALL).solve()
+    assert sol.success
+    return sol
+
+
+@pytest.fixture(scope="module")
+def hopper_solution():
+    if not HAVE_HOPPER:
+        pytest.skip("configs/hopper.yaml or problems/hopper.py not there yet")
+    sol = hybridopt.load(HOPPER).solve()
+    assert sol.success
+    return sol
+
+
+# -- input interpolation -----------------------------------------------------------------------
+
+
+def _plan(scheme: str, stride: int, u_of_t) -> Plan:
+    t = np.linspace(0.0, 1.0, 4 * stride + 1)
+    return Plan(["x"], ["u"], scheme,
+                [PlannedPhase(0, "m", t, np.zeros((1, t.size)), u_of_t(t)[None, :], stride)])
+
+
+def test_inputs_follow_the_scheme():
+    ts = np.linspace(0, 1, 97)
+    quad = lambda t: 3 * t**2 - 2 * t + 0.5  # noqa: E731
+    hs = PlanInput(_plan("hermite-simpson", 2, quad))
+    assert np.max(np.abs([hs(t)[0] - quad(t) for t in ts])) < 1e-13  # quadratic: exact
+    lin = PlanInput(_plan("trapezoidal", 1, quad))
+    # piecewise linear through knots 0, .25, .5, .75, 1: at t = 0.125 the chord, not the parabola
+    chord = 0.5 * (quad(0.0) + quad(0.25))
+    assert lin(0.125)[0] == pytest.approx(chord, abs=1e-14)
+    assert abs(chord - quad(0.125)) > 1e-2
+    # Radau degree 3: the quadratic through the three collocation points, not the interval start
+    radau_t = np.array([0.0, 0.155051025721682, 0.644948974278318, 1.0])
+    t = np.concatenate([k * 0.25 + 0.25 * radau_t[:-1] for k in range(4)] + [[1.0]])
+    u = quad(t)
+    u[0] = 1e3  # the Radau start point is not used by the interpolant of the first interval
+    pl = Plan(["x"], ["u"], "radau", [PlannedPhase(0, "m", t, np.zeros((1, t.size)), u[None, :], 3)])
+    rd = PlanInput(pl)
+    assert np.max(np.abs([rd(s)[0] - quad(s) for s in ts[1:]])) < 1e-12
+
+
+# -- verification of solved problems ---------------------------------------------------------
+
+
+def test_ball_solution_verifies(ball_solution):
+    block = ball_solution.summary["verification"]
+    assert block["ok"], block["message"]
+    assert block["found_sequence"] == block["planned_sequence"] == ["flight"] * 3
+    assert all(s["kind"] == "guard" and abs(s["error"]) < 1e-8 for s in block["switches"])
+    # Hermite–Simpson is exact on the ball's quadratic flights: only the NLP tolerance remains
+    assert block["max_state_deviation"] < 1e-6
+
+
+def test_corrupted_ball_solution_fails(ball_solution):
+    sol = _copy(ball_solution)
+    vz = sol.state_names.index("vz")
+    sol.phases[0].points_X[vz, 0] *= 1.1  # start 10 % faster upwards than the plan
+    block = verify_solution(sol)
+    assert not block["ok"]
+    assert block["max_state_deviation"] > 0.05
+    assert block["first_exceeded"] is not None
+    assert 0 < block["first_exceeded"]["t"] <= ball_solution.t_final
+    assert "diverges" in block["message"]
+    # the impacts found move later (a higher first arc), by far more than the good replay's 1e-10
+    assert all(s["error"] > 1e-2 for s in block["switches"])
+
+
+@pytest.mark.skipif(not HAVE_HOPPER, reason="hopper model not there yet")
+def test_hopper_solution_verifies(hopper_solution):
+    block = hopper_solution.summary["verification"]
+    assert block["sequence_matches"], block["message"]
+    assert block["found_sequence"] == [p.mode for p in hopper_solution.phases]
+    for s in block["switches"]:
+        assert s["found_t"] is not None and abs(s["error"]) <= s["tolerance"], s
+        if s["kind"] == "scheduled":  # lift-off is a decision: released at its planned time
+            assert s["error"] == 0.0
+    guarded = [s for s in block["switches"] if s["kind"] == "guard"]
+    assert len(guarded) == 3
+    # trapezoidal with 20 knots a phase: the replay is off by the scheme's O(h^2) error only
+    assert block["max_state_deviation"] < 0.1
+    assert block["ok"], block["message"]
+
+
+@pytest.mark.skipif(not HAVE_HOPPER, reason="hopper model not there yet")
+def test_corrupted_hopper_solution_fails(hopper_solution):
+    good = hopper_solution.summary["verification"]["max_state_deviation"]
+    sol = _copy(hopper_solution)
+    for ph in sol.phases:
+        ph.points_U *= 1.1  # inputs scaled by 10 %
+    block = verify_solution(sol)
+    assert not block["ok"]
+    assert block["max_state_deviation"] > 0.5 > 5 * good
+    assert block["first_exceeded"] is not None
+    assert "diverges" in block["message"]
+
+
+def test_verification_never_breaks_a_solve(ball_solution):
+    sol = _copy(ball_solution)
+    sol.phases[1].mode = "nonexistent"  # the plan is now inconsistent with the model
+    block = attach_verification(sol)
+    assert block["ok"] is False and "error" in block
+    assert sol.summary["verification"] is block
+
+
+def _copy(sol):
+    import copy
+
+    out = copy.copy(sol)
+    out.summary = dict(sol.summary)
+    out.phases = [copy.copy(p) for p in sol.phases]
+    for p in out.phases:
+        p.points_X = p.points_X.copy()
+        p.points_U = p.points_U.copy()
+    return out
+
+
+# -- the commands ------------------------------------------------------------------------------
+
+
+def test_cli_verify_directory(tmp_path, capsys):
+    out = tmp_path / "ball"
+    assert main(["solve", str(BALL), "--out", str(out), "--quiet"]) == 0
+    assert main(["verify", str(out)]) == 0
+    assert "verification ok" in capsys.readouterr().out
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["verification"]["ok"] is True
+    # corrupt the written collocation points' vz: the same command now fails, exit 1
+    bad = tmp_path / "bad"
+    shutil.copytree(out, bad)
+    lines = (bad / "collocation.csv").read_text().splitlines()
+    header = lines[0].split(",")
+    j = header.index("vz")
+    first = lines[1].split(",")
+    first[j] = repr(float(first[j]) * 1.1)
+    lines[1] = ",".join(first)
+    (bad / "collocation.csv").write_text("\n".join(lines) + "\n")
+    assert main(["verify", str(bad)]) == 1
+    assert "diverges" in capsys.readouterr().out
+    assert json.loads((bad / "summary.json").read_text())["verification"]["ok"] is False
+
+
+def test_cli_simulate_ball_drop(tmp_path, capsys):
+    out = tmp_path / "sim"
+    assert main(["simulate", str(BALL), "--duration", "6", "--out", str(out)]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    g, e = 9.81, 0.8
+    t1, v1 = math.sqrt(2 / g), math.sqrt(2 * g)
+    events = summary["events"]
+    assert events[0]["t"] == pytest.approx(t1, abs=1e-10)
+    assert events[1]["t"] == pytest.approx(t1 + 2 * e * v1 / g, abs=1e-10)
+    assert all(ev["guard"] == "ground" and ev["from"] == ev["to"] == "flight" for ev in events)
+    t_inf = t1 + 2 * v1 * e / (g * (1 - e))
+    assert t_inf - 4e-3 <= summary["settled"] <= t_inf
+    text = (out / "simulation.csv").read_text().splitlines()
+    assert text[0] == "t,mode,x,z,vx,vz"
+    # one row before and one after every event: pairs of equal times
+    ts = [float(r.split(",")[0]) for r in text[1:]]
+    assert sum(1 for a, b in zip(ts, ts[1:]) if a == b) == len(events)
+    assert "settled at t = " in capsys.readouterr().out
+
+
+def test_cli_simulate_with_solution_inputs(tmp_path, ball_solution):
+    ball_solution.write(tmp_path / "res", plot=False)
+    out = tmp_path / "sim"
+    assert main(["simulate", str(BALL), "--inputs", str(tmp_path / "res" / "solution.csv"),
+                 "--out", str(out)]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    planned = [p.t[-1] for p in ball_solution.phases[:-1]]
+    found = [e["t"] for e in summary["events"]][:2]
+    assert np.allclose(found, planned, atol=1e-8)
+    assert summary["t_end"] == pytest.approx(ball_solution.t_final)
+
+
+def test_cli_simulate_brick_time_stepping(tmp_path):
+    if not (ROOT / "problems" / "brick.py").is_file():
+        pytest.skip("problems/brick.py not there yet")
+    cfg = tmp_path / "brick.yaml"
+    cfg.write_text("name: brick_slide\nmodel: brick\nmethod: contact-implicit\n"
+                   "horizon: {knots: 100, duration: 1.0}\ninitial: {x: 0, y: 0, vx: 3, vy: 0}\n")
+    out = tmp_path / "sim"
+    assert main(["simulate", str(cfg), "--method", "time-stepping", "--out", str(out)]) == 0
+    rows = (out / "simulation.csv").read_text().splitlines()
+    header = rows[0].split(",")
+    last = dict(zip(header, rows[-1].split(",")))
+    h, mu, g, v0 = 0.01, 0.5, 9.81, 3.0
+    a = mu * g * h
+    n = math.floor(v0 / a)
+    assert float(last["x"]) == pytest.approx(h * (n * v0 - a * n * (n + 1) / 2), abs=1e-9)
+    first = dict(zip(header, rows[1].split(",")))
+    assert float(first["ground.normal"]) == pytest.approx(1.0 * g, abs=1e-9)  # m g (m = 1)
+
+
+@pytest.mark.parametrize("argv, text", [
+    (["simulate", str(BALL), "--initial", "nope=1"], "unknown state"),
+    (["simulate", str(BALL), "--initial", "z"], "NAME=NUMBER"),
+    (["simulate", str(BALL), "--method", "time-stepping"], "contact model"),
+    (["simulate", str(BALL), "--duration", "-1"], "positive"),
+    (["simulate", str(BALL), "--inputs", "/nonexistent/solution.csv"], "no such file"),
+    (["verify", "/nonexistent/dir"], "not a directory"),
+])
+def test_cli_bad_input_exits_2(argv, text, tmp_path, capsys):
+    argv = [*argv, "--out", str(tmp_path / "o")] if argv[0] == "simulate" else argv
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert text in err and "Traceback" not in err
