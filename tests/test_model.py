@@ -33,9 +33,11 @@ def test_inline_and_python_models_are_the_same(tmp_path, params):
     rng = np.random.default_rng(0)
     for _ in range(5):
         x = rng.normal(size=4)
-        assert np.allclose(ma.dynamics_function("flight")(x, []), mb.dynamics_function("flight")(x, []))
+        fa, fb = ma.dynamics_function("flight")(x, []).full(), mb.dynamics_function("flight")(x, []).full()
+        assert np.allclose(fa, fb)
         assert float(ma.guard_function("ground")(x)) == float(mb.guard_function("ground")(x))
-        assert np.allclose(ma.jump_function("flight", "flight")(x), mb.jump_function("flight", "flight")(x))
+        ja, jb = ma.jump_function("flight", "flight")(x).full(), mb.jump_function("flight", "flight")(x).full()
+        assert np.allclose(ja, jb)
     e = (params or {}).get("e", 0.8)
     assert float(ma.jump_function("flight", "flight")([0, 0, 1, -2])[3]) == pytest.approx(2 * e)
     sa, sb = a.solve(verify=False), b.solve(verify=False)
