@@ -202,6 +202,23 @@ def cmd_verify(args: argparse.Namespace) -> int:
     return EXIT_OK if block.get("ok") else EXIT_SOLVER
 
 
+def cmd_schedule(args: argparse.Namespace) -> int:
+    from .io import write_text
+    from .transcribe.contact import schedule_from, sequence_yaml
+
+    try:
+        intervals = schedule_from(args.file)
+    except ValueError as exc:
+        raise InputError(str(exc)) from None
+    text = sequence_yaml(intervals, slack=args.slack)
+    if args.out:
+        write_text(args.out, text)
+        print(f"wrote {args.out}")
+    else:
+        print(text, end="")
+    return EXIT_OK
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="hybridopt", description=__doc__.splitlines()[0])
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
@@ -217,6 +234,14 @@ def build_parser() -> argparse.ArgumentParser:
     c = sub.add_parser("check", help="validate a problem file and print what it would build")
     c.add_argument("file", type=Path)
     c.set_defaults(func=cmd_check)
+
+    k = sub.add_parser("schedule", help="write a contact-implicit solve's contact schedule as a "
+                       "hybrid 'sequence:' (from its summary.json, or solving the file)")
+    k.add_argument("file", type=Path, help="summary.json of a contact-implicit solve, or its YAML file")
+    k.add_argument("--out", help="write the snippet here instead of printing it")
+    k.add_argument("--slack", type=float, default=0.5,
+                   help="each phase's duration is free in [(1-slack) d, (1+slack) d] (default 0.5)")
+    k.set_defaults(func=cmd_schedule)
 
     k = sub.add_parser("track", help="solve (or load) a trajectory and track it with TVLQR in closed loop")
     k.add_argument("file", type=Path, help="problem file (YAML) with a `tracking:` section")
