@@ -80,7 +80,12 @@ class Problem:
         if self.method == "contact-implicit":
             from .transcribe.contact import solve_contact_implicit
 
-            return solve_contact_implicit(self, verbose=verbose)
+            solution = solve_contact_implicit(self, verbose=verbose)
+            if verify:
+                from .verify import attach_verification
+
+                attach_verification(solution)  # replay through the QP time stepper; never raises
+            return solution
         start = time.perf_counter()
         tr = self.transcribe()
         options = dict(self.solver)

@@ -43,6 +43,9 @@ class QPOptions:
     friction_iters: int = 100
     friction_tol: float = 1e-12
     contact_tol: float = 1e-12  # an impulse above this counts as an active contact
+    implicit: bool = False  # M, forces, Jacobians at the step's end (fixed-point QPs)
+    implicit_iters: int = 50
+    implicit_tol: float = 1e-12
 
 
 @dataclass
@@ -163,10 +166,32 @@ class TimeStepper:
         return np.array(sol["x"]).ravel()
 
     def step(self, q: np.ndarray, v: np.ndarray, u: np.ndarray) -> StepResult:
-        """Advance one backward-Euler step of length h from (q, v) with input u."""
+        """Advance one backward-Euler step of length h from (q, v) with input u.
+
+        Explicit (default): M, forces and Jacobians at (qₙ, vₙ), as the QP above. Implicit
+        (``implicit=True``): at the step's end (q⁺, v⁺), as the contact-implicit NLP does — the
+        QP is re-linearized at the last iterate, with φ(q⁺) ≈ φ(q̂) + J(q̂)(qₙ + h v − q̂), until
+        v⁺ stops changing.
+        """
         h = self.opt.h
-        M, F, phi, Jn, Jt = self.terms(q, v, u)
-        p0 = M @ v + h * F
+        q_lin, v_lin = q, v
+        outer = self.opt.implicit_iters if self.opt.implicit else 1
+        for _ in range(outer):
+            M, F, phi_lin, Jn, Jt = self.terms(q_lin, v_lin, u)
+            phi = phi_lin + Jn @ (q - q_lin)
+            v_new, lam, beta, iters = self._solve(M, M @ v + h * F, phi, Jn, Jt)
+            change = float(np.max(np.abs(v_new - v_lin), initial=0.0))
+            q_lin, v_lin = q + h * v_new, v_new
+            if change <= self.opt.implicit_tol * max(1.0, float(np.max(np.abs(v_new), initial=0.0))):
+                break
+        tangent = np.zeros(self.nc)
+        for k, n in enumerate(self.friction_names):
+            tangent[self.contact_names.index(n)] = beta[k]
+        return StepResult(q + h * v_new, v_new, lam, tangent, iters)
+
+    def _solve(self, M, p0, phi, Jn, Jt) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
+        """Normal QP, then alternate friction and normal QPs until the impulses settle."""
+        h = self.opt.h
         beta = np.zeros(self.nf)
         v_new, lam = self._normal(M, p0, phi, Jn, h)
         iters = 0
@@ -181,10 +206,7 @@ class TimeStepper:
                 beta, lam = beta_new, lam_new
                 if change <= self.opt.friction_tol * max(1.0, np.max(np.abs(lam), initial=0.0)):
                     break
-        tangent = np.zeros(self.nc)
-        for k, n in enumerate(self.friction_names):
-            tangent[self.contact_names.index(n)] = beta[k]
-        return StepResult(q + h * v_new, v_new, lam, tangent, iters)
+        return v_new, lam, beta, iters
 
 
 def simulate_time_stepping(

@@ -30,9 +30,12 @@ from typing import Any
 
 import numpy as np
 
-from .model import HybridModel
+from .model import ContactModel, HybridModel
 from .simulate import Plan, PlanError
 from .simulate_events import SimOptions, Trajectory, simulate_hybrid
+
+#: a knot whose signed distance is at most this [m] counts as in contact (as the NLP labels it)
+CONTACT_GAP = 1e-5
 
 
 @dataclass
@@ -173,7 +176,103 @@ def verify_solution(solution: Any, model: HybridModel | None = None,
         if problem is None:
             raise ValueError("the solution does not know its problem; pass the bound model")
         model = problem.model
+    if isinstance(model, ContactModel):
+        ph = solution.phases[0]
+        return verify_contact(model, ph.t, ph.state_matrix(model.state_names),
+                              ph.input_matrix(model.input_names), ph.modes, ph.extra, options)
     return verify_plan(model, Plan.from_solution(solution), options)
+
+
+def verify_contact(model: ContactModel, t: np.ndarray, X: np.ndarray, U: np.ndarray,
+                   labels: list[str] | None = None, forces: dict[str, np.ndarray] | None = None,
+                   options: VerifyOptions | None = None) -> dict[str, Any]:
+    """Replay a contact-implicit solution step by step through the QP time stepper.
+
+    Knot n's input drives the step from t_n to t_n+1 (h = the knot spacing; the step is the
+    implicit variant, M, forces and Jacobians at the step's end as in the NLP); the states at the
+    knots, the contact schedule (φ ≤ ``CONTACT_GAP`` at a knot) and, where the plan has them,
+    the normal forces ``<contact>.normal`` are compared with the plan's.
+    """
+    from .simulate_qp import QPOptions, TimeStepper
+
+    opt = options or VerifyOptions()
+    t = np.asarray(t, dtype=float)
+    N = len(t) - 1
+    h = float(t[-1] - t[0]) / N
+    if np.max(np.abs(np.diff(t) - h), initial=0.0) > 1e-9 * max(1.0, abs(t[-1])):
+        raise PlanError("the contact-implicit plan's knots are not evenly spaced")
+    stepper = TimeStepper(model, QPOptions(h=h, implicit=True))
+    nq = model.nq
+    Xs = np.empty_like(X, dtype=float)
+    Xs[:, 0] = X[:, 0]
+    imp = np.zeros((stepper.nc, N))
+    for n in range(N):
+        res = stepper.step(Xs[:nq, n], Xs[nq:, n], U[:, n] if U.size else np.zeros(0))
+        Xs[:nq, n + 1], Xs[nq:, n + 1] = res.q, res.v
+        imp[:, n] = res.impulse_normal
+    dev = np.abs(Xs - X)  # (nx, N+1)
+    scale = np.max(np.abs(X), axis=1)
+    tol = opt.atol + opt.rtol * scale
+    k, j = np.unravel_index(int(np.argmax(dev.T)), dev.T.shape)
+    worst, worst_t, worst_state = float(dev[j, k]), float(t[k]), model.state_names[j]
+    bad = np.argwhere(dev.T > tol[None, :])
+    first = None if not bad.size else {"t": float(t[bad[0][0]]), "state": model.state_names[bad[0][1]],
+                                       "deviation": float(dev[bad[0][1], bad[0][0]])}
+    phi = np.array([np.array(stepper.phi(Xs[:nq, n])).ravel() for n in range(N + 1)]).T
+    table = getattr(model, "mode_labels", None) or {}
+    found_labels = []
+    for n in range(N + 1):
+        active = tuple(c for i, c in enumerate(stepper.contact_names) if phi[i, n] <= CONTACT_GAP)
+        found_labels.append(table.get(active, "+".join(active) if active else "free"))
+    mismatched = [float(t[n]) for n in range(N + 1) if labels is not None and labels[n] != found_labels[n]]
+    force_dev = {}
+    for i, c in enumerate(stepper.contact_names):
+        key = f"{c}.normal"
+        if forces and key in forces:
+            force_dev[key] = float(np.max(np.abs(np.asarray(forces[key])[:N] - imp[i] / h)))
+    ok = first is None and not mismatched
+    if ok:
+        message = (f"time-stepping replay follows the plan: largest state deviation {worst:.2e} "
+                   f"({worst_state} at t = {worst_t:.6g}), contact schedule matches")
+    else:
+        parts = []
+        if first is not None:
+            parts.append(f"the replay diverges: {first['state']} leaves its tolerance at "
+                         f"t = {first['t']:.6g} (off by {first['deviation']:.3g}); largest deviation "
+                         f"{worst:.3g} in {worst_state} at t = {worst_t:.6g}")
+        if mismatched:
+            parts.append(f"contact schedule differs at {len(mismatched)} knot(s), "
+                         f"first at t = {mismatched[0]:.6g}")
+        message = "; ".join(parts)
+    return {
+        "ok": bool(ok),
+        "message": message,
+        "simulator": {"method": "time-stepping", "h": h, "qp": stepper.opt.solver,
+                      "implicit": "M, forces and Jacobians at the step's end, as the NLP"},
+        "planned_sequence": _runs(labels) if labels is not None else None,
+        "found_sequence": _runs(found_labels),
+        "sequence_matches": not mismatched,
+        "schedule_mismatch_times": mismatched[:20],
+        "switches": [],
+        "max_state_deviation": worst,
+        "max_state_deviation_at": {"t": worst_t, "state": worst_state},
+        "state_deviation": {n: float(np.max(dev[i])) for i, n in enumerate(model.state_names)},
+        "final_state_deviation": {n: float(dev[i, -1]) for i, n in enumerate(model.state_names)},
+        "max_final_deviation": float(np.max(dev[:, -1])),
+        "max_normal_force_deviation": force_dev,
+        "tolerance": {"atol": opt.atol, "rtol": opt.rtol,
+                      "per_state": dict(zip(model.state_names, map(float, tol)))},
+        "first_exceeded": first,
+    }
+
+
+def _runs(labels: list[str]) -> list[str]:
+    """Collapse per-knot labels into the sequence of runs."""
+    out: list[str] = []
+    for lab in labels:
+        if not out or out[-1] != lab:
+            out.append(lab)
+    return out
 
 
 def attach_verification(solution: Any, options: VerifyOptions | None = None) -> dict[str, Any]:
@@ -183,9 +282,8 @@ def attach_verification(solution: Any, options: VerifyOptions | None = None) -> 
         if problem is not None and getattr(problem, "source", None) is not None:
             solution.summary.setdefault("source", str(Path(problem.source).resolve()))
         model = getattr(problem, "model", None)
-        if not isinstance(model, HybridModel):
-            block: dict[str, Any] = {"skipped": "only hybrid-method solutions are replayed by the "
-                                                "event-based simulator"}
+        if not isinstance(model, (HybridModel, ContactModel)):
+            block: dict[str, Any] = {"skipped": "the solution does not carry its model"}
         else:
             block = verify_solution(solution, model, options)
     except Exception as exc:  # noqa: BLE001 - a failing check must not lose the solve
@@ -219,14 +317,36 @@ def verify_directory(directory: str | Path, problem_file: str | Path | None = No
             raise PlanError(f"{directory}: the problem file {problem_file} named by summary.json is gone; "
                             "pass --problem FILE")
     problem = load(problem_file)
-    if not isinstance(problem.model, HybridModel):
-        raise PlanError(f"{problem_file}: only hybrid-method problems can be verified by replay")
-    plan = Plan.from_files(directory, problem.model)
-    block = verify_plan(problem.model, plan, options)
+    if isinstance(problem.model, ContactModel):
+        block = _verify_contact_directory(problem.model, directory, options)
+    else:
+        plan = Plan.from_files(directory, problem.model)
+        block = verify_plan(problem.model, plan, options)
     if write and summary_path.is_file():
         summary["verification"] = block
         io.write_json(summary_path, summary)
     return block
+
+
+def _verify_contact_directory(model: ContactModel, directory: Path,
+                              options: VerifyOptions | None) -> dict[str, Any]:
+    from .io import read_csv
+
+    path = directory / "solution.csv"
+    if not path.is_file():
+        raise PlanError(f"{path}: no such file")
+    try:
+        table = read_csv(path)
+    except ValueError as exc:
+        raise PlanError(str(exc)) from None
+    missing = [n for n in ["t", *model.state_names, *model.input_names] if n not in table.header]
+    if missing:
+        raise PlanError(f"{path}: no column for {', '.join(missing)}")
+    X = np.array([table.columns[n] for n in model.state_names])
+    U = np.array([table.columns[n] for n in model.input_names]).reshape(model.nu, X.shape[1])
+    forces = {k: table.columns[k] for k in table.header if k.endswith(".normal")}
+    labels = table.columns.get("mode")
+    return verify_contact(model, table.columns["t"], X, U, labels, forces, options)
 
 
 def format_block(block: dict[str, Any]) -> str:
@@ -236,7 +356,7 @@ def format_block(block: dict[str, Any]) -> str:
     if "error" in block:
         return f"verification FAILED to run: {block['error']}"
     lines = [f"verification {'ok' if block['ok'] else 'FAILED'}: {block['message']}",
-             f"  planned sequence  {' -> '.join(block['planned_sequence'])}",
+             f"  planned sequence  {' -> '.join(block['planned_sequence'] or ['?'])}",
              f"  found sequence    {' -> '.join(block['found_sequence'])}"]
     for s in block["switches"]:
         found = "not found" if s["found_t"] is None else f"{s['found_t']:.9g} (error {s['error']:+.2e})"

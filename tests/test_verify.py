@@ -230,3 +230,36 @@ def test_cli_bad_input_exits_2(argv, text, tmp_path, capsys):
     assert main(argv) == 2
     err = capsys.readouterr().err
     assert text in err and "Traceback" not in err
+
+
+# -- contact-implicit solutions: replay through the (implicit) QP time stepper ----------------
+
+
+def _contact_solution(name: str):
+    path = ROOT / "configs" / f"{name}.yaml"
+    if not path.is_file():
+        pytest.skip(f"configs/{name}.yaml not there yet")
+    sol = hybridopt.load(path).solve()
+    if not sol.success:
+        pytest.skip(f"{name} did not converge: {sol.summary.get('status')}")
+    return sol
+
+
+def test_contact_implicit_brick_drop_replays_exactly():
+    sol = _contact_solution("brick_drop")
+    block = sol.summary["verification"]
+    assert block["ok"], block["message"]
+    assert block["found_sequence"] == block["planned_sequence"] == ["free", "contact"]
+    # the NLP step and the QP step are the same equations: agreement to solver precision
+    assert block["max_state_deviation"] < 1e-8
+    assert block["max_normal_force_deviation"]["ground.normal"] < 1e-6
+
+
+def test_contact_implicit_corrupted_inputs_fail():
+    sol = _contact_solution("brick_push")
+    assert sol.summary["verification"]["ok"], sol.summary["verification"]["message"]
+    bad = _copy(sol)
+    bad.phases[0].inputs = {k: v * 1.1 for k, v in sol.phases[0].inputs.items()}
+    block = verify_solution(bad)
+    assert not block["ok"] and "diverges" in block["message"]
+    assert block["max_state_deviation"] > 0.02
