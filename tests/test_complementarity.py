@@ -1,0 +1,62 @@
+"""Complementarity strategies: stage schedules, warm-started homotopy, loud failure."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import pytest
+
+import hybridopt
+from hybridopt.cli import main
+from hybridopt.complementarity import _schedule, settings
+
+SLIDE = ("model: brick\nmethod: contact-implicit\nhorizon: {knots: 50, duration: 1.0}\n"
+         "initial: {x: 0, y: 0, vx: 2, vy: 0}\nbounds: {inputs: {fx: [0, 0]}}\n")
+STOP = 0.02 * (20 * 2.0 - 0.02 * 0.5 * 9.81 * 20 * 21 / 2)  # backward-Euler stopping distance
+
+
+def slide_file(tmp_path: Path, complementarity: str) -> Path:
+    path = tmp_path / "slide.yaml"
+    path.write_text(SLIDE + f"complementarity: {complementarity}\n")
+    return path
+
+
+def test_default_schedules():
+    pen = settings({})
+    assert pen["strategy"] == "penalty" and _schedule(pen)[:3] == [100.0, 1000.0, 10000.0]
+    rel = settings({"strategy": "relaxation"})
+    sigmas = _schedule(rel)
+    assert len(sigmas) == 8 and sigmas[0] == 0.1 and sigmas[-1] == pytest.approx(1e-8)
+    assert _schedule(settings({"strategy": "relaxation", "start": 1.0, "end": 1e-3,
+                               "factor": 0.5}))[-1] == pytest.approx(1e-3)
+
+
+def test_relaxation_homotopy_reaches_the_same_answer_warm_started(tmp_path):
+    sol = hybridopt.load(slide_file(tmp_path, "{strategy: relaxation}")).solve()
+    assert sol.success
+    assert sol.phases[0].states["x"][-1] == pytest.approx(STOP, abs=1e-6)
+    info = sol.summary["complementarity"]
+    stages = info["stages"]
+    assert info["strategy"] == "relaxation" and len(stages) >= 2
+    assert all(a["value"] > b["value"] for a, b in zip(stages, stages[1:]))
+    assert all(s["residual"] <= 1.01 * s["value"] for s in stages)  # s·λ ≤ σ holds at each stage
+    assert all(s["iterations"] < stages[0]["iterations"] for s in stages[1:])  # warm starts
+    assert info["residual"] <= 1e-7
+    assert sol.summary["iterations"] == sum(s["iterations"] for s in stages)
+
+
+def test_penalty_weight_grows_and_failure_is_loud(tmp_path, capsys):
+    path = slide_file(tmp_path, "{weight: 1, weight_factor: 10, max_stages: 3, tol: 1.0e-30}")
+    sol = hybridopt.load(path).solve()
+    assert [s["value"] for s in sol.summary["complementarity"]["stages"]] == [1.0, 10.0, 100.0]
+    assert not sol.success and "above tol" in sol.summary["status"]
+    assert main(["solve", str(path), "--out", str(tmp_path / "out"), "--quiet"]) == 1
+    assert "did not converge" in capsys.readouterr().err
+
+
+def test_relaxation_stopped_early_fails_loudly(tmp_path):
+    sol = hybridopt.load(slide_file(tmp_path, "{strategy: relaxation, end: 1.0e-3, tol: 1.0e-9}")).solve()
+    assert not sol.success
+    assert sol.summary["complementarity"]["residual"] > 1e-9
+    assert math.isclose(sol.summary["complementarity"]["stages"][-1]["value"], 1e-3)

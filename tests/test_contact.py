@@ -1,0 +1,169 @@
+"""Known-answer tests of the contact-implicit transcription: brick slide and drop, hopper, bad input."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+import hybridopt
+from hybridopt.cli import main
+from hybridopt.transcribe.contact import schedule, sequence_yaml
+
+ROOT = Path(__file__).resolve().parents[1]
+CONFIGS = sorted(p for p in (ROOT / "configs").glob("*.yaml")
+                 if yaml.safe_load(p.read_text()).get("method") == "contact-implicit")
+G, MU = 9.81, 0.5
+
+
+def brick_file(tmp_path: Path, initial: str, knots: int, duration: float, extra: str = "") -> Path:
+    path = tmp_path / "brick.yaml"
+    path.write_text(f"model: brick\nmethod: contact-implicit\nhorizon: {{knots: {knots}, duration: "
+                    f"{duration}}}\ninitial: {initial}\nbounds: {{inputs: {{fx: [0, 0]}}}}\n{extra}")
+    return path
+
+
+def backward_euler_stop(v0: float, h: float, decel: float) -> float:
+    """Distance of v_{k+1} = max(v_k − h a, 0), x_{k+1} = x_k + h v_{k+1}, summed in closed form."""
+    K = math.floor(v0 / (h * decel))
+    return h * (K * v0 - h * decel * K * (K + 1) / 2)
+
+
+@pytest.fixture(scope="module")
+def slide(tmp_path_factory):
+    path = brick_file(tmp_path_factory.mktemp("slide"), "{x: 0, y: 0, vx: 2, vy: 0}", 50, 1.0)
+    return hybridopt.load(path).solve()
+
+
+def test_slide_stopping_distance_is_the_backward_euler_closed_form(slide):
+    ph, h, v0 = slide.phases[0], 0.02, 2.0
+    assert slide.success
+    x = ph.states["x"]
+    expected = backward_euler_stop(v0, h, MU * G)
+    assert x[-1] == pytest.approx(expected, abs=1e-7)  # 0.38798
+    assert abs(x[-1] - v0**2 / (2 * MU * G)) <= h * v0  # within a step of the continuous 0.4077
+    assert slide.summary["iterations"] < 100
+
+
+def test_slide_never_penetrates_friction_opposes_and_stays_in_cone(slide):
+    ph = slide.phases[0]
+    y, vx = ph.states["y"], ph.states["vx"]
+    ln, lt = ph.extra["ground.normal"], ph.extra["ground.tangent"]
+    assert np.min(y) >= -1e-9
+    sliding = vx[1:] > 1e-6  # velocity at the end of each step (row n holds step n -> n+1)
+    assert sliding.sum() == 20
+    assert np.all(lt[:-1][sliding] < -0.99 * MU * ln[:-1][sliding])  # kinetic friction, backwards
+    assert np.all(np.abs(lt) <= MU * ln + 1e-7)
+    at_rest = ~sliding
+    assert ln[:-1][at_rest] == pytest.approx(np.full(at_rest.sum(), 1.0 * G), abs=1e-6)
+    assert slide.summary["residuals"]["max_complementarity"] < 1e-6
+
+
+def test_drop_touches_down_within_a_step_and_does_not_bounce(tmp_path):
+    height, h = 0.5, 0.02
+    sol = hybridopt.load(brick_file(tmp_path, f"{{x: 0, y: {height}, vx: 0, vy: 0}}", 50, 1.0)).solve()
+    assert sol.success
+    ph = sol.phases[0]
+    y = ph.states["y"]
+    k = int(np.argmax(y <= 1e-9))
+    assert abs(ph.t[k] - math.sqrt(2 * height / G)) <= h
+    assert np.all(y[k:] <= 1e-9) and np.all(np.abs(ph.states["vy"][k + 1:]) <= 1e-7)
+    intervals = sol.summary["contact_schedule"]
+    assert [iv["mode"] for iv in intervals] == ["free", "contact"]
+    assert intervals[1]["knots"][0] == k
+
+
+def test_csv_has_contact_force_columns_and_labels(slide, tmp_path):
+    header, rows = slide.rows()
+    assert header[-2:] == ["ground.normal", "ground.tangent"]
+    assert {r[1] for r in rows} == {"contact"}
+    assert len(rows) == 51
+
+
+@pytest.mark.parametrize("path", CONFIGS, ids=lambda p: p.stem)
+def test_shipped_contact_configs_meet_complementarity(path):
+    sol = hybridopt.load(path).solve()
+    assert sol.success, sol.summary["status"]
+    assert sol.summary["residuals"]["max_complementarity"] < 1e-6
+    assert sol.summary["residuals"]["max_defect"] < 1e-6
+    assert sol.summary["residuals"]["max_guard_violation"] < 1e-9
+
+
+def test_hopper_discovers_flight_and_stance():
+    sol = hybridopt.load(ROOT / "configs" / "hopper_contact_implicit.yaml").solve()
+    intervals = sol.summary["contact_schedule"]
+    modes = [iv["mode"] for iv in intervals]
+    assert modes.count("stance") >= 1 and modes.count("flight") >= 2
+    ph = sol.phases[0]
+    flight = np.array([m == "flight" for m in ph.modes])
+    assert np.max(ph.states["zf"][flight]) > 0.03  # a real hop, not a foot skimming the ground
+    for iv in intervals:  # the foot sticks while it is on the ground
+        if iv["mode"] == "stance":
+            a, b = iv["knots"]
+            assert np.ptp(ph.states["xf"][a:b + 1]) < 1e-6
+    # the schedule written as a hybrid sequence covers the horizon
+    seq = yaml.safe_load(sequence_yaml(intervals))["sequence"]
+    assert [p["mode"] for p in seq] == [m for iv, m in zip(intervals, modes) if iv["t1"] > iv["t0"]]
+    assert sum(0.5 * (p["duration"][0] + p["duration"][1]) for p in seq) == pytest.approx(0.8, rel=1e-3)
+
+
+def test_schedule_runs_of_labels():
+    t = np.arange(6) * 0.1
+    out = schedule(t, ["a", "a", "b", "b", "b", "a"])
+    assert [(i["mode"], i["knots"]) for i in out] == [("a", [0, 1]), ("b", [2, 4]), ("a", [5, 5])]
+    assert out[0]["t1"] == pytest.approx(0.2) and out[1]["t1"] == pytest.approx(0.5)
+
+
+BAD = {
+    "sequence": ("model: brick\nmethod: contact-implicit\nhorizon: {knots: 10, duration: 1.0}\n"
+                 "sequence:\n  - {mode: stance, duration: 1}\n", "sequence"),
+    "unknown_name": ("""method: contact-implicit
+model:
+  coordinates: [x, y]
+  velocities: [vx, vy]
+  params: {m: 1.0, g: 9.81}
+  mass: [[m, 0], [0, m]]
+  forces: {vy: "-m*g"}
+  contacts:
+    ground: {distance: yy, tangent: x, friction: 0.5}
+horizon: {knots: 10, duration: 1.0}
+""", "model.contacts.ground.distance"),
+    "negative_friction": ("""method: contact-implicit
+model:
+  coordinates: [x, y]
+  velocities: [vx, vy]
+  params: {m: 1.0, g: 9.81}
+  mass: [[m, 0], [0, m]]
+  forces: {vy: "-m*g"}
+  contacts:
+    ground: {distance: y, tangent: x, friction: -0.5}
+horizon: {knots: 10, duration: 1.0}
+""", "model.contacts.ground.friction"),
+    "negative_friction_param": ("model: brick\nmethod: contact-implicit\nparams: {mu: -1}\n"
+                                "horizon: {knots: 10, duration: 1.0}\n", "friction coefficient"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(BAD))
+def test_bad_contact_files_exit_2_naming_the_field(case, tmp_path, capsys):
+    text, field = BAD[case]
+    path = tmp_path / f"{case}.yaml"
+    path.write_text(text)
+    assert main(["solve", str(path), "--out", str(tmp_path / "out"), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert field in err and "Traceback" not in err
+    assert not (tmp_path / "out" / "summary.json").exists()
+
+
+def test_schedule_command_writes_a_sequence(tmp_path, capsys):
+    out = tmp_path / "drop"
+    path = brick_file(tmp_path, "{x: 0, y: 0.5, vx: 0, vy: 0}", 50, 1.0)
+    assert main(["solve", str(path), "--out", str(out), "--quiet"]) == 0
+    capsys.readouterr()
+    assert main(["schedule", str(out / "summary.json")]) == 0
+    seq = yaml.safe_load(capsys.readouterr().out)["sequence"]
+    assert [p["mode"] for p in seq] == ["free", "contact"]
+    assert main(["schedule", str(tmp_path / "nothing.json")]) == 2
