@@ -178,7 +178,8 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         qp = QPOptions(h=args.step)
     try:
         run = simulate_problem(problem, args.inputs, args.duration, args.method,
-                               _parse_assignments(args.initial, "--initial"), options, qp)
+                               _parse_assignments(args.initial, "--initial"), options, qp,
+                               _parse_assignments(args.input, "--input"))
     except (PlanError, ValueError) as exc:
         raise InputError(str(exc)) from None
     files = [run.trajectory.to_csv(out / "simulation.csv"),
@@ -261,6 +262,8 @@ def build_parser() -> argparse.ArgumentParser:
     m.add_argument("--integrator", choices=["rk45", "rk4"], default="rk45", help="event-based integrator")
     m.add_argument("--step", type=float, help="RK4 step, RK45 first step, or the time-stepping h")
     m.add_argument("--initial", action="append", metavar="NAME=VALUE", help="set an initial state")
+    m.add_argument("--input", action="append", metavar="NAME=VALUE",
+                   help="hold an input constant (the others at zero)")
     m.add_argument("--out", help="output directory (default: <output.dir>/simulation)")
     m.add_argument("--force", action="store_true", help="overwrite files hybridopt did not write")
     m.set_defaults(func=cmd_simulate)

@@ -332,8 +332,12 @@ def simulate_problem(
     initial: dict[str, float] | None = None,
     options: SimOptions | None = None,
     qp_options: QPOptions | None = None,
+    constant_inputs: dict[str, float] | None = None,
 ) -> SimulationRun:
-    """Simulate a loaded problem: its model from its ``initial`` state (or a solution's start)."""
+    """Simulate a loaded problem: its model from its ``initial`` state (or a solution's start).
+
+    Inputs: a solution's (``inputs_path``), constants by name (others zero), or zero.
+    """
     model = problem.model
     is_contact = isinstance(model, ContactModel)
     method = method or ("time-stepping" if is_contact else "events")
@@ -351,6 +355,8 @@ def simulate_problem(
                          f"{', '.join(model.state_names)}")
     notes: list[str] = []
     plan = None
+    if inputs_path is not None and constant_inputs:
+        raise ValueError("give either --inputs (a solution) or --input NAME=VALUE (constants), not both")
     if inputs_path is not None:
         plan = Plan.from_files(inputs_path, model)
         x0 = plan.x0
@@ -364,9 +370,19 @@ def simulate_problem(
         x0, notes = _start_state(problem, list(model.state_names), overrides)
         t0 = 0.0
         T = duration if duration is not None else default_duration(problem)
-        signal = ZeroInput(model.nu)
-        if model.nu:
-            notes.append("no --inputs: inputs held at zero")
+        if constant_inputs:
+            bad = [n for n in constant_inputs if n not in model.input_names]
+            if bad:
+                raise ValueError(f"--input names unknown input(s) {', '.join(bad)}; the inputs are: "
+                                 f"{', '.join(model.input_names) or '(none)'}")
+            values = np.array([float(constant_inputs.get(n, 0.0)) for n in model.input_names])
+            signal = ConstantInput(values)
+            notes.append("constant inputs: " + ", ".join(f"{n} = {v:g}" for n, v in
+                                                         zip(model.input_names, values)))
+        else:
+            signal = ZeroInput(model.nu)
+            if model.nu:
+                notes.append("no --inputs: inputs held at zero")
         start_mode = problem.phases[0].mode if not is_contact else "contact"
     if not T > 0:
         raise ValueError(f"duration must be positive, found {T}")

@@ -215,6 +215,12 @@ def test_cli_simulate_brick_time_stepping(tmp_path):
     assert float(last["x"]) == pytest.approx(h * (n * v0 - a * n * (n + 1) / 2), abs=1e-9)
     first = dict(zip(header, rows[1].split(",")))
     assert float(first["ground.normal"]) == pytest.approx(1.0 * g, abs=1e-9)  # m g (m = 1)
+    # a constant push fx = 10 N beats friction: v_n = v0 + n a h, a = fx/m - mu g
+    assert main(["simulate", str(cfg), "--input", "fx=10", "--duration", "0.5", "--out", str(out)]) == 0
+    last = dict(zip(header, (out / "simulation.csv").read_text().splitlines()[-1].split(",")))
+    a, n = 10.0 - mu * g, 50
+    assert float(last["vx"]) == pytest.approx(v0 + n * a * h, abs=1e-9)
+    assert float(last["x"]) == pytest.approx(h * (n * v0 + a * h * n * (n + 1) / 2), abs=1e-9)
 
 
 @pytest.mark.parametrize("argv, text", [
@@ -223,6 +229,7 @@ def test_cli_simulate_brick_time_stepping(tmp_path):
     (["simulate", str(BALL), "--method", "time-stepping"], "contact model"),
     (["simulate", str(BALL), "--duration", "-1"], "positive"),
     (["simulate", str(BALL), "--inputs", "/nonexistent/solution.csv"], "no such file"),
+    (["simulate", str(BALL), "--input", "u=1"], "unknown input"),
     (["verify", "/nonexistent/dir"], "not a directory"),
 ])
 def test_cli_bad_input_exits_2(argv, text, tmp_path, capsys):
@@ -263,3 +270,31 @@ def test_contact_implicit_corrupted_inputs_fail():
     block = verify_solution(bad)
     assert not block["ok"] and "diverges" in block["message"]
     assert block["max_state_deviation"] > 0.02
+
+
+@pytest.mark.skipif(not HAVE_HOPPER, reason="hopper model not there yet")
+def test_replay_deviation_converges_at_the_scheme_order(tmp_path):
+    """Hermite–Simpson is 4th order: the replay deviation falls ~16x when the knots double —
+    only if the inputs are replayed quadratically through the midpoints (linear: ~4x, far larger)."""
+    from hybridopt.verify import verify_plan
+
+    text = HOPPER.read_text().replace("scheme: trapezoidal", "scheme: hermite-simpson")
+    text = text.replace("output: {animate: true}", "output: {animate: false, plot: false}")
+    devs, linear = [], []
+    for knots in (10, 20):
+        cfg = tmp_path / f"hop{knots}.yaml"
+        cfg.write_text(text.replace("knots: 20", f"knots: {knots}"))
+        problem = hybridopt.load(cfg)
+        sol = problem.solve(verify=False)
+        assert sol.success
+        plan = Plan.from_solution(sol)
+        assert plan.scheme == "hermite-simpson" and plan.phases[0].stride == 2
+        devs.append(verify_plan(problem.model, plan)["max_state_deviation"])
+        knots_only = Plan(plan.state_names, plan.input_names, "knots", [
+            PlannedPhase(p.index, p.mode, p.points_t[::2], p.points_X[:, ::2], p.points_U[:, ::2], 1)
+            for p in plan.phases])
+        linear.append(verify_plan(problem.model, knots_only)["max_state_deviation"])
+    assert devs[1] < 1e-4
+    assert 10 < devs[0] / devs[1] < 25
+    assert 3 < linear[0] / linear[1] < 5.5
+    assert linear[1] > 100 * devs[1]
