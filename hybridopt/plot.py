@@ -178,7 +178,7 @@ def animate_solution(solution, path: str | Path, fps: float = 25.0) -> Path | No
     Each frame draws the ground, the links (legs) and the bodies, over the faint full paths,
     with the time and the current mode written in the corner.
     """
-    from matplotlib.animation import FuncAnimation, PillowWriter
+    from PIL import Image
 
     drawing = _drawing(solution)
     if drawing is None or not drawing.bodies:
@@ -192,12 +192,13 @@ def animate_solution(solution, path: str | Path, fps: float = 25.0) -> Path | No
     ground = drawing.ground if drawing.ground is not None else zs.min()
     xlim = (xs.min() - pad, xs.max() + pad)
     zlim = (min(zs.min(), ground) - pad, zs.max() + 1.6 * pad)  # room for the label
-    width = 8.0
-    height = float(np.clip(width * (zlim[1] - zlim[0]) / (xlim[1] - xlim[0]), 2.2, 6.0))
-    fig, ax = plt.subplots(figsize=(width, height))
+    aspect = (zlim[1] - zlim[0]) / (xlim[1] - xlim[0])
+    width = float(np.clip(6.0 / aspect, 4.0, 8.0))  # at most 8 × 6 inches, no empty margins
+    height = float(np.clip(width * aspect, 2.2, 6.0))
+    fig, ax = plt.subplots(figsize=(width, height), dpi=80)
     ax.set_xlim(*xlim)
     ax.set_ylim(*zlim)
-    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_aspect("equal", adjustable="box")
     ax.set_xlabel("x [m]")
     ax.set_ylabel("z [m]")
     if drawing.ground is not None:
@@ -214,20 +215,30 @@ def animate_solution(solution, path: str | Path, fps: float = 25.0) -> Path | No
     names = {b.name: b for b in drawing.bodies}
     fig.tight_layout()
 
-    def frame(k):
-        s = states[k]
+    # the static picture is drawn once; each frame restores it and draws the moving artists
+    # (blitting), then the frames go to Pillow with one shared palette
+    for a in (*links, *discs, label):
+        a.set_animated(True)
+    fig.canvas.draw()
+    background = fig.canvas.copy_from_bbox(fig.bbox)
+    frames = []
+    palette = None
+    for k, s in enumerate(states):
+        fig.canvas.restore_region(background)
         for d, b in zip(discs, drawing.bodies):
             d.set_data([s[idx[b.x]]], [s[idx[b.z]]])
         for line, (a, b) in zip(links, drawing.links):
             A, B = names[a], names[b]
             line.set_data([s[idx[A.x]], s[idx[B.x]]], [s[idx[A.z]], s[idx[B.z]]])
         label.set_text(f"t = {times[k]:5.2f} s   mode: {modes[k]}")
-        return [*discs, *links, label]
-
-    anim = FuncAnimation(fig, frame, frames=len(times), blit=True)
-    tmp = path.with_name(f".{path.name}.tmp.gif")
-    path.parent.mkdir(parents=True, exist_ok=True)
-    anim.save(tmp, writer=PillowWriter(fps=fps))
+        for a in (*links, *discs, label):
+            ax.draw_artist(a)
+        rgb = Image.fromarray(np.asarray(fig.canvas.buffer_rgba())[..., :3].copy())
+        if palette is None:
+            palette = rgb.quantize(colors=128, method=Image.Quantize.MEDIANCUT)
+        frames.append(rgb.quantize(palette=palette, dither=Image.Dither.NONE))
     plt.close(fig)
-    tmp.replace(path)
-    return path
+    buf = _io.BytesIO()
+    frames[0].save(buf, format="GIF", save_all=True, append_images=frames[1:],
+                   duration=int(round(1000.0 / fps)), loop=0)
+    return io.write_bytes(path, buf.getvalue())

@@ -1,0 +1,207 @@
+"""configs/hopper.yaml end to end: the returned gait is physically valid, checked independently.
+
+Every check is computed here from the solution's arrays with numpy, against the physics written
+out again below (not the model's CasADi functions): the foot planted through stance, above the
+ground and really lifted in flight, stopped by each impact, positions continuous, leg length in
+bounds, the ground's push inside the friction cone, and each knot interval consistent with a fine
+RK4 integration of the mode's dynamics under the scheme's input interpolation.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import hybridopt
+
+CONFIG = Path(__file__).parent.parent / "configs" / "hopper.yaml"
+M1, M2, G, LMIN, LMAX, MU = 5.0, 1.0, 9.81, 0.5, 1.5, 1.0
+FEAS = 1e-6  # Ipopt meets constraints to ~1e-8; this leaves room without hiding a real violation
+
+
+def rhs(mode: str, x: np.ndarray, u: np.ndarray, g: float = G) -> np.ndarray:
+    """x' of the hopper, written from the physics (arrays: x (8, n), u (2, n))."""
+    dx, dz = x[0] - x[2], x[1] - x[3]
+    length = np.hypot(dx, dz)
+    lx, lz = dx / length, dz / length
+    fx = u[0] * lx + u[1] * lz  # F ℓ + τ ℓ⊥ with ℓ⊥ = (ℓz, −ℓx)
+    fz = u[0] * lz - u[1] * lx
+    out = np.empty_like(x)
+    out[0:4] = x[4:8]
+    out[4], out[5] = fx / M1, fz / M1 - g
+    if mode == "flight":
+        out[6], out[7] = -fx / M2, -fz / M2 - g
+    else:  # stance: the foot is planted
+        out[6], out[7] = 0.0, 0.0
+    return out
+
+
+def input_path(scheme: str, t0: float, h: float, U: np.ndarray):
+    """u(t) inside one interval as the scheme interpolates it: linear (trapezoidal) or the
+    quadratic through knot, midpoint and knot (Hermite–Simpson). ``U`` holds the interval's points."""
+    if scheme == "trapezoidal":
+        return lambda t: U[:, 0] + (U[:, 1] - U[:, 0]) * (t - t0) / h
+    if scheme == "hermite-simpson":
+        def quad(t):
+            s = (t - t0) / h
+            return (U[:, 0] * 2 * (s - 0.5) * (s - 1) - U[:, 1] * 4 * s * (s - 1)
+                    + U[:, 2] * 2 * s * (s - 0.5))
+        return quad
+    raise ValueError(scheme)
+
+
+def integrate(mode: str, x0: np.ndarray, u_of_t, t0: float, h: float, steps: int = 64, g: float = G):
+    """Fine classical RK4 over one interval; return the end state and f'' along the way."""
+    dt = h / steps
+    x = x0.copy()
+    fs = []
+    for i in range(steps):
+        t = t0 + i * dt
+        k1 = rhs(mode, x[:, None], u_of_t(t)[:, None], g)[:, 0]
+        k2 = rhs(mode, (x + dt / 2 * k1)[:, None], u_of_t(t + dt / 2)[:, None], g)[:, 0]
+        k3 = rhs(mode, (x + dt / 2 * k2)[:, None], u_of_t(t + dt / 2)[:, None], g)[:, 0]
+        k4 = rhs(mode, (x + dt * k3)[:, None], u_of_t(t + dt)[:, None], g)[:, 0]
+        fs.append(k1)
+        x = x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    fs.append(rhs(mode, x[:, None], u_of_t(t0 + h)[:, None], g)[:, 0])
+    f2 = np.gradient(np.gradient(np.array(fs), dt, axis=0), dt, axis=0)  # d²f/dt²
+    return x, np.max(np.abs(f2), axis=0)
+
+
+def interval_errors(solution, scheme: str, g: float = G):
+    """Yield (phase, knot, |x_{k+1} − x_RK4|, tolerance) for every knot interval.
+
+    The tolerance is the scheme's promised local error: trapezoidal integrates ∫f dt with error
+    h³/12 |f''|; (the factor 2 allows for f'' being measured on a grid and the O(h) feedback of
+    the state error into f), plus the solver's constraint tolerance.
+    """
+    assert scheme == "trapezoidal", "tolerance below is derived for the trapezoidal rule"
+    for ph in solution.phases:
+        stride = (len(ph.points_t) - 1) // (len(ph.t) - 1)
+        for k in range(len(ph.t) - 1):
+            j = k * stride
+            t0, t1 = ph.points_t[j], ph.points_t[j + stride]
+            h = t1 - t0
+            u = input_path(scheme, t0, h, ph.points_U[:, j: j + stride + 1])
+            x_end, f2 = integrate(ph.mode, ph.points_X[:, j], u, t0, h, g=g)
+            err = np.abs(ph.points_X[:, j + stride] - x_end)
+            tol = 2.0 * h**3 / 12.0 * f2 + 1e-7
+            yield ph, k, err, tol
+
+
+@pytest.fixture(scope="module")
+def solution():
+    sol = hybridopt.load(CONFIG).solve()
+    assert sol.success, sol.summary["status"]
+    return sol
+
+
+def test_converges_from_the_default_guess_to_three_hops_forward(solution):
+    modes = [p.mode for p in solution.phases]
+    assert modes.count("flight") >= 3
+    xb = solution.phases[-1].states["xb"][-1] - solution.phases[0].states["xb"][0]
+    assert xb >= 1.5 - FEAS
+    for ph, k in ((solution.phases[0], 0), (solution.phases[-1], -1)):  # at rest at both ends
+        for v in ("vxb", "vzb", "vxf", "vzf"):
+            assert abs(ph.states[v][k]) < FEAS
+    assert solution.summary["iterations"] < 145  # the hand-written script's count on this NLP
+
+
+def test_foot_planted_through_stance(solution):
+    stances = [p for p in solution.phases if p.mode == "stance"]
+    assert len(stances) >= 4
+    for ph in stances:
+        for name in ("zf", "vxf", "vzf"):
+            assert np.max(np.abs(ph.states[name])) < FEAS, (ph.index, name)
+        assert np.ptp(ph.states["xf"]) < FEAS  # and it does not slide
+
+
+def test_foot_above_ground_in_flight_and_really_lifts(solution):
+    for ph in (p for p in solution.phases if p.mode == "flight"):
+        assert np.min(ph.states["zf"]) > -FEAS
+        assert np.max(ph.states["zf"]) > 0.05, f"phase {ph.index}: the foot barely leaves the ground"
+        assert ph.duration > 0.1
+
+
+def test_impact_stops_the_foot_and_positions_are_continuous(solution):
+    phases = solution.phases
+    impacts = 0
+    for a, b in zip(phases[:-1], phases[1:]):
+        for name in ("xb", "zb", "xf", "zf"):
+            assert abs(a.states[name][-1] - b.states[name][0]) < FEAS
+        assert abs(b.t[0] - a.t[-1]) < 1e-12
+        if (a.mode, b.mode) == ("flight", "stance"):
+            impacts += 1
+            assert abs(a.states["zf"][-1]) < FEAS  # lands on the ground...
+            assert a.states["vzf"][-1] < -0.1  # ...moving down, and the impact stops it
+            assert abs(b.states["vxf"][0]) < FEAS and abs(b.states["vzf"][0]) < FEAS
+    assert impacts == 3
+
+
+def test_leg_length_within_bounds(solution):
+    for ph in solution.phases:
+        length = np.hypot(ph.states["xb"] - ph.states["xf"], ph.states["zb"] - ph.states["zf"])
+        assert np.all(length >= LMIN - FEAS) and np.all(length <= LMAX + FEAS)
+
+
+def test_ground_reaction_inside_the_friction_cone(solution):
+    for ph in (p for p in solution.phases if p.mode == "stance"):
+        s, u = ph.states, ph.inputs
+        x = np.array([s[n] for n in ("xb", "zb", "xf", "zf", "vxb", "vzb", "vxf", "vzf")])
+        dx, dz = x[0] - x[2], x[1] - x[3]
+        length = np.hypot(dx, dz)
+        lx, lz = dx / length, dz / length
+        rx = u["F"] * lx + u["tau"] * lz  # R = m2 g ẑ + F ℓ + τ ℓ⊥ holds the foot still
+        rz = M2 * G + u["F"] * lz - u["tau"] * lx
+        assert np.all(rz >= -FEAS)
+        assert np.all(np.abs(rx) <= MU * rz + FEAS)
+        assert np.max(rz) > 10.0  # the ground really carries the hopper in stance
+
+
+def test_every_interval_matches_an_independent_integration(solution):
+    assert solution.scheme == "trapezoidal"
+    worst = 0.0
+    for ph, k, err, tol in interval_errors(solution, solution.scheme):
+        assert np.all(err <= tol), f"phase {ph.index} ({ph.mode}) interval {k}: {err} > {tol}"
+        worst = max(worst, float(np.max(err / tol)))
+    assert worst > 1e-3  # the bound is of the right size, not vacuous
+
+
+def test_integration_check_catches_wrong_physics(solution):
+    """The same check with gravity 9.0 instead of 9.81 must fail (the test can fail)."""
+    bad = sum(int(np.any(err > tol)) for _, _, err, tol in
+              interval_errors(solution, solution.scheme, g=9.0))
+    assert bad > 10
+
+
+def test_outputs_show_the_gait(solution, tmp_path):
+    """solution.png and a real-time animation.gif (25 frames a second over the whole motion)."""
+    from PIL import Image
+
+    from hybridopt.plot import _contact_points
+
+    files = solution.write(tmp_path, csv=False, plot=True, animate=True)
+    assert tmp_path / "solution.png" in files and tmp_path / "animation.gif" in files
+    gif = Image.open(tmp_path / "animation.gif")
+    T = solution.t_final
+    assert gif.n_frames in (int(np.floor(T * 25 + 1e-9)) + 1, int(np.floor(T * 25 + 1e-9)) + 2)
+    assert gif.info["duration"] == 40
+    # the foot's contact points are its four footholds (initial stance and three landings)
+    xs, zs = _contact_points(solution, solution.problem.model.drawing)["foot"]
+    assert len(np.unique(np.round(xs, 6))) == 4 and np.max(np.abs(zs)) < FEAS
+    assert "body" not in _contact_points(solution, solution.problem.model.drawing)
+
+
+def test_ball_animates_with_its_impacts_marked(tmp_path):
+    from PIL import Image
+
+    from hybridopt.plot import _contact_points
+
+    ball = hybridopt.load(CONFIG.parent / "ball.yaml").solve(verify=False)
+    ball.write(tmp_path, csv=False, plot=False, animate=True)
+    assert Image.open(tmp_path / "animation.gif").n_frames >= int(ball.t_final * 25)
+    xs, _ = _contact_points(ball, ball.problem.model.drawing)["ball"]
+    impacts = [p.states["x"][-1] for p in ball.phases[:-1]]
+    assert np.allclose(xs, impacts)  # one mark per bounce, where the ball meets the ground
