@@ -36,6 +36,10 @@ def _bounds(value: Sequence[Number | None] | None) -> Bounds:
     return (lo, hi)
 
 
+def _column(syms: list[ca.SX]) -> ca.SX:
+    return ca.vertcat(*syms) if syms else ca.SX(0, 1)
+
+
 def _as_sx(value: Any) -> ca.SX:
     if isinstance(value, ca.SX):
         return value
@@ -93,6 +97,16 @@ class _Symbols:
             raise ModelError(f"name {name!r} is used twice or reserved")
         self._taken.add(name)
 
+    def _declare(self, name: str, bounds, names: list[str], syms: list[ca.SX],
+                 table: dict[str, Bounds]) -> ca.SX:
+        """Claim ``name``, make its symbol, record it and its bounds; return the symbol."""
+        self._claim(name)
+        s = ca.SX.sym(name)
+        names.append(name)
+        table[name] = _bounds(bounds)
+        syms.append(s)
+        return s
+
     def param(self, name: str, default: Number) -> ca.SX:
         """Declare a parameter with a default value; return its symbol."""
         self._claim(name)
@@ -104,7 +118,7 @@ class _Symbols:
 
     @property
     def p(self) -> ca.SX:
-        return ca.vertcat(*self._param_syms) if self._param_syms else ca.SX(0, 1)
+        return _column(self._param_syms)
 
     def param_symbol(self, name: str) -> ca.SX:
         return self._param_syms[self.param_names.index(name)]
@@ -160,29 +174,19 @@ class HybridModel(_Symbols):
     # -- declaration -------------------------------------------------------------------------
     def state(self, name: str, bounds: Sequence[Number | None] | None = None) -> ca.SX:
         """Declare a state with optional ``(lo, hi)`` bounds; return its symbol."""
-        self._claim(name)
-        s = ca.SX.sym(name)
-        self.state_names.append(name)
-        self.state_bounds[name] = _bounds(bounds)
-        self._state_syms.append(s)
-        return s
+        return self._declare(name, bounds, self.state_names, self._state_syms, self.state_bounds)
 
     def input(self, name: str, bounds: Sequence[Number | None] | None = None) -> ca.SX:
         """Declare an input with optional ``(lo, hi)`` bounds; return its symbol."""
-        self._claim(name)
-        s = ca.SX.sym(name)
-        self.input_names.append(name)
-        self.input_bounds[name] = _bounds(bounds)
-        self._input_syms.append(s)
-        return s
+        return self._declare(name, bounds, self.input_names, self._input_syms, self.input_bounds)
 
     @property
     def x(self) -> ca.SX:
-        return ca.vertcat(*self._state_syms) if self._state_syms else ca.SX(0, 1)
+        return _column(self._state_syms)
 
     @property
     def u(self) -> ca.SX:
-        return ca.vertcat(*self._input_syms) if self._input_syms else ca.SX(0, 1)
+        return _column(self._input_syms)
 
     @property
     def nx(self) -> int:
@@ -368,40 +372,28 @@ class ContactModel(_Symbols):
         self.contacts: dict[str, Contact] = {}
 
     def coordinate(self, name: str, bounds: Sequence[Number | None] | None = None) -> ca.SX:
-        self._claim(name)
-        s = ca.SX.sym(name)
-        self.coordinate_names.append(name)
-        self.state_bounds[name] = _bounds(bounds)
-        self._q.append(s)
-        return s
+        """Declare a generalized coordinate; return its symbol."""
+        return self._declare(name, bounds, self.coordinate_names, self._q, self.state_bounds)
 
     def velocity(self, name: str, bounds: Sequence[Number | None] | None = None) -> ca.SX:
-        self._claim(name)
-        s = ca.SX.sym(name)
-        self.velocity_names.append(name)
-        self.state_bounds[name] = _bounds(bounds)
-        self._v.append(s)
-        return s
+        """Declare a generalized velocity (the derivative of the coordinate of the same rank)."""
+        return self._declare(name, bounds, self.velocity_names, self._v, self.state_bounds)
 
     def input(self, name: str, bounds: Sequence[Number | None] | None = None) -> ca.SX:
-        self._claim(name)
-        s = ca.SX.sym(name)
-        self.input_names.append(name)
-        self.input_bounds[name] = _bounds(bounds)
-        self._u.append(s)
-        return s
+        """Declare an input; return its symbol."""
+        return self._declare(name, bounds, self.input_names, self._u, self.input_bounds)
 
     @property
     def q(self) -> ca.SX:
-        return ca.vertcat(*self._q) if self._q else ca.SX(0, 1)
+        return _column(self._q)
 
     @property
     def v(self) -> ca.SX:
-        return ca.vertcat(*self._v) if self._v else ca.SX(0, 1)
+        return _column(self._v)
 
     @property
     def u(self) -> ca.SX:
-        return ca.vertcat(*self._u) if self._u else ca.SX(0, 1)
+        return _column(self._u)
 
     @property
     def state_names(self) -> list[str]:
