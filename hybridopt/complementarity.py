@@ -27,6 +27,8 @@ DEFAULTS = {
     "penalty": {"weight": 100.0, "weight_factor": 10.0, "max_stages": 5, "tol": 1e-7},
     "relaxation": {"start": 1e-1, "end": 1e-8, "factor": 0.1, "tol": 1e-7},
 }
+#: a penalty stage whose residual is above this fraction of the last one's counts as stalled
+STALL = 0.5
 #: Ipopt defaults for contact-implicit NLPs (the file's ``solver`` overrides them): the adaptive
 #: barrier update is what makes the penalty fast (brick slide: 21 iterations instead of 226),
 #: and no bound relaxation keeps φ ≥ 0 and the products exact instead of within 1e-8
@@ -45,6 +47,7 @@ class Stage:
     """One solve of the homotopy: its parameter (ρ or σ), Ipopt's count and the residual after."""
 
     stage: int
+    strategy: str
     parameter: str
     value: float
     iterations: int
@@ -93,8 +96,29 @@ def _schedule(cfg: dict[str, Any]) -> list[float]:
 
 def run_strategy(tr, w0: np.ndarray, options: dict[str, Any], solver_options: dict[str, Any] | None,
                  verbose: bool = False) -> Outcome:
-    """Solve the NLP of ``tr`` (a ContactTranscription) from ``w0`` with the chosen strategy."""
+    """Solve the NLP of ``tr`` (a ContactTranscription) from ``w0`` with the chosen strategy.
+
+    A penalty that stalls above ``tol`` (a local minimum of the penalized cost: the residual no
+    longer falls when ρ grows) is followed by the relaxation homotopy from ``w0``, unless the
+    file says ``fallback: false``.
+    """
     cfg = settings(options)
+    out = _homotopy(tr, cfg, w0, solver_options, verbose)
+    if cfg["strategy"] == "penalty" and not out.success and cfg.get("fallback", True):
+        relax = settings({"strategy": "relaxation", "tol": cfg["tol"]})
+        second = _homotopy(tr, relax, w0, solver_options, verbose, first_stage=len(out.stages) + 1)
+        second.strategy = "penalty, then relaxation"
+        second.stages = out.stages + second.stages
+        second.iterations += out.iterations
+        second.build_seconds += out.build_seconds
+        second.solve_seconds += out.solve_seconds
+        out = second
+    return out
+
+
+def _homotopy(tr, cfg: dict[str, Any], w0: np.ndarray, solver_options: dict[str, Any] | None,
+              verbose: bool, first_stage: int = 1) -> Outcome:
+    """Run one strategy's stages; success means Ipopt converged with the residual within tol."""
     strategy, tol = cfg["strategy"], float(cfg["tol"])
     start = time.perf_counter()
     nlp, lbg, ubg = tr.nlp(strategy)
@@ -105,7 +129,7 @@ def run_strategy(tr, w0: np.ndarray, options: dict[str, Any], solver_options: di
     warm = None
     w, lam_x, lam_g = np.asarray(w0, float), None, None
     stages: list[Stage] = []
-    status, ok, total, solve_seconds = "not run", False, 0, 0.0
+    status, ok, met, total, solve_seconds = "not run", False, False, 0, 0.0
     for k, value in enumerate(_schedule(cfg)):
         solver = cold
         args = dict(x0=w, p=value, lbx=tr.lbw, ubx=tr.ubw, lbg=lbg, ubg=ubg)
@@ -130,12 +154,15 @@ def run_strategy(tr, w0: np.ndarray, options: dict[str, Any], solver_options: di
         w = np.asarray(sol["x"]).ravel()
         lam_x, lam_g = np.asarray(sol["lam_x"]).ravel(), np.asarray(sol["lam_g"]).ravel()
         residual = tr.residuals(tr.unpack(w))["max_complementarity"]
-        stages.append(Stage(k + 1, "weight" if strategy == "penalty" else "sigma", float(value),
-                            iters, status, residual, round(seconds, 4)))
+        stages.append(Stage(first_stage + k, strategy, "weight" if strategy == "penalty" else "sigma",
+                            float(value), iters, status, residual, round(seconds, 4)))
         if verbose:
-            print(f"complementarity {strategy} stage {k + 1}: "
+            print(f"complementarity {strategy} stage {first_stage + k}: "
                   f"{stages[-1].parameter} = {value:g}, {iters} iterations, {status}, "
                   f"residual {residual:.2e}")
-        if ok and residual <= tol:
+        met = ok and residual <= tol
+        if met:
             break
-    return Outcome(strategy, tol, w, float(cost(w)), status, ok, total, build, solve_seconds, stages)
+        if strategy == "penalty" and k > 0 and residual > STALL * stages[-2].residual:
+            break  # a larger weight did not help: a local minimum of the penalized cost
+    return Outcome(strategy, tol, w, float(cost(w)), status, met, total, build, solve_seconds, stages)

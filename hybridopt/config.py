@@ -370,7 +370,8 @@ def _output(report: Report, value: Any, name: str, out_override: str | None) -> 
 def _complementarity(report: Report, value: Any) -> dict:
     if value is None:
         return {"strategy": "penalty"}
-    allowed = {"strategy", "weight", "weight_factor", "max_stages", "start", "end", "factor", "tol"}
+    allowed = {"strategy", "weight", "weight_factor", "max_stages", "start", "end", "factor", "tol",
+               "fallback"}
     if check_mapping(report, ("complementarity",), value, allowed) is None:
         return {}
     out = dict(value)
@@ -382,6 +383,8 @@ def _complementarity(report: Report, value: Any) -> dict:
             out[k] = check_number(report, ("complementarity", k), out[k], positive=True)
     if "max_stages" in out:
         out["max_stages"] = check_int(report, ("complementarity", "max_stages"), out["max_stages"], 1, 100)
+    if "fallback" in out and not isinstance(out["fallback"], bool):
+        report.expected(("complementarity", "fallback"), "true or false", out["fallback"])
     return out
 
 

@@ -2,8 +2,10 @@
 
     python scripts/bench_contact.py [--repeat N] [--json PATH]
 
-Wall time is build (NLP and Ipopt set-up) plus all homotopy stages (no verification replay),
-the best of ``--repeat`` runs. Targets (issue 4): brick slide under 0.2 s and 100 iterations with the default strategy.
+Wall time is build (NLP and Ipopt set-up) plus all homotopy stages, without the verification
+replay, the best of ``--repeat`` runs. ``penalty`` is the pure penalty (``fallback: false``);
+``default`` is what a file without ``complementarity`` gets (penalty, and relaxation if the
+penalty stalls). Targets (issue 4): brick slide under 0.2 s and 100 iterations with the default strategy.
 """
 
 from __future__ import annotations
@@ -27,7 +29,8 @@ horizon: {knots: 50, duration: 1.0}
 initial: {x: 0, y: 0, vx: 2, vy: 0}
 bounds: {inputs: {fx: [0, 0]}}
 """
-STRATEGIES = ("penalty", "relaxation")
+STRATEGIES = {"penalty": {"strategy": "penalty", "fallback": False},
+              "relaxation": {"strategy": "relaxation"}, "default": {}}
 
 
 def problems(tmp: Path) -> dict[str, Path]:
@@ -42,16 +45,14 @@ def run(path: Path, strategy: str, repeat: int) -> dict:
     best = None
     for _ in range(repeat):
         problem = hybridopt.load(path)
-        problem.complementarity = {**problem.complementarity, "strategy": strategy}
-        for key in ("weight", "weight_factor", "start", "end", "factor") if strategy == "relaxation" \
-                else ("start", "end", "factor"):
-            problem.complementarity.pop(key, None)
+        problem.complementarity = dict(STRATEGIES[strategy])
         start = time.perf_counter()
         sol = problem.solve(verify=False)
         wall = time.perf_counter() - start
         s = sol.summary
         row = {"wall_seconds": wall, "iterations": s["iterations"], "success": s["success"],
                "stages": [st["iterations"] for st in s["complementarity"]["stages"]],
+               "used": s["complementarity"]["strategy"],
                "residual": s["residuals"]["max_complementarity"], "objective": s["objective"]}
         if best is None or wall < best["wall_seconds"]:
             best = row
@@ -71,7 +72,7 @@ def main() -> int:
                 table.append(row)
                 print(f"{name:<24} {strategy:<10} {row['wall_seconds']:7.3f} s  "
                       f"{row['iterations']:5d} it  {'ok ' if row['success'] else 'FAIL'}  "
-                      f"residual {row['residual']:.1e}  stages {row['stages']}", flush=True)
+                      f"residual {row['residual']:.1e}  stages {row['stages']} ({row['used']})", flush=True)
     if args.json:
         Path(args.json).write_text(json.dumps(table, indent=1))
     return 0

@@ -46,13 +46,33 @@ def test_relaxation_homotopy_reaches_the_same_answer_warm_started(tmp_path):
     assert sol.summary["iterations"] == sum(s["iterations"] for s in stages)
 
 
-def test_penalty_weight_grows_and_failure_is_loud(tmp_path, capsys):
-    path = slide_file(tmp_path, "{weight: 1, weight_factor: 10, max_stages: 3, tol: 1.0e-30}")
-    sol = hybridopt.load(path).solve()
-    assert [s["value"] for s in sol.summary["complementarity"]["stages"]] == [1.0, 10.0, 100.0]
+def test_penalty_weight_grows_until_it_stalls_and_failure_is_loud(tmp_path, capsys):
+    path = slide_file(tmp_path, "{weight: 1, weight_factor: 10, max_stages: 3, tol: 1.0e-30, "
+                                "fallback: false}")
+    sol = hybridopt.load(path).solve(verify=False)
+    values = [s["value"] for s in sol.summary["complementarity"]["stages"]]
+    assert values in ([1.0, 10.0], [1.0, 10.0, 100.0])  # stops early once a larger ρ stops helping
     assert not sol.success and "above tol" in sol.summary["status"]
     assert main(["solve", str(path), "--out", str(tmp_path / "out"), "--quiet"]) == 1
     assert "did not converge" in capsys.readouterr().err
+
+
+def test_stalled_penalty_falls_back_to_relaxation(tmp_path):
+    # from the linear guess the penalty ends in a local minimum with a bounce it cannot remove
+    path = tmp_path / "drop.yaml"
+    path.write_text("model: brick\nmethod: contact-implicit\nhorizon: {knots: 40, duration: 1.0}\n"
+                    "initial: {x: 0, y: 0.5, vx: 2, vy: 0}\nbounds: {inputs: {fx: [0, 0]}}\n")
+    pure = hybridopt.load(path)
+    pure.complementarity = {"strategy": "penalty", "fallback": False}
+    assert not pure.solve(verify=False).success
+    sol = hybridopt.load(path).solve(verify=False)
+    info = sol.summary["complementarity"]
+    assert sol.success and info["strategy"] == "penalty, then relaxation"
+    assert {s["strategy"] for s in info["stages"]} == {"penalty", "relaxation"}
+    assert info["residual"] <= 1e-7
+    ph = sol.phases[0]
+    assert ph.states["vx"][-1] == pytest.approx(0.0, abs=1e-9)
+    assert ph.states["y"][-1] == pytest.approx(0.0, abs=1e-7)
 
 
 def test_relaxation_stopped_early_fails_loudly(tmp_path):

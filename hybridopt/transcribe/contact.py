@@ -31,6 +31,7 @@ import numpy as np
 
 from ..model import ContactModel, PathConstraint
 from ..solution import PhaseSolution, Solution
+from ..solve import SUCCESS_STATUSES
 from .hybrid import _boundary_value, _midpoint
 
 #: a knot whose signed distance is at most this [m] counts as in contact in the schedule
@@ -459,7 +460,7 @@ def solve_contact_implicit(problem, verbose: bool = False) -> Solution:
     tol = outcome.tol
     success = outcome.success and residuals["max_complementarity"] <= tol
     status = outcome.status
-    if outcome.success and not success:
+    if status in SUCCESS_STATUSES and not success:
         status = (f"complementarity residual {residuals['max_complementarity']:.3g} above tol {tol:g}"
                   f" after {len(outcome.stages)} stage(s)")
     summary = {
