@@ -9,5 +9,6 @@ method: contact-implicit
 horizon: {knots: 40, duration: 0.8}
 initial: {xb: 0, zb: 1.1, xf: 0, zf: 0.1}
 periodic: {xb: 0.5, xf: 0.5, zb: 0, zf: 0, vxb: 0, vzb: 0, vxf: 0, vzf: 0}
+complementarity: {strategy: penalty, weight: 1000}
 cost:
   running: "1e-3*(F^2 + tau^2)"

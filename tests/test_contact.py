@@ -167,3 +167,19 @@ def test_schedule_command_writes_a_sequence(tmp_path, capsys):
     seq = yaml.safe_load(capsys.readouterr().out)["sequence"]
     assert [p["mode"] for p in seq] == ["free", "contact"]
     assert main(["schedule", str(tmp_path / "nothing.json")]) == 2
+
+
+def test_free_duration_minimum_time_push_matches_bang_bang(tmp_path):
+    """Rest to rest over 1 m with |fx| <= 20: accelerate at 20 − μmg, brake at 20 + μmg."""
+    path = tmp_path / "mintime.yaml"
+    path.write_text("model: brick\nmethod: contact-implicit\nhorizon: {knots: 40, duration: [0.1, 2.0]}\n"
+                    "initial: {x: 0, y: 0, vx: 0, vy: 0}\nfinal: {x: 1, y: 0, vx: 0, vy: 0}\n"
+                    "cost: {time: 1.0}\ncomplementarity: {strategy: relaxation}\n")
+    sol = hybridopt.load(path).solve(verify=False)
+    a1, a2 = 20 - MU * G, 20 + MU * G
+    v = math.sqrt(2 / (1 / a1 + 1 / a2))
+    assert sol.success
+    assert sol.summary["total_duration"] == pytest.approx(v / a1 + v / a2, abs=1e-3)  # 0.4613 s
+    fx = sol.phases[0].inputs["fx"]
+    assert fx[:20] == pytest.approx(np.full(20, 20.0), abs=1e-4)  # bang ...
+    assert fx[-10:] == pytest.approx(np.full(10, -20.0), abs=1e-4)  # ... bang
