@@ -8,7 +8,8 @@ the foot) and tau across it; the body feels F ℓ + tau ℓ⊥, the foot the opp
     m1 v̇_b = F ℓ + tau ℓ⊥ − m1 g ẑ,    m2 v̇_f = −(F ℓ + tau ℓ⊥) − m2 g ẑ + J_footᵀ λ
 
 The foot touches the ground z = 0 (contact ``foot``: distance zf, tangent xf, friction mu);
-the leg length stays in [0.5, 1.5]. Defaults: m1 = 5, m2 = 1, g = 9.81, mu = 1.
+the leg length stays in [lmin, lmax]. Defaults as problems/hopper.py: m1 = 5, m2 = 1,
+g = 9.81, mu = 1, lmin = 0.5, lmax = 1.5, F in [−100, 200], tau in [−50, 50].
 """
 
 from __future__ import annotations
@@ -17,9 +18,8 @@ import casadi as ca
 
 from hybridopt.model import ContactModel, Drawing, DrawingBody
 
-F_BOUNDS = (-200.0, 200.0)
-TAU_BOUNDS = (-100.0, 100.0)
-LEG = (0.5, 1.5)
+F_BOUNDS = (-100.0, 200.0)  # as problems/hopper.py
+TAU_BOUNDS = (-50.0, 50.0)
 
 
 def build() -> ContactModel:
@@ -29,6 +29,8 @@ def build() -> ContactModel:
     m2 = h.param("m2", 1.0)
     g = h.param("g", 9.81)
     mu = h.param("mu", 1.0)
+    lmin = h.param("lmin", 0.5)
+    lmax = h.param("lmax", 1.5)
     xb = h.coordinate("xb")
     zb = h.coordinate("zb", (0.0, None))
     xf = h.coordinate("xf")
@@ -45,7 +47,8 @@ def build() -> ContactModel:
     h.set_mass([[m1, 0, 0, 0], [0, m1, 0, 0], [0, 0, m2, 0], [0, 0, 0, m2]])
     h.set_forces({"vxb": fx, "vzb": fz - m1 * g, "vxf": -fx, "vzf": -fz - m2 * g})
     h.add_contact("foot", distance=zf, tangent=xf, friction=mu)
-    h.add_constraint(dx**2 + dz**2, LEG[0] ** 2, LEG[1] ** 2, label="leg length in [0.5, 1.5]")
+    h.add_constraint(length - lmin, 0.0, label="leg length >= lmin")
+    h.add_constraint(lmax - length, 0.0, label="leg length <= lmax")
     h.drawing = Drawing(bodies=[DrawingBody("body", "xb", "zb", 0.1, "C0"),
                                 DrawingBody("foot", "xf", "zf", 0.05, "C3")],
                         links=[("body", "foot")], ground=0.0)

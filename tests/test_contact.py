@@ -92,8 +92,13 @@ def test_shipped_contact_configs_meet_complementarity(path):
     assert sol.summary["residuals"]["max_guard_violation"] < 1e-9
 
 
-def test_hopper_discovers_flight_and_stance():
-    sol = hybridopt.load(ROOT / "configs" / "hopper_contact_implicit.yaml").solve()
+@pytest.fixture(scope="module")
+def hopper():
+    return hybridopt.load(ROOT / "configs" / "hopper_contact_implicit.yaml").solve(verify=False)
+
+
+def test_hopper_discovers_flight_and_stance(hopper):
+    sol = hopper
     intervals = sol.summary["contact_schedule"]
     modes = [iv["mode"] for iv in intervals]
     assert modes.count("stance") >= 1 and modes.count("flight") >= 2
@@ -108,6 +113,19 @@ def test_hopper_discovers_flight_and_stance():
     seq = yaml.safe_load(sequence_yaml(intervals))["sequence"]
     assert [p["mode"] for p in seq] == [m for iv, m in zip(intervals, modes) if iv["t1"] > iv["t0"]]
     assert sum(0.5 * (p["duration"][0] + p["duration"][1]) for p in seq) == pytest.approx(0.8, rel=1e-3)
+
+
+def test_discovered_schedule_seeds_a_hybrid_hopper_solve(hopper, tmp_path):
+    snippet = sequence_yaml(hopper.summary["contact_schedule"])
+    path = tmp_path / "seeded.yaml"
+    path.write_text("model: hopper\ntranscription: {scheme: trapezoidal}\n" + snippet +
+                    "initial: {xb: 0, zb: 1.1, xf: 0, zf: 0.1}\n"
+                    "periodic: {xb: 0.5, xf: 0.5, zb: 0, zf: 0, vxb: 0, vzb: 0, vxf: 0, vzf: 0}\n"
+                    "cost: {running: '1e-3*(F^2 + tau^2)'}\n")
+    sol = hybridopt.load(path).solve(verify=False)
+    assert sol.success
+    assert [p.mode for p in sol.phases] == [iv["mode"] for iv in hopper.summary["contact_schedule"]]
+    assert sol.summary["objective"] <= hopper.summary["objective"]  # same gait, exact impact timing
 
 
 def test_schedule_runs_of_labels():
