@@ -201,3 +201,67 @@ def test_free_duration_minimum_time_push_matches_bang_bang(tmp_path):
     fx = sol.phases[0].inputs["fx"]
     assert fx[:20] == pytest.approx(np.full(20, 20.0), abs=1e-4)  # bang ...
     assert fx[-10:] == pytest.approx(np.full(10, -20.0), abs=1e-4)  # ... bang
+
+
+INLINE_BRICK = """method: contact-implicit
+model:
+  coordinates: [x, y]
+  velocities: [vx, vy]
+  inputs: [fx]
+  params: {m: 1.0, g: 9.81, mu: 0.5}
+  mass: [[m, 0], [0, m]]
+  forces: {vx: fx, vy: "-m*g"}
+  contacts:
+    ground: {distance: y, tangent: x, friction: mu}
+horizon: {knots: 50, duration: 1.0}
+initial: {x: 0, y: 0, vx: 2, vy: 0}
+bounds: {inputs: {fx: [0, 0]}}
+"""
+
+
+def test_inline_contact_model_solves_like_the_python_brick(slide, tmp_path):
+    path = tmp_path / "inline.yaml"
+    path.write_text(INLINE_BRICK)
+    sol = hybridopt.load(path).solve(verify=False)
+    assert sol.success
+    for name in ("x", "vx", "y"):
+        assert sol.phases[0].states[name] == pytest.approx(slide.phases[0].states[name], abs=1e-7)
+    assert sol.phases[0].extra["ground.normal"] == pytest.approx(slide.phases[0].extra["ground.normal"],
+                                                                 abs=1e-6)
+
+
+def test_frictionless_contact_slides_forever_and_a_heavier_brick_presses_harder(tmp_path):
+    path = tmp_path / "ice.yaml"
+    path.write_text(INLINE_BRICK.replace("ground: {distance: y, tangent: x, friction: mu}",
+                                         "ground: {distance: y}") + "params: {m: 3.0}\n")
+    sol = hybridopt.load(path).solve(verify=False)
+    ph = sol.phases[0]
+    assert sol.success and "ground.tangent" not in ph.extra
+    assert ph.states["x"][-1] == pytest.approx(2.0, abs=1e-7)  # no friction: x = v0 T
+    assert ph.extra["ground.normal"] == pytest.approx(np.full(51, 3.0 * G), abs=1e-6)
+
+
+def test_two_contacts_one_without_friction(tmp_path):
+    """Two point masses in one model: 'a' on ice drops from 0.5 m, 'b' slides on rough ground."""
+    path = tmp_path / "two.yaml"
+    path.write_text("""method: contact-implicit
+model:
+  coordinates: [xa, ya, xb, yb]
+  velocities: [vxa, vya, vxb, vyb]
+  params: {g: 9.81}
+  mass: [[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 2, 0], [0, 0, 0, 2]]
+  forces: {vya: "-g", vyb: "-2*g"}
+  contacts:
+    a: {distance: ya}
+    b: {distance: yb, tangent: xb, friction: 0.5}
+horizon: {knots: 50, duration: 1.0}
+initial: {xa: 0, ya: 0.5, vxa: 1, vya: 0, xb: 0, yb: 0, vxb: 2, vyb: 0}
+""")
+    sol = hybridopt.load(path).solve(verify=False)
+    ph = sol.phases[0]
+    assert sol.success
+    assert sorted(ph.extra) == ["a.normal", "b.normal", "b.tangent"]
+    assert ph.states["xb"][-1] == pytest.approx(backward_euler_stop(2.0, 0.02, MU * G), abs=1e-7)
+    assert ph.states["xa"][-1] == pytest.approx(1.0, abs=1e-7)  # frictionless: keeps its speed
+    assert ph.modes[0] == "b" and ph.modes[-1] == "a+b"
+    assert ph.extra["b.normal"][:-1] == pytest.approx(np.full(50, 2 * G), abs=1e-6)
