@@ -153,6 +153,9 @@ class Problem:
                          f"contacts {', '.join(m.contacts)}")
             lines.append(f"horizon   {self.horizon.get('knots')} steps, duration "
                          f"{_fmt_duration(self.horizon.get('duration'))}")
+            from .transcribe.contact import describe_contact
+
+            lines += describe_contact(self)
             return "\n".join(lines)
         lines.append(f"model     {m.name}: states {', '.join(m.state_names)}; "
                      f"inputs {', '.join(m.input_names) or '(none)'}")

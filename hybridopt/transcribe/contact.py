@@ -439,17 +439,39 @@ def sequence_yaml(intervals: list[dict[str, Any]], slack: float = 0.5, min_knots
     return "\n".join(lines) + "\n"
 
 
-def solve_contact_implicit(problem, verbose: bool = False) -> Solution:
-    """Build the time-stepping NLP of ``problem``, run its complementarity strategy, unpack."""
-    from ..complementarity import run_strategy
-
-    start = time.perf_counter()
-    tr = ContactTranscription(
+def transcription_of(problem) -> ContactTranscription:
+    """Return the time-stepping NLP of a contact-implicit ``problem``."""
+    return ContactTranscription(
         problem.model, problem.horizon, initial=problem.initial, final=problem.final,
         periodic=problem.periodic, state_bounds=problem.state_bounds,
         input_bounds=problem.input_bounds, constraints=problem.constraints,
         running=problem.running, terminal=problem.terminal, T_symbol=problem.T_symbol,
         time_weight=problem.time_weight)
+
+
+def describe_contact(problem) -> list[str]:
+    """Return ``hybridopt check``'s lines on the complementarity strategy and the NLP's size."""
+    from ..complementarity import settings
+
+    cfg = settings(problem.complementarity or {})
+    if cfg["strategy"] == "penalty":
+        how = (f"penalty, weight {cfg['weight']:g} x{cfg['weight_factor']:g} up to "
+               f"{cfg['max_stages']} stages" + (", then relaxation if it stalls"
+                                                if cfg.get("fallback", True) else ""))
+    else:
+        how = f"relaxation, sigma {cfg['start']:g} -> {cfg['end']:g} by x{cfg['factor']:g}"
+    tr = transcription_of(problem)
+    return [f"strategy  {how}; complementarity tol {cfg['tol']:g}",
+            f"NLP       {tr.n_variables} variables, {tr.n_constraints} constraints, "
+            f"{tr.products.numel()} complementarity pairs"]
+
+
+def solve_contact_implicit(problem, verbose: bool = False) -> Solution:
+    """Build the time-stepping NLP of ``problem``, run its complementarity strategy, unpack."""
+    from ..complementarity import run_strategy
+
+    start = time.perf_counter()
+    tr = transcription_of(problem)
     w0 = tr.linear_guess() if problem.guess == "linear" else tr.guess_from_csv(Path(problem.guess))
     build = time.perf_counter() - start
     options = dict(problem.complementarity or {})
