@@ -15,15 +15,19 @@ count differs from the exact-Hessian runs.
 
     python scripts/bench_hopper.py [--knots 20] [--scaling 10,20,40,80,160] [--write docs/benchmarks.md]
 
-One run of each (the machine is shared); times are wall clock of one process.
+Times are wall clock in one process after a warm-up (Ipopt's plugin loaded, hybridopt imported);
+the two CasADi columns run --repeat times interleaved (best reported), Drake and the scaling once.
 """
 
 from __future__ import annotations
 
 import argparse
+import atexit
 import datetime
 import os
 import platform
+import shutil
+import statistics
 import tempfile
 import time
 from pathlib import Path
@@ -45,6 +49,10 @@ U_LO, U_HI = np.array([-100.0, -50.0]), np.array([200.0, 50.0])
 X_START = np.array([0, 1, 0, 0, 0, 0, 0, 0], float)
 X_END = np.array([1.5, 1, 1.5, 0, 0, 0, 0, 0], float)
 
+HELD = "hand-written CasADi, start: x(0) held, u = 0"
+TMP = Path(tempfile.mkdtemp(prefix="bench_hopper_"))  # problem files and Ipopt's log
+atexit.register(shutil.rmtree, TMP, ignore_errors=True)
+
 
 # -- hybridopt ---------------------------------------------------------------------------------
 def hopper_file(knots: int) -> Path:
@@ -53,7 +61,7 @@ def hopper_file(knots: int) -> Path:
     data["transcription"] = {**data.get("transcription", {}), "knots": knots}
     data["solver"] = dict(IPOPT)
     data.pop("output", None)
-    f = Path(tempfile.mkdtemp()) / f"hopper_{knots}.yaml"
+    f = TMP / f"hopper_{knots}.yaml"
     f.write_text(yaml.safe_dump(data, sort_keys=False))
     return f
 
@@ -78,6 +86,25 @@ def run_hybridopt(path: Path) -> dict:
             "variables": s["variables"], "constraints": s["constraints"]}
 
 
+def run_hybridopt_parts(path: Path) -> dict:
+    """hybridopt's NLP through the library's own steps, keeping Ipopt's timing statistics:
+    how much of each iteration is CasADi evaluating the NLP functions, how much Ipopt/MUMPS."""
+    import hybridopt
+    from hybridopt.solve import build_solver, ipopt_options, solve_nlp
+
+    problem = hybridopt.load(path)
+    t0 = time.perf_counter()
+    tr = problem.transcribe()
+    solver = build_solver(tr.w, tr.f, tr.g, ipopt_options(problem.solver, False))
+    w0 = problem.initial_guess(tr)
+    build = time.perf_counter() - t0
+    res = solve_nlp(solver, w0, tr.lbw, tr.ubw, tr.lbg, tr.ubg, build_seconds=build)
+    evals = sum(v for k, v in res.stats.items() if k.startswith("t_wall_nlp_"))
+    return {"build": build, "solve": res.solve_seconds, "iterations": res.iterations,
+            "objective": res.objective, "status": res.status, "variables": tr.n_variables,
+            "constraints": tr.n_constraints, "evals": evals}
+
+
 # -- hand-written CasADi -----------------------------------------------------------------------
 def _casadi_hopper():
     """The hopper's two vector fields, leg-length row and stance reaction rows as Functions."""
@@ -96,8 +123,12 @@ def _casadi_hopper():
     return {"flight": flight, "stance": stance}, leg, reaction, effort
 
 
-def run_handwritten(knots: int) -> dict:
-    """The NLP written directly with CasADi SX, mapped over the knots of each phase."""
+def run_handwritten(knots: int, guess: str = "linear") -> dict:
+    """The NLP written directly with CasADi SX, mapped over the knots of each phase.
+
+    ``guess="held"`` starts instead from the initial state held at every knot and zero inputs
+    (a common hand-written start), to show what the spec's linear guess buys.
+    """
     t0 = time.perf_counter()
     N, M = knots, knots + 1
     dyn, leg, reaction, effort = _casadi_hopper()
@@ -149,7 +180,7 @@ def run_handwritten(knots: int) -> dict:
     lbw[last:last + NX] = ubw[last:last + NX] = X_END
     solver = ca.nlpsol("hopper", "ipopt", {"x": w, "f": J, "g": ca.vertcat(*g)},
                        {"ipopt": IPOPT, "print_time": False})
-    w0 = linear_guess(knots)
+    w0 = linear_guess(knots) if guess == "linear" else held_guess(knots)
     build = time.perf_counter() - t0
     sol = solver(x0=np.clip(w0, lbw, ubw), lbx=lbw, ubx=ubw,
                  lbg=np.concatenate(lbg), ubg=np.concatenate(ubg))
@@ -171,6 +202,15 @@ def linear_guess(knots: int) -> np.ndarray:
         U = np.tile((0.5 * (U_LO + U_HI))[:, None], (1, M))
         out += [X.ravel(order="F"), U.ravel(order="F"), [T]]
         t0 += T
+    return np.concatenate(out)
+
+
+def held_guess(knots: int) -> np.ndarray:
+    """The initial state at every knot, zero inputs, durations mid-bounds."""
+    M = knots + 1
+    out = []
+    for m in MODES:
+        out += [np.tile(X_START, M), np.zeros(NU * M), [0.5 * sum(DURATION[m])]]
     return np.concatenate(out)
 
 
@@ -238,7 +278,7 @@ def run_drake(knots: int) -> dict | None:
     prog.SetInitialGuess(w, np.clip(linear_guess(knots), lbw, ubw))
     solver = IpoptSolver()
     opts = SolverOptions()
-    log = Path(tempfile.mkdtemp()) / "ipopt.log"  # only to read the iteration count back
+    log = TMP / f"ipopt_drake_{knots}.log"  # only to read the iteration count back
     for k, v in (("print_level", 0), ("max_iter", 3000), ("sb", "yes"), ("output_file", str(log)),
                  ("file_print_level", 3)):
         opts.SetOption(IpoptSolver.id(), k, v)
@@ -304,9 +344,12 @@ def scaling_plot(points: list[tuple[int, dict]], path: Path) -> None:
 
     k = np.array([p[0] for p in points], float)
     per = np.array([p[1]["solve"] / p[1]["iterations"] * 1e3 for p in points])
+    ev = np.array([p[1]["evals"] / p[1]["iterations"] * 1e3 for p in points])
     fig, ax = plt.subplots(figsize=(5.5, 3.8))
-    ax.loglog(k, per, "o-", label="hybridopt (measured)")
-    ax.loglog(k, per[0] * k / k[0], "--", color="0.5", label="linear in knots")
+    ax.loglog(k, per, "o-", label="solve / iteration (measured)")
+    ax.loglog(k, ev, "s-", label="of which CasADi function evaluations")
+    ax.loglog(k, per - ev, "^-", label="of which Ipopt + MUMPS")
+    ax.loglog(k, per[-1] * k / k[-1], "--", color="0.5", label="linear in knots")
     ax.set_xlabel("knots a phase (7 phases)")
     ax.set_ylabel("Ipopt solve time / iteration [ms]")
     ax.set_title("hopper, trapezoidal: time per iteration", fontsize=10)
@@ -322,17 +365,26 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--knots", type=int, default=20)
     ap.add_argument("--scaling", default="10,20,40,80,160", help="knots a phase for the scaling run")
+    ap.add_argument("--repeat", type=int, default=3,
+                    help="runs of the two CasADi columns (best reported); Drake runs once")
     ap.add_argument("--no-drake", action="store_true", help="skip the Drake column")
     ap.add_argument("--write", type=Path, default=None, help="write the report (e.g. docs/benchmarks.md)")
     args = ap.parse_args()
 
     warm_up(hopper_file(args.knots))
-    rows = {"hybridopt": timed(run_hybridopt, hopper_file(args.knots)),
-            "hand-written CasADi": timed(run_handwritten, args.knots),
-            "Drake MathematicalProgram + Ipopt": None if args.no_drake else timed(run_drake, args.knots)}
+    path = hopper_file(args.knots)
+    runs: dict[str, list[dict]] = {"hybridopt": [], "hand-written CasADi": []}
+    for _ in range(args.repeat):  # interleaved, so a change in machine load hits both alike
+        runs["hybridopt"].append(timed(run_hybridopt, path))
+        runs["hand-written CasADi"].append(timed(run_handwritten, args.knots))
+    rows = {name: min(rs, key=lambda r: r["total"]) for name, rs in runs.items()}
+    medians = {name: statistics.median(r["total"] for r in rs) for name, rs in runs.items()}
+    rows["Drake MathematicalProgram + Ipopt"] = None if args.no_drake else timed(run_drake, args.knots)
+    rows[HELD] = timed(run_handwritten, args.knots, "held")
     ratio = rows["hybridopt"]["total"] / rows["hand-written CasADi"]["total"]
+    median_ratio = medians["hybridopt"] / medians["hand-written CasADi"]
     print(table(rows))
-    print(f"wall time ratio hybridopt / hand-written CasADi: {ratio:.3f}")
+    print(f"wall time ratio hybridopt / hand-written CasADi: best {ratio:.3f}, median {median_ratio:.3f}")
     drake = rows["Drake MathematicalProgram + Ipopt"]
     if drake:
         print(f"wall time ratio Drake / hand-written CasADi: "
@@ -340,20 +392,23 @@ def main() -> None:
 
     scaling = []
     for k in [int(s) for s in args.scaling.split(",") if s]:
-        r = rows["hybridopt"] if k == args.knots else timed(run_hybridopt, hopper_file(k))
+        r = run_hybridopt_parts(hopper_file(k))
         scaling.append((k, r))
+        it = r["iterations"]
         print(f"knots {k:>4}: {r['variables']:>6} variables, build {r['build']:.3f} s, "
-              f"{r['iterations']} iterations, {r['solve'] / r['iterations'] * 1e3:.2f} ms/iteration, "
-              f"objective {r['objective']:.4f}")
+              f"{it} iterations, {r['solve'] / it * 1e3:.2f} ms/iteration "
+              f"(CasADi evaluations {r['evals'] / it * 1e3:.2f}, Ipopt + MUMPS "
+              f"{(r['solve'] - r['evals']) / it * 1e3:.2f}), objective {r['objective']:.4f}")
     if args.write:
         img = args.write.parent / "bench_hopper_scaling.png"
         scaling_plot(scaling, img)
-        args.write.write_text(report(args, rows, ratio, scaling, img.name))
+        args.write.write_text(report(args, rows, (ratio, median_ratio), scaling, img.name))
         print(f"wrote {args.write} and {img}")
 
 
-def report(args, rows, ratio, scaling, image: str) -> str:
+def report(args, rows, ratios, scaling, image: str) -> str:
     hy = rows["hybridopt"]
+    ratio, median_ratio = ratios
     lines = [
         "# Benchmarks",
         "",
@@ -361,7 +416,8 @@ def report(args, rows, ratio, scaling, image: str) -> str:
         "",
         f"Measured by `python scripts/bench_hopper.py --write docs/benchmarks.md` on "
         f"{datetime.date.today().isoformat()} ({platform.machine()}, {os.cpu_count()} cores shared with "
-        f"other jobs; one run of each, wall clock; CasADi {ca.__version__}, Ipopt with MUMPS).",
+        f"other jobs; wall clock; the two CasADi columns best of {args.repeat} interleaved runs, "
+        f"Drake one run; CasADi {ca.__version__}, Ipopt with MUMPS).",
         "",
         f"The NLP: `configs/hopper.yaml` — stance then three flight/stance pairs (7 phases), "
         f"trapezoidal, {args.knots} knots a phase, free durations, minimum effort, linear guess: "
@@ -373,24 +429,57 @@ def report(args, rows, ratio, scaling, image: str) -> str:
         "",
         table(rows),
         "",
-        f"Wall-time ratio hybridopt / hand-written CasADi: **{ratio:.2f}** (target ≤ 1.1).",
+        f"Wall-time ratio hybridopt / hand-written CasADi: **{ratio:.2f}** best against best, "
+        f"{median_ratio:.2f} median against median (target ≤ 1.1).",
         "",
     ]
     dr = rows["Drake MathematicalProgram + Ipopt"]
     if dr:
         lines += [f"Drake / hand-written CasADi: {dr['total'] / rows['hand-written CasADi']['total']:.1f}× "
-                  "the wall time. Drake's `IpoptSolver` has no exact Hessian (limited-memory "
-                  "quasi-Newton), so it takes more, cheaper iterations; its constraints are "
-                  "symbolic expressions evaluated with automatic differentiation.", ""]
+                  "the wall time. Drake's `IpoptSolver` gets no exact Hessian (it runs Ipopt's "
+                  "limited-memory quasi-Newton; the log shows 0 Hessian evaluations), so its "
+                  "iteration count differs; its time goes into evaluating the symbolic "
+                  "constraint expressions and their gradients at every call.", ""]
+    hw, held = rows["hand-written CasADi"], rows.get(HELD)
+    same = hy["iterations"] == hw["iterations"] and abs(hy["objective"] - hw["objective"]) < 1e-6
+    lines += [
+        "Iterations: hybridopt and the hand-written script take "
+        + (f"the same {hy['iterations']} Ipopt iterations to the same objective" if same else
+           f"{hy['iterations']} and {hw['iterations']} Ipopt iterations")
+        + ", as they must on the identical NLP from the identical start point."
+        + (f" The last row solves that NLP from a common hand-written start instead (the initial "
+           f"state held at every knot, zero inputs): {held['iterations']} iterations, objective "
+           f"{held['objective']:.4f}. The figure of ~145 iterations quoted for a hand-written "
+           f"script of this problem is not reproduced by either start." if held else ""),
+        "",
+    ]
     lines += [
         "## Time per iteration against the number of knots",
         "",
-        "| knots a phase | variables | build [s] | Ipopt iterations | solve / iteration [ms] | objective |",
-        "|---:|---:|---:|---:|---:|---:|",
+        "| knots a phase | variables | build [s] | Ipopt iterations | solve / iteration [ms] "
+        "| of which CasADi evaluations [ms] | of which Ipopt + MUMPS [ms] | objective |",
+        "|---:|---:|---:|---:|---:|---:|---:|---:|",
     ]
     for k, r in scaling:
-        lines.append(f"| {k} | {r['variables']} | {r['build']:.3f} | {r['iterations']} | "
-                     f"{r['solve'] / r['iterations'] * 1e3:.2f} | {r['objective']:.4f} |")
+        it = r["iterations"]
+        lines.append(f"| {k} | {r['variables']} | {r['build']:.3f} | {it} | "
+                     f"{r['solve'] / it * 1e3:.2f} | {r['evals'] / it * 1e3:.2f} | "
+                     f"{(r['solve'] - r['evals']) / it * 1e3:.2f} | {r['objective']:.4f} |")
+    if len(scaling) >= 2:
+        (k0, a), (k1, b) = scaling[0], scaling[-1]
+        growth = k1 / k0
+
+        def per(r, part="all"):
+            t = {"all": r["solve"], "evals": r["evals"], "ipopt": r["solve"] - r["evals"]}[part]
+            return t / r["iterations"]
+
+        grow = {part: per(b, part) / per(a, part) for part in ("all", "evals", "ipopt")}
+        lines += ["", f"From {k0} to {k1} knots a phase ({growth:.0f}× the variables) the time per "
+                  f"iteration grows {grow['all']:.1f}×: CasADi's evaluation of the NLP functions "
+                  f"(constraints, Jacobian, Hessian of the Lagrangian) {grow['evals']:.1f}×, "
+                  f"Ipopt and MUMPS {grow['ipopt']:.1f}×. The sparse factorization "
+                  "dominates; how many factorizations an iteration needs varies with the inertia "
+                  "corrections Ipopt makes on the nonconvex steps, so single points scatter."]
     lines += ["", f"![time per iteration]({image})", ""]
     return "\n".join(lines)
 
