@@ -98,6 +98,18 @@ def solution():
     return sol
 
 
+@pytest.fixture(scope="module")
+def track():
+    sol = hybridopt.load(CONFIG.parent / "hopper_track.yaml").solve()
+    assert sol.success, sol.summary["status"]
+    return sol
+
+
+@pytest.fixture(params=["hopper", "hopper_track"])
+def any_solution(request, solution, track):
+    return solution if request.param == "hopper" else track
+
+
 def test_converges_from_the_default_guess_to_three_hops_forward(solution):
     modes = [p.mode for p in solution.phases]
     assert modes.count("flight") >= 3
@@ -109,7 +121,8 @@ def test_converges_from_the_default_guess_to_three_hops_forward(solution):
     assert solution.summary["iterations"] < 145  # the hand-written script's count on this NLP
 
 
-def test_foot_planted_through_stance(solution):
+def test_foot_planted_through_stance(any_solution):
+    solution = any_solution
     stances = [p for p in solution.phases if p.mode == "stance"]
     assert len(stances) >= 4
     for ph in stances:
@@ -118,14 +131,16 @@ def test_foot_planted_through_stance(solution):
         assert np.ptp(ph.states["xf"]) < FEAS  # and it does not slide
 
 
-def test_foot_above_ground_in_flight_and_really_lifts(solution):
+def test_foot_above_ground_in_flight_and_really_lifts(any_solution):
+    solution = any_solution
     for ph in (p for p in solution.phases if p.mode == "flight"):
         assert np.min(ph.states["zf"]) > -FEAS
         assert np.max(ph.states["zf"]) > 0.05, f"phase {ph.index}: the foot barely leaves the ground"
         assert ph.duration > 0.1
 
 
-def test_impact_stops_the_foot_and_positions_are_continuous(solution):
+def test_impact_stops_the_foot_and_positions_are_continuous(any_solution):
+    solution = any_solution
     phases = solution.phases
     impacts = 0
     for a, b in zip(phases[:-1], phases[1:]):
@@ -137,16 +152,18 @@ def test_impact_stops_the_foot_and_positions_are_continuous(solution):
             assert abs(a.states["zf"][-1]) < FEAS  # lands on the ground...
             assert a.states["vzf"][-1] < -0.1  # ...moving down, and the impact stops it
             assert abs(b.states["vxf"][0]) < FEAS and abs(b.states["vzf"][0]) < FEAS
-    assert impacts == 3
+    assert impacts == sum(1 for p in phases[1:] if p.mode == "stance") >= 3  # every landing
 
 
-def test_leg_length_within_bounds(solution):
+def test_leg_length_within_bounds(any_solution):
+    solution = any_solution
     for ph in solution.phases:
         length = np.hypot(ph.states["xb"] - ph.states["xf"], ph.states["zb"] - ph.states["zf"])
         assert np.all(length >= LMIN - FEAS) and np.all(length <= LMAX + FEAS)
 
 
-def test_ground_reaction_inside_the_friction_cone(solution):
+def test_ground_reaction_inside_the_friction_cone(any_solution):
+    solution = any_solution
     for ph in (p for p in solution.phases if p.mode == "stance"):
         s, u = ph.states, ph.inputs
         x = np.array([s[n] for n in ("xb", "zb", "xf", "zf", "vxb", "vzb", "vxf", "vzf")])
@@ -205,3 +222,18 @@ def test_ball_animates_with_its_impacts_marked(tmp_path):
     xs, _ = _contact_points(ball, ball.problem.model.drawing)["ball"]
     impacts = [p.states["x"][-1] for p in ball.phases[:-1]]
     assert np.allclose(xs, impacts)  # one mark per bounce, where the ball meets the ground
+
+
+def test_track_follows_the_fixed_schedule_and_the_reference(track):
+    """hopper_track.yaml: switches every 0.5 s over 4.4 s, the body near its reference path, and
+    an open-loop replay of the inputs through the event-based simulator stays on the plan."""
+    starts = [p.t[0] for p in track.phases]
+    assert np.allclose(starts, 0.5 * np.arange(9), atol=1e-12)
+    assert abs(track.t_final - 4.4) < 1e-12
+    assert [p.mode for p in track.phases] == ["stance", "flight"] * 4 + ["stance"]
+    for p in track.phases:
+        assert np.max(np.abs(p.states["xb"] - (-1 + 2 * p.t / 4.4))) < 0.1
+    # the bob follows the reference's phase: the body is higher mid-flight than mid-stance
+    mid = [np.interp(p.t[0] + 0.25, p.t, p.states["zb"]) for p in track.phases[:8]]
+    assert all(mid[i + 1] > mid[i] + 0.2 for i in range(0, 8, 2))
+    assert track.summary["verification"]["ok"], track.summary["verification"]["message"]
