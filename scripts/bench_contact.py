@@ -4,7 +4,7 @@
 
 Wall time is build (NLP and Ipopt set-up) plus all homotopy stages, without the verification
 replay, the best of ``--repeat`` runs. ``penalty`` is the pure penalty (``fallback: false``);
-``default`` is what a file without ``complementarity`` gets (penalty, and relaxation if the
+``file`` is the file's own ``complementarity`` (without one: penalty, and relaxation if the
 penalty stalls). Targets (issue 4): brick slide under 0.2 s and 100 iterations with the default strategy.
 """
 
@@ -30,7 +30,7 @@ initial: {x: 0, y: 0, vx: 2, vy: 0}
 bounds: {inputs: {fx: [0, 0]}}
 """
 STRATEGIES = {"penalty": {"strategy": "penalty", "fallback": False},
-              "relaxation": {"strategy": "relaxation"}, "default": {}}
+              "relaxation": {"strategy": "relaxation"}, "file": None}
 
 
 def problems(tmp: Path) -> dict[str, Path]:
@@ -45,7 +45,8 @@ def run(path: Path, strategy: str, repeat: int) -> dict:
     best = None
     for _ in range(repeat):
         problem = hybridopt.load(path)
-        problem.complementarity = dict(STRATEGIES[strategy])
+        if STRATEGIES[strategy] is not None:
+            problem.complementarity = dict(STRATEGIES[strategy])
         start = time.perf_counter()
         sol = problem.solve(verify=False)
         wall = time.perf_counter() - start
