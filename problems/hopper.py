@@ -12,7 +12,10 @@ stance → flight is the identity. In stance the ground holds the foot still, so
 R = m2 g ẑ + f; the model asks R_z ≥ 0 and |R_x| ≤ μ R_z there, and lmin ≤ l ≤ lmax always.
 
 Nothing here repeats what the dynamics, jump map and contact set already imply (zf = 0 and
-v_f = 0 through stance): redundant equalities would make Ipopt's KKT matrix singular.
+v_f = 0 through stance): redundant equalities would make Ipopt's KKT matrix singular. After a
+landing the jump zeroes v_f and stance keeps it; a sequence that *starts* in stance has no jump
+before it, so its problem file must fix ``vxf: 0, vzf: 0`` under ``initial`` (else the contact
+set pins zf but the foot may slide at a constant vxf).
 """
 
 from __future__ import annotations
