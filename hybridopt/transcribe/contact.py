@@ -105,9 +105,6 @@ class ContactTranscription:
         self.nx = 2 * self.nq
         self.nc, self.nf = len(self.contacts), len(self.friction)
         self.ns = self.nc + 3 * self.nf
-        # force variables are stored divided by this; storing impulses (scale 1/h) was tried
-        # and made the penalty fail on the brick slide and push, so forces stay in newtons
-        self.force_scale = 1.0
         self._functions()
         self._layout()
         self._build()
@@ -197,8 +194,9 @@ class ContactTranscription:
 
         Q0, V0, Q1, V1 = X[:nq, :-1], X[nq:, :-1], X[:nq, 1:], X[nq:, 1:]
         LT = BP - BM
-        fs = self.force_scale
-        dyn, kin = self.step_fn.map(N)(Q0, V0, Q1, V1, U, fs * LN, fs * LT, h)
+        # forces stay in newtons: storing impulses λh instead (variables of order one at a
+        # landing) was tried and made the penalty fail on the brick slide and push
+        dyn, kin = self.step_fn.map(N)(Q0, V0, Q1, V1, U, LN, LT, h)
         add(dyn, 0.0, 0.0)
         add(kin, 0.0, 0.0)
         add(self.comp_fn.map(N)(Q1, V1, LN, BP, BM, G) - S, 0.0, 0.0)
@@ -280,20 +278,17 @@ class ContactTranscription:
         q1, v1 = X[:self.nq, 1:], X[self.nq:, 1:]
         idx = [self.contacts.index(c) for c in self.friction]
         if nf:
-            vt = np.asarray(self.comp_fn.map(N)(q1, v1, LN, BP, BM, np.zeros((nf, N))))[self.nc + 2 * nf:]
+            rows = np.asarray(self.comp_fn.map(N)(q1, v1, LN, BP, BM, np.zeros((nf, N))))
             mu = np.array([float(self.model.contacts[c].friction) for c in self.friction])[:, None]
-            G = np.maximum(np.abs(vt), 0.0)
+            G = np.abs(rows[self.nc + 2 * nf:])  # γ = |J_t v|, the least slack that fits
             BP = np.minimum(BP, mu * LN[idx])
             BM = np.minimum(BM, mu * LN[idx])
         else:
             G = np.zeros((0, N))
-        fs = self.force_scale
-        S = np.asarray(self.comp_fn.map(N)(q1, v1, LN / fs, BP / fs, BM / fs, G)).reshape(self.ns, N)
+        S = np.asarray(self.comp_fn.map(N)(q1, v1, LN, BP, BM, G)).reshape(self.ns, N)
         w = np.zeros(self.n_variables)
         lay = self.layout
-        fs = self.force_scale
-        for name, arr in (("x", X), ("u", U), ("ln", LN / fs), ("bp", BP / fs), ("bm", BM / fs),
-                          ("gam", G),
+        for name, arr in (("x", X), ("u", U), ("ln", LN), ("bp", BP), ("bm", BM), ("gam", G),
                           ("s", np.maximum(S, 0.0))):
             w[getattr(lay, name)] = np.asarray(arr, float).ravel(order="F")
         if lay.T is not None:
@@ -344,10 +339,9 @@ class ContactTranscription:
             return w[getattr(lay, name)].reshape((rows, -1), order="F") if rows else np.zeros((0, N))
 
         T = float(w[lay.T]) if lay.T is not None else float(self.duration)
-        fs = self.force_scale
         return ContactTrajectory(
             t=T * np.arange(N + 1) / N, X=block("x", self.nx), U=block("u", self.nu),
-            LN=fs * block("ln", self.nc), BP=fs * block("bp", self.nf), BM=fs * block("bm", self.nf),
+            LN=block("ln", self.nc), BP=block("bp", self.nf), BM=block("bm", self.nf),
             G=block("gam", self.nf), S=block("s", self.ns), duration=T)
 
     # -- measuring ---------------------------------------------------------------------------
