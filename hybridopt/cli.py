@@ -211,6 +211,9 @@ def cmd_schedule(args: argparse.Namespace) -> int:
         intervals = schedule_from(args.file)
     except ValueError as exc:
         raise InputError(str(exc)) from None
+    except RuntimeError as exc:  # the contact-implicit solve did not converge
+        print(f"error: {exc}", file=sys.stderr)
+        return EXIT_SOLVER
     text = sequence_yaml(intervals, slack=args.slack)
     if args.out:
         write_text(args.out, text)
