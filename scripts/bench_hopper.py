@@ -123,13 +123,8 @@ def _casadi_hopper():
     return {"flight": flight, "stance": stance}, leg, reaction, effort
 
 
-def run_handwritten(knots: int, guess: str = "linear") -> dict:
-    """The NLP written directly with CasADi SX, mapped over the knots of each phase.
-
-    ``guess="held"`` starts instead from the initial state held at every knot and zero inputs
-    (a common hand-written start), to show what the spec's linear guess buys.
-    """
-    t0 = time.perf_counter()
+def handwritten_nlp(knots: int) -> dict:
+    """The NLP written directly with CasADi SX, mapped over the knots of each phase."""
     N, M = knots, knots + 1
     dyn, leg, reaction, effort = _casadi_hopper()
     per = NX * M + NU * M + 1
@@ -178,17 +173,26 @@ def run_handwritten(knots: int, guess: str = "linear") -> dict:
     first, last = 0, (len(MODES) - 1) * per + NX * (M - 1)
     lbw[first:first + NX] = ubw[first:first + NX] = X_START
     lbw[last:last + NX] = ubw[last:last + NX] = X_END
-    solver = ca.nlpsol("hopper", "ipopt", {"x": w, "f": J, "g": ca.vertcat(*g)},
+    return {"w": w, "f": J, "g": ca.vertcat(*g), "lbw": lbw, "ubw": ubw,
+            "lbg": np.concatenate(lbg), "ubg": np.concatenate(ubg)}
+
+
+def run_handwritten(knots: int, guess: str = "linear") -> dict:
+    """Build and solve the hand-written NLP from the linear guess (or ``guess="held"``: the
+    initial state held at every knot and zero inputs, a common hand-written start)."""
+    t0 = time.perf_counter()
+    nlp = handwritten_nlp(knots)
+    lbw, ubw = nlp["lbw"], nlp["ubw"]
+    solver = ca.nlpsol("hopper", "ipopt", {"x": nlp["w"], "f": nlp["f"], "g": nlp["g"]},
                        {"ipopt": IPOPT, "print_time": False})
     w0 = linear_guess(knots) if guess == "linear" else held_guess(knots)
     build = time.perf_counter() - t0
-    sol = solver(x0=np.clip(w0, lbw, ubw), lbx=lbw, ubx=ubw,
-                 lbg=np.concatenate(lbg), ubg=np.concatenate(ubg))
+    sol = solver(x0=np.clip(w0, lbw, ubw), lbx=lbw, ubx=ubw, lbg=nlp["lbg"], ubg=nlp["ubg"])
     solve = time.perf_counter() - t0 - build
     st = solver.stats()
     return {"build": build, "solve": solve, "iterations": st["iter_count"],
             "objective": float(sol["f"]), "status": st["return_status"],
-            "variables": w.numel(), "constraints": sum(len(b) for b in lbg)}
+            "variables": nlp["w"].numel(), "constraints": len(nlp["lbg"])}
 
 
 def linear_guess(knots: int) -> np.ndarray:

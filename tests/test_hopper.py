@@ -237,3 +237,31 @@ def test_track_follows_the_fixed_schedule_and_the_reference(track):
     mid = [np.interp(p.t[0] + 0.25, p.t, p.states["zb"]) for p in track.phases[:8]]
     assert all(mid[i + 1] > mid[i] + 0.2 for i in range(0, 8, 2))
     assert track.summary["verification"]["ok"], track.summary["verification"]["message"]
+
+
+def test_bench_baseline_is_the_same_nlp():
+    """scripts/bench_hopper.py's hand-written CasADi NLP equals hybridopt's, row for row:
+    same bounds, start point, and the same cost and constraint values at points near it."""
+    import importlib.util
+
+    import casadi as ca
+
+    spec = importlib.util.spec_from_file_location(
+        "bench_hopper", CONFIG.parent.parent / "scripts" / "bench_hopper.py")
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
+    tr = hybridopt.load(CONFIG).transcribe()
+    hw = bench.handwritten_nlp(20)
+    for key in ("lbw", "ubw", "lbg", "ubg"):
+        ours = getattr(tr, key)
+        assert ours.shape == hw[key].shape and np.array_equal(ours, hw[key]), key
+    w0 = tr.linear_guess()
+    assert np.allclose(w0, np.clip(bench.linear_guess(20), hw["lbw"], hw["ubw"]), atol=1e-12)
+    fg_ours = ca.Function("a", [tr.w], [tr.f, tr.g])
+    fg_hw = ca.Function("b", [hw["w"]], [hw["f"], hw["g"]])
+    rng = np.random.default_rng(0)
+    for _ in range(3):
+        w = w0 + 0.05 * rng.standard_normal(w0.size)
+        (fa, ga), (fb, gb) = fg_ours(w), fg_hw(w)
+        assert abs(float(fa) - float(fb)) < 1e-9 * max(1.0, abs(float(fa)))
+        assert np.max(np.abs(np.asarray(ga) - np.asarray(gb))) < 1e-10
