@@ -331,7 +331,7 @@ def table(rows: dict[str, dict | None]) -> str:
     lines = [head]
     for name, r in rows.items():
         if r is None:
-            lines.append(f"| {name} | – | – | – | – | – | – | not installed (skipped) |")
+            lines.append(f"| {name} | – | – | – | – | – | – | skipped (no drake package, or --no-drake) |")
             continue
         per = r["solve"] / r["iterations"] * 1e3 if r.get("iterations") else None
         lines.append(f"| {name} | {r['build']:.3f} | {r['solve']:.3f} | {r['total']:.3f} | "
