@@ -406,8 +406,17 @@ def main() -> None:
     if args.write:
         img = args.write.parent / "bench_hopper_scaling.png"
         scaling_plot(scaling, img)
-        args.write.write_text(report(args, rows, (ratio, median_ratio), scaling, img.name))
+        # sections written by the other benchmarks start at OTHER_SECTIONS and are kept
+        kept = ""
+        if args.write.exists():
+            old = args.write.read_text()
+            if OTHER_SECTIONS in old:
+                kept = "\n" + old[old.index(OTHER_SECTIONS):]
+        args.write.write_text(report(args, rows, (ratio, median_ratio), scaling, img.name) + kept)
         print(f"wrote {args.write} and {img}")
+
+
+OTHER_SECTIONS = "<!-- other benchmarks below: kept when this script rewrites the file -->"
 
 
 def report(args, rows, ratios, scaling, image: str) -> str:

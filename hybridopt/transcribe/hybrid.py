@@ -153,12 +153,10 @@ class HybridTranscription:
             n = expr.numel()
             if n == 0:
                 return
-            start = sum(p.numel() for p in g_parts)
+            start = self.constraint_groups[-1][2] if self.constraint_groups else 0
             g_parts.append(expr)
-            lbg_parts.append(np.broadcast_to(np.asarray(lo, float), (n,)).copy() if np.ndim(lo) == 0
-                             else np.asarray(lo, float).ravel())
-            ubg_parts.append(np.broadcast_to(np.asarray(hi, float), (n,)).copy() if np.ndim(hi) == 0
-                             else np.asarray(hi, float).ravel())
+            lbg_parts.append(np.broadcast_to(np.asarray(lo, float), (n,)))
+            ubg_parts.append(np.broadcast_to(np.asarray(hi, float), (n,)))
             self.constraint_groups.append((label, start, start + n))
 
         xlo = np.array([self.state_bounds[n][0] for n in model.state_names])
@@ -192,7 +190,8 @@ class HybridTranscription:
             self._t0_expr.append(t0)
             h = T / ph.knots
             N = ph.knots
-            tpts = t0 + T * ca.DM(self.fractions(ph)).T  # 1 × M
+            needs_t = running_fn is not None or bool(self.constraints) or bool(model.constraints)
+            tpts = t0 + T * ca.DM(self.fractions(ph)).T if needs_t else None  # 1 × M
 
             # dynamics: one Function mapped over all points of the phase
             f = model.mapped(model.dynamics_function(ph.mode), M)
