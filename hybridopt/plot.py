@@ -118,7 +118,10 @@ def _contact_points(solution, drawing) -> dict[str, tuple[list[float], list[floa
         xs, zs = [], []
         for i, p in enumerate(solution.phases):
             labels = p.modes or [p.mode] * len(p.t)
-            picks = [k for k, lab in enumerate(labels) if lab in contact_modes or lab == "contact"]
+            if p.modes:  # per-knot contact labels (contact-implicit): anything but the free label
+                picks = [k for k, lab in enumerate(labels) if lab not in ("free", "flight")]
+            else:
+                picks = [k for k, lab in enumerate(labels) if lab in contact_modes]
             if i + 1 < len(solution.phases):
                 tr = transitions.get((p.mode, solution.phases[i + 1].mode))
                 if tr is not None and tr.guard is not None:
