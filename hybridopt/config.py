@@ -126,6 +126,9 @@ def _model_from_module(report: Report, value: str, base: Path) -> HybridModel | 
     except ModelError as exc:
         report.error(path, f"building model {value!r} failed: {exc}")
         return None
+    except Exception as exc:  # noqa: BLE001 - a user's build() may fail in any way
+        report.error(path, f"build() of model {value!r} raised {type(exc).__name__}: {exc}")
+        return None
     if not isinstance(model, (HybridModel, ContactModel)):
         report.error(path, f"build() of {value!r} returned {type(model).__name__}, "
                      "expected a HybridModel or ContactModel")

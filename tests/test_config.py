@@ -105,3 +105,12 @@ def test_real_process_exit_code_and_no_traceback(tmp_path):
     assert proc.returncode == 2
     assert "Traceback" not in proc.stderr and "sequence[0].knots" in proc.stderr
     assert not Path(tmp_path / "results").exists()
+
+
+def test_a_failing_python_model_is_a_file_error(tmp_path, capsys):
+    (tmp_path / "broken.py").write_text("def build():\n    raise RuntimeError('no such thing')\n")
+    path = tmp_path / "p.yaml"
+    path.write_text(GOOD.replace("model:\n", "model: broken.py\nxmodel:\n"))
+    assert main(["check", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert "model" in err and "RuntimeError: no such thing" in err and "Traceback" not in err

@@ -79,3 +79,11 @@ def test_residuals_are_measured_on_the_solution(solve_variant):
     r = sol.summary["residuals"]
     assert r["max_defect"] < 1e-8 and r["max_jump_violation"] < 1e-8
     assert r["max_guard_violation"] < 1e-8 and r["max_boundary_violation"] < 1e-8
+
+
+def test_radau_first_input_is_tied_not_free(solve_variant):
+    # with Radau nothing but the tie sees u at the phase's first knot; it must equal u(τ_1)
+    sol = solve_variant("block_move", "radau")
+    ph = sol.phases[0]
+    assert abs(ph.points_U[0, 0] - ph.points_U[0, 1]) < 1e-9
+    assert abs(ph.inputs["u"][0] - 6.0) < 0.5  # u = 6 - 12 t near t = 0

@@ -199,6 +199,11 @@ class HybridTranscription:
             for k, d in enumerate(scheme.defects(h, point_blocks(X, s, N), point_blocks(F, s, N))):
                 add(f"phase {ph.index} ({ph.mode}) defects[{k}]", d, 0.0, 0.0)
 
+            if scheme.name == "radau" and self.nu:
+                # Radau collocates at τ_1 … τ_d only, so nothing uses the phase's very first
+                # input; tie it to the first collocation point's instead of leaving it free
+                add(f"phase {ph.index} ({ph.mode}) first input", U[:, 0] - U[:, 1], 0.0, 0.0)
+
             # guards at every knot
             knots = X[:, ::s]
             contact = set(model.modes[ph.mode].contact)
