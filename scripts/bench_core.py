@@ -48,7 +48,8 @@ def run_hybridopt(path: Path) -> dict:
     from hybridopt.verify import attach_verification
 
     attach_verification(sol)
-    return {"total": total, "build": s["build_seconds"] + 0.0, "iterations": s["iterations"],
+    return {"total": total, "build": s["build_seconds"] + 0.0,
+            "build_solve": s["build_seconds"] + s["solve_seconds"], "iterations": s["iterations"],
             "objective": s["objective"], "status": s["status"], "verify": time.perf_counter() - t1}
 
 
@@ -120,7 +121,7 @@ def run_handwritten(phases: int, knots: int, aim: float) -> dict:
     sol = solver(x0=w0, lbx=lbw, ubx=ubw, lbg=np.concatenate(lbg), ubg=np.concatenate(ubg))
     total_t = time.perf_counter() - t0
     st = solver.stats()
-    return {"total": total_t, "build": build, "iterations": st["iter_count"],
+    return {"total": total_t, "build": build, "build_solve": total_t, "iterations": st["iter_count"],
             "objective": float(sol["f"]), "status": st["return_status"]}
 
 
@@ -148,6 +149,9 @@ def main() -> None:
               f"{b['total'] / max(1, b['iterations']):>10.5f}{b['objective']:>14.8f}  {b['status']}")
     ratio = best["hybridopt"]["total"] / best["hand-written CasADi"]["total"]
     print(f"ratio hybridopt / hand-written (best total, load + build + solve + residuals): {ratio:.3f}")
+    bs = min(r["build_solve"] for r in runs["hybridopt"]) / min(
+        r["build_solve"] for r in runs["hand-written CasADi"])
+    print(f"ratio of build + solve alone (transcription + nlpsol + Ipopt; no YAML, no residuals): {bs:.3f}")
     print(f"hybridopt's verification replay (not in the ratio): {best['hybridopt']['verify']:.4f} s")
 
 
