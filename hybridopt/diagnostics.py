@@ -27,6 +27,10 @@ def describe(value: Any) -> str:
         text = value if len(value) <= 60 else value[:57] + "..."
         return f"text {text!r}"
     if isinstance(value, list):
+        if len(value) <= 6 and all(v is None or isinstance(v, (int, float, str)) for v in value):
+            text = "[" + ", ".join("null" if v is None else repr(v) for v in value) + "]"
+            if len(text) <= 60:
+                return f"the list {text}"
         return f"a list of {len(value)} item(s)"
     if isinstance(value, dict):
         keys = ", ".join(list(value)[:6])

@@ -142,6 +142,15 @@ def _parse_tree(text: str) -> ast.Expression:
         return ast.parse(text.strip().replace("^", "**"), mode="eval")
     except SyntaxError as exc:
         raise ExpressionError(f"not a valid expression: {text!r} ({exc.msg})") from None
+    except (RecursionError, MemoryError):
+        raise ExpressionError(f"expression nested too deeply ({len(text)} characters)") from None
+
+
+def _walk(text: str, tree: ast.AST, names: Mapping[str, object]):
+    try:
+        return _Walker(names, text).visit(tree)
+    except RecursionError:
+        raise ExpressionError(f"expression nested too deeply ({len(text)} characters)") from None
 
 
 def parse_expression(text: str | int | float, names: Mapping[str, object]) -> ca.SX:
@@ -152,8 +161,7 @@ def parse_expression(text: str | int | float, names: Mapping[str, object]) -> ca
         return ca.SX(float(text))
     if not isinstance(text, str):
         raise ExpressionError(f"expected an expression string, found {type(text).__name__}")
-    tree = _parse_tree(text)
-    return _Walker(names, text).visit(tree)
+    return _walk(text, _parse_tree(text), names)
 
 
 def _constant_value(expr: ca.SX) -> float | None:
@@ -170,14 +178,13 @@ def parse_constraint(text: str, names: Mapping[str, object]) -> Constraint:
     node = tree.body
     if not isinstance(node, ast.Compare):
         raise ExpressionError(f"a constraint needs <=, >= or ==, found none in {text!r}")
-    walker = _Walker(names, text)
     ops = node.ops
     for op in ops:
         if isinstance(op, (ast.Lt, ast.Gt)):
             raise ExpressionError(f"strict < and > are not constraints; use <= or >= in {text!r}")
         if not isinstance(op, (ast.LtE, ast.GtE, ast.Eq)):
             raise ExpressionError(f"comparison {type(op).__name__} not allowed in {text!r}")
-    sides = [walker.visit(node.left)] + [walker.visit(c) for c in node.comparators]
+    sides = [_walk(text, node.left, names)] + [_walk(text, c, names) for c in node.comparators]
     if len(ops) == 1:
         a, b = sides
         op = ops[0]

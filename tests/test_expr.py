@@ -72,3 +72,9 @@ def test_two_sided_needs_constant_bounds_and_order():
         parse_constraint("2 <= x <= 1", NAMES)
     with pytest.raises(ExpressionError, match="strict"):
         parse_constraint("x < 1", NAMES)
+
+
+@pytest.mark.parametrize("text", ["+".join(["x"] * 3000), "(" * 500 + "x" + ")" * 500])
+def test_absurdly_nested_expressions_are_refused_not_crashed(text):
+    with pytest.raises(ExpressionError, match="nested too deeply|not a valid expression"):
+        parse_expression(text, NAMES)
