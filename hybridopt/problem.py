@@ -71,9 +71,12 @@ class Problem:
         """Return the NLP start point: the spec's linear guess, or a CSV interpolated onto knots."""
         if self.guess == "linear":
             return tr.linear_guess()
-        from .guess import guess_from_csv
+        from .guess import GuessError, guess_from_csv
 
-        return guess_from_csv(tr, Path(self.guess))
+        try:
+            return guess_from_csv(tr, Path(self.guess))
+        except (GuessError, ValueError) as exc:
+            raise GuessError(f"{self.source}: guess.csv: cannot seed this problem: {exc}") from None
 
     def solve(self, verbose: bool = False, verify: bool = True) -> Solution:
         """Build the NLP, run Ipopt, unpack and measure the answer (and replay it, ``verify``)."""

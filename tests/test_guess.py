@@ -30,3 +30,13 @@ def test_csv_round_trip_resolves_in_very_few_iterations(tmp_path):
     assert abs(warm.phases[0].duration - cold.phases[0].duration) < 1e-6
     assert cold.summary["iterations"] > 30
     assert warm.summary["iterations"] <= 10
+
+
+def test_a_guess_csv_of_another_problem_is_refused_with_the_field(tmp_path, capsys):
+    from hybridopt.cli import main
+
+    (tmp_path / "junk.csv").write_text("a,b\n1,2\n")
+    src = write_variant(DATA / "block_move.yaml", tmp_path, guess={"csv": str(tmp_path / "junk.csv")})
+    assert main(["solve", str(src), "--out", str(tmp_path / "o"), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "guess.csv" in err and "lacks column(s) phase, t, x, v, u" in err
