@@ -86,13 +86,13 @@ def cmd_check(args: argparse.Namespace) -> int:
 
 def cmd_solve(args: argparse.Namespace) -> int:
     from .io import OutputDir
+    from .solution import output_files
 
     problem = _load(args)
     out = problem.output
     if args.animate:
         out.animate = True
-    planned = ["summary.json"] + (["solution.csv"] if out.csv else []) + \
-        (["solution.png"] if out.plot else []) + (["animation.gif"] if out.animate else [])
+    planned = output_files(csv=out.csv, plot=out.plot, animate=out.animate)
     OutputDir(out.dir, force=args.force).check(planned)  # refuse before spending solve time
     if not args.quiet:
         print(problem.describe())
@@ -119,11 +119,14 @@ def cmd_solve(args: argparse.Namespace) -> int:
 def cmd_track(args: argparse.Namespace) -> int:
     from .io import OutputDir
     from .lqr import LQRError
+    from .solution import output_files
     from .track import OUTPUT_FILES, TrackingError, describe, track_problem, write_outputs
 
     problem = _load(args)
     out = problem.output
-    planned = list(OUTPUT_FILES) + (["solution.csv", "solution.png"] if args.solution is None else [])
+    planned = list(OUTPUT_FILES)
+    if args.solution is None:  # the trajectory is solved and written too
+        planned += output_files(csv=out.csv, plot=out.plot, animate=False)
     OutputDir(out.dir, force=args.force).check(planned)
     try:
         solution, result = track_problem(problem, args.solution, verbose=not args.quiet)

@@ -211,8 +211,3 @@ def parse_constraint(text: str, names: Mapping[str, object]) -> Constraint:
             raise ExpressionError(f"lower bound {lo_v} exceeds upper bound {hi_v} in {text!r}")
         return Constraint(mid, lo_v, hi_v, text)
     raise ExpressionError(f"expected 'A <= B', 'A >= B', 'A == B' or 'lo <= A <= hi': {text!r}")
-
-
-def names_in(expr: ca.SX) -> set[str]:
-    """Return the names of the free symbols an SX expression depends on."""
-    return {s.name() for s in ca.symvar(expr)}

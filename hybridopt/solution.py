@@ -11,6 +11,18 @@ import numpy as np
 from . import io
 
 
+def output_files(*, csv: bool, plot: bool, animate: bool) -> list[str]:
+    """Return the names :meth:`Solution.write` writes with these options."""
+    names = ["summary.json"]
+    if csv:
+        names += ["solution.csv", "collocation.csv"]
+    if plot:
+        names.append("solution.png")
+    if animate:
+        names.append("animation.gif")
+    return names
+
+
 @dataclass
 class PhaseSolution:
     """One phase: knot times and named state/input arrays, plus every collocation point.
@@ -111,15 +123,8 @@ class Solution:
               animate: bool = False, force: bool = False) -> list[Path]:
         """Write the outputs into ``out_dir``; return the files written."""
         out = Path(out_dir)
-        planned = ["summary.json"]
-        if csv:
-            planned += ["solution.csv", "collocation.csv"]
-        if plot:
-            planned.append("solution.png")
-        if animate:
-            planned.append("animation.gif")
         guard = io.OutputDir(out, force=force)
-        guard.check(planned)
+        guard.check(output_files(csv=csv, plot=plot, animate=animate))
         written = []
         if csv:
             written.append(self.to_csv(out / "solution.csv"))
@@ -139,11 +144,3 @@ class Solution:
         written.append(io.write_json(out / "summary.json", self.summary))
         guard.record(written)
         return written
-
-    def knot_arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """Return (phase index, t, X, U) stacked over all knots in time order."""
-        idx = np.concatenate([np.full(len(p.t), p.index) for p in self.phases])
-        t = np.concatenate([p.t for p in self.phases])
-        X = np.hstack([p.state_matrix(self.state_names) for p in self.phases])
-        U = np.hstack([p.input_matrix(self.input_names) for p in self.phases])
-        return idx, t, X, U

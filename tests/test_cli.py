@@ -63,3 +63,19 @@ def test_infeasible_problem_exits_1(tmp_path, capsys):
 def test_bad_arguments_exit_2(capsys):
     assert main(["solve"]) == 2
     assert main(["frobnicate"]) == 2
+
+
+def test_a_users_collocation_csv_is_refused_before_the_solve(tmp_path, capsys, monkeypatch):
+    import hybridopt.problem
+
+    def no_solve(*args, **kwargs):
+        raise AssertionError("the output directory should be refused before solving")
+
+    monkeypatch.setattr(hybridopt.problem.Problem, "solve", no_solve)
+    src = write_variant(DATA / "block_move.yaml", tmp_path)
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "collocation.csv").write_text("mine")
+    assert main(["solve", str(src), "--out", str(out), "--quiet"]) == 2
+    assert "collocation.csv" in capsys.readouterr().err
+    assert not (out / "summary.json").exists()
