@@ -4,9 +4,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .config import ConfigError, load_problem
-from .problem import Problem
-from .solution import Solution
+from hybridopt.solve.problem import Problem
+from hybridopt.solve.solution import Solution
+from hybridopt.spec.problem_file import ConfigError, load_problem
 
 __all__ = ["ConfigError", "Problem", "Solution", "load"]
 __version__ = "0.1.0"

@@ -27,9 +27,9 @@ def _fail_input(messages: list[str]) -> int:
 
 def _run(fn: Callable[[argparse.Namespace], int], args: argparse.Namespace) -> int:
     """Run a subcommand, turning known failures into messages and exit codes."""
-    from .config import ConfigError
-    from .guess import GuessError
-    from .io import OutputError
+    from hybridopt.output.files import OutputError
+    from hybridopt.solve.guess import GuessError
+    from hybridopt.spec.problem_file import ConfigError
 
     try:
         return fn(args)
@@ -49,7 +49,7 @@ def _run(fn: Callable[[argparse.Namespace], int], args: argparse.Namespace) -> i
 
 
 def _load(args: argparse.Namespace):
-    from .config import load_problem
+    from hybridopt.spec.problem_file import load_problem
 
     return load_problem(args.file, out_override=getattr(args, "out", None))
 
@@ -85,8 +85,8 @@ def cmd_check(args: argparse.Namespace) -> int:
 
 
 def cmd_solve(args: argparse.Namespace) -> int:
-    from .io import OutputDir
-    from .solution import output_files
+    from hybridopt.output.files import OutputDir
+    from hybridopt.solve.solution import output_files
 
     problem = _load(args)
     out = problem.output
@@ -117,10 +117,10 @@ def cmd_solve(args: argparse.Namespace) -> int:
 
 
 def cmd_track(args: argparse.Namespace) -> int:
-    from .io import OutputDir
-    from .lqr import LQRError
-    from .solution import output_files
-    from .track import OUTPUT_FILES, TrackingError, describe, track_problem, write_outputs
+    from hybridopt.control.lqr import LQRError
+    from hybridopt.control.tracking import OUTPUT_FILES, TrackingError, describe, track_problem, write_outputs
+    from hybridopt.output.files import OutputDir
+    from hybridopt.solve.solution import output_files
 
     problem = _load(args)
     out = problem.output
@@ -163,8 +163,8 @@ def _parse_assignments(items: list[str] | None, what: str) -> dict[str, float]:
 
 
 def cmd_simulate(args: argparse.Namespace) -> int:
-    from .io import OutputDir, write_json
-    from .simulate import PlanError, SimOptions, format_run, simulate_problem
+    from hybridopt.output.files import OutputDir, write_json
+    from hybridopt.simulation.plans import PlanError, SimOptions, format_run, simulate_problem
 
     problem = _load(args)
     out = Path(problem.output.dir) if args.out else Path(problem.output.dir) / "simulation"
@@ -176,7 +176,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     options = SimOptions(method=args.integrator, **({"step": args.step} if args.step else {}))
     qp = None
     if args.step and args.method == "time-stepping":
-        from .simulate_qp import QPOptions
+        from hybridopt.simulation.time_stepping import QPOptions
 
         qp = QPOptions(h=args.step)
     try:
@@ -194,8 +194,9 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 
 
 def cmd_verify(args: argparse.Namespace) -> int:
-    from .simulate import PlanError
-    from .verify import VerifyOptions, format_block, verify_directory
+    from hybridopt.simulation.plans import PlanError
+    from hybridopt.simulation.verify import VerifyOptions, format_block
+    from hybridopt.simulation.verify_results import verify_directory
 
     opts = VerifyOptions(**{k: v for k, v in (("atol", args.atol), ("rtol", args.rtol)) if v is not None})
     try:
@@ -207,8 +208,8 @@ def cmd_verify(args: argparse.Namespace) -> int:
 
 
 def cmd_schedule(args: argparse.Namespace) -> int:
-    from .io import write_text
-    from .transcribe.contact import schedule_from, sequence_yaml
+    from hybridopt.output.files import write_text
+    from hybridopt.transcription.contact import schedule_from, sequence_yaml
 
     try:
         intervals = schedule_from(args.file)
@@ -228,7 +229,7 @@ def cmd_schedule(args: argparse.Namespace) -> int:
 
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="hybridopt", description=__doc__.splitlines()[0])
-    from . import __version__
+    from hybridopt import __version__
 
     p.add_argument("--version", action="version", version=f"hybridopt {__version__}")
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")

@@ -8,7 +8,7 @@ The same model as the inline one of ``configs/ball.yaml``; ``model: ball`` selec
 
 from __future__ import annotations
 
-from hybridopt.model import Drawing, DrawingBody, HybridModel
+from hybridopt.models import Drawing, DrawingBody, HybridModel
 
 
 def build() -> HybridModel:

@@ -9,7 +9,7 @@ Defaults: m = 1 kg, g = 9.81 m/s², μ = 0.5, |fx| ≤ 20 N.
 
 from __future__ import annotations
 
-from hybridopt.model import ContactModel, Drawing, DrawingBody
+from hybridopt.models import ContactModel, Drawing, DrawingBody
 
 FX_MAX = 20.0
 

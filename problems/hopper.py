@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import casadi as ca
 
-from hybridopt.model import Drawing, DrawingBody, HybridModel
+from hybridopt.models import Drawing, DrawingBody, HybridModel
 
 STATES = ("xb", "zb", "xf", "zf", "vxb", "vzb", "vxf", "vzf")
 INPUTS = ("F", "tau")

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import casadi as ca
 
-from hybridopt.model import ContactModel, Drawing, DrawingBody
+from hybridopt.models import ContactModel, Drawing, DrawingBody
 
 F_BOUNDS = (-100.0, 200.0)  # as problems/hopper.py
 TAU_BOUNDS = (-50.0, 50.0)

@@ -15,8 +15,8 @@ from __future__ import annotations
 
 import casadi as ca
 
-from hybridopt import quaternion as qt
-from hybridopt.model import HybridModel
+from hybridopt.control import quaternion as qt
+from hybridopt.models import HybridModel
 
 STATES = ("x", "y", "z", "qw", "qx", "qy", "qz", "vx", "vy", "vz", "wx", "wy", "wz")
 INPUTS = ("u1", "u2", "u3", "u4")

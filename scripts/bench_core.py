@@ -45,7 +45,7 @@ def run_hybridopt(path: Path) -> dict:
     total = time.perf_counter() - t0
     s = sol.summary
     t1 = time.perf_counter()
-    from hybridopt.verify import attach_verification
+    from hybridopt.simulation.verify import attach_verification
 
     attach_verification(sol)
     return {"total": total, "build": s["build_seconds"] + 0.0,

@@ -90,7 +90,7 @@ def run_hybridopt_parts(path: Path) -> dict:
     """hybridopt's NLP through the library's own steps, keeping Ipopt's timing statistics:
     how much of each iteration is CasADi evaluating the NLP functions, how much Ipopt/MUMPS."""
     import hybridopt
-    from hybridopt.solve import build_solver, ipopt_options, solve_nlp
+    from hybridopt.solve.ipopt import build_solver, ipopt_options, solve_nlp
 
     problem = hybridopt.load(path)
     t0 = time.perf_counter()

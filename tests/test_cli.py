@@ -7,7 +7,7 @@ import json
 from conftest import DATA, write_variant
 
 from hybridopt.cli import main
-from hybridopt.io import read_csv
+from hybridopt.output.files import read_csv
 
 
 def test_solve_writes_outputs_with_names(tmp_path, capsys):
@@ -66,12 +66,12 @@ def test_bad_arguments_exit_2(capsys):
 
 
 def test_a_users_collocation_csv_is_refused_before_the_solve(tmp_path, capsys, monkeypatch):
-    import hybridopt.problem
+    import hybridopt.solve.problem
 
     def no_solve(*args, **kwargs):
         raise AssertionError("the output directory should be refused before solving")
 
-    monkeypatch.setattr(hybridopt.problem.Problem, "solve", no_solve)
+    monkeypatch.setattr(hybridopt.solve.problem.Problem, "solve", no_solve)
     src = write_variant(DATA / "block_move.yaml", tmp_path)
     out = tmp_path / "out"
     out.mkdir()

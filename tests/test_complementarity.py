@@ -9,7 +9,7 @@ import pytest
 
 import hybridopt
 from hybridopt.cli import main
-from hybridopt.complementarity import _schedule, settings
+from hybridopt.solve.complementarity import _schedule, settings
 
 SLIDE = ("model: brick\nmethod: contact-implicit\nhorizon: {knots: 50, duration: 1.0}\n"
          "initial: {x: 0, y: 0, vx: 2, vy: 0}\nbounds: {inputs: {fx: [0, 0]}}\n")

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import pytest
@@ -25,3 +26,18 @@ def test_shipped_config_solves(path, tmp_path):
         assert r["max_complementarity"] < 1e-6
     files = solution.write(tmp_path, animate=False)
     assert (tmp_path / "solution.csv") in files and (tmp_path / "summary.json") in files
+
+
+RECORDED = json.loads((Path(__file__).parent / "data" / "recorded_optima.json").read_text())
+ROOT = Path(__file__).parent.parent
+
+
+@pytest.mark.parametrize("name", sorted(RECORDED), ids=[Path(n).stem for n in sorted(RECORDED)])
+def test_optimum_and_iterations_as_recorded(name, tmp_path):
+    """The shipped configs and known-answer files give the objectives and Ipopt iteration counts
+    recorded before the wave-2 restructuring (tests/data/recorded_optima.json)."""
+    s = hybridopt.load(ROOT / name, out=str(tmp_path)).solve(verify=False).summary
+    assert s["success"], s["status"]
+    want = RECORDED[name]
+    assert s["objective"] == pytest.approx(want["objective"], rel=1e-9, abs=1e-12)
+    assert s["iterations"] == want["iterations"]

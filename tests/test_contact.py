@@ -11,7 +11,7 @@ import yaml
 
 import hybridopt
 from hybridopt.cli import main
-from hybridopt.transcribe.contact import schedule, sequence_yaml
+from hybridopt.transcription.contact import schedule, sequence_yaml
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIGS = sorted(p for p in (ROOT / "configs").glob("*.yaml")

@@ -6,8 +6,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from hybridopt import lqr
-from hybridopt import quaternion as qt
+from hybridopt.control import lqr
+from hybridopt.control import quaternion as qt
 
 ROOT = Path(__file__).resolve().parents[1]
 

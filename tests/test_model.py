@@ -7,7 +7,7 @@ import pytest
 import yaml
 
 import hybridopt
-from hybridopt.model import HybridModel, ModelError
+from hybridopt.models import HybridModel, ModelError
 
 ROOT = __import__("pathlib").Path(__file__).parent.parent
 

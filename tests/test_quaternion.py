@@ -4,7 +4,7 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from hybridopt import quaternion as qt
+from hybridopt.control import quaternion as qt
 
 RNG = np.random.default_rng(7)
 

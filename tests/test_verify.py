@@ -12,8 +12,8 @@ import pytest
 
 import hybridopt
 from hybridopt.cli import main
-from hybridopt.simulate import Plan, PlanInput, PlannedPhase
-from hybridopt.verify import attach_verification, verify_solution
+from hybridopt.simulation.plans import Plan, PlanInput, PlannedPhase
+from hybridopt.simulation.verify import attach_verification, verify_solution
 
 ROOT = Path(__file__).resolve().parents[1]
 BALL = ROOT / "configs" / "ball.yaml"
@@ -276,7 +276,7 @@ def test_contact_implicit_corrupted_inputs_fail():
 def test_replay_deviation_converges_at_the_scheme_order(tmp_path):
     """Hermite–Simpson is 4th order: the replay deviation falls ~16x when the knots double —
     only if the inputs are replayed quadratically through the midpoints (linear: ~4x, far larger)."""
-    from hybridopt.verify import verify_plan
+    from hybridopt.simulation.verify import verify_plan
 
     text = HOPPER.read_text().replace("scheme: trapezoidal", "scheme: hermite-simpson")
     text = text.replace("output: {animate: true}", "output: {animate: false, plot: false}")

@@ -1,0 +1,1 @@
+"""Control: quaternion algebra, LQR/TVLQR, closed-loop tracking."""

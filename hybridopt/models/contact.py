@@ -1,0 +1,153 @@
+"""The contact model of the contact-implicit method: coordinates, velocities, M(q), forces, contacts."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import casadi as ca
+
+from hybridopt.models.symbols import Bounds, ModelError, Number, PathConstraint, _as_sx, _column, _Symbols
+
+
+@dataclass
+class Contact:
+    """One contact: signed distance φ(q) ≥ 0, optional tangent coordinate and friction coefficient."""
+
+    name: str
+    distance: ca.SX
+    tangent: ca.SX | None = None
+    friction: ca.SX | float | None = None
+
+
+class ContactModel(_Symbols):
+    """Coordinates q, velocities v (= q'), inputs, mass matrix M(q), forces(q, v, u), contacts."""
+
+    kind = "contact"
+
+    def __init__(self, name: str = "model"):
+        super().__init__(name)
+        self.coordinate_names: list[str] = []
+        self.velocity_names: list[str] = []
+        self.input_names: list[str] = []
+        self.state_bounds: dict[str, Bounds] = {}
+        self.input_bounds: dict[str, Bounds] = {}
+        self._q: list[ca.SX] = []
+        self._v: list[ca.SX] = []
+        self._u: list[ca.SX] = []
+        self.mass: ca.SX | None = None
+        self.forces: ca.SX | None = None
+        self.contacts: dict[str, Contact] = {}
+
+    def coordinate(self, name: str, bounds: Sequence[Number | None] | None = None) -> ca.SX:
+        """Declare a generalized coordinate; return its symbol."""
+        return self._declare(name, bounds, self.coordinate_names, self._q, self.state_bounds)
+
+    def velocity(self, name: str, bounds: Sequence[Number | None] | None = None) -> ca.SX:
+        """Declare a generalized velocity (the derivative of the coordinate of the same rank)."""
+        return self._declare(name, bounds, self.velocity_names, self._v, self.state_bounds)
+
+    def input(self, name: str, bounds: Sequence[Number | None] | None = None) -> ca.SX:
+        """Declare an input; return its symbol."""
+        return self._declare(name, bounds, self.input_names, self._u, self.input_bounds)
+
+    @property
+    def q(self) -> ca.SX:
+        return _column(self._q)
+
+    @property
+    def v(self) -> ca.SX:
+        return _column(self._v)
+
+    @property
+    def u(self) -> ca.SX:
+        return _column(self._u)
+
+    @property
+    def state_names(self) -> list[str]:
+        return self.coordinate_names + self.velocity_names
+
+    @property
+    def x(self) -> ca.SX:
+        return ca.vertcat(self.q, self.v)
+
+    @property
+    def nq(self) -> int:
+        return len(self.coordinate_names)
+
+    @property
+    def nu(self) -> int:
+        return len(self.input_names)
+
+    def symbols(self) -> dict[str, ca.SX | float]:
+        table: dict[str, ca.SX | float] = {}
+        table.update(zip(self.coordinate_names, self._q))
+        table.update(zip(self.velocity_names, self._v))
+        table.update(zip(self.input_names, self._u))
+        if self.param_values is not None:
+            table.update(self.param_values)
+        else:
+            table.update(zip(self.param_names, self._param_syms))
+        table["t"] = self.t
+        return table
+
+    def set_mass(self, mass: ca.SX | Sequence[Sequence[Any]]) -> None:
+        """Set the mass matrix M(q) (nq × nq, symmetric positive definite)."""
+        if not isinstance(mass, ca.SX):
+            mass = ca.vertcat(*[ca.horzcat(*[_as_sx(e) for e in row]) for row in mass])
+        if mass.shape != (self.nq, self.nq):
+            raise ModelError(f"mass matrix has shape {mass.shape}, expected ({self.nq}, {self.nq})")
+        self.mass = mass
+
+    def set_forces(self, forces: Mapping[str, Any] | ca.SX | Sequence[Any]) -> None:
+        """Set the non-contact generalized forces (mapping velocity name -> expression, or a vector)."""
+        if isinstance(forces, Mapping):
+            extra = [k for k in forces if k not in self.velocity_names]
+            if extra:
+                raise ModelError(f"forces given for unknown velocity(ies) {', '.join(extra)}")
+            forces = ca.vertcat(*[_as_sx(forces.get(n, 0.0)) for n in self.velocity_names])
+        elif not isinstance(forces, ca.SX):
+            forces = ca.vertcat(*[_as_sx(f) for f in forces])
+        if forces.shape != (self.nq, 1):
+            raise ModelError(f"forces have shape {forces.shape}, expected ({self.nq}, 1)")
+        self.forces = forces
+
+    def add_contact(
+        self,
+        name: str,
+        distance: ca.SX,
+        tangent: ca.SX | None = None,
+        friction: ca.SX | float | None = None,
+    ) -> None:
+        """Add a contact with signed distance φ(q) ≥ 0 and optional Coulomb friction."""
+        if name in self.contacts:
+            raise ModelError(f"contact {name!r} declared twice")
+        if friction is not None and not isinstance(friction, ca.SX) and float(friction) < 0:
+            raise ModelError(f"contact {name!r}: friction coefficient must be >= 0, found {friction}")
+        self.contacts[name] = Contact(name, _as_sx(distance),
+                                      None if tangent is None else _as_sx(tangent), friction)
+
+    def bind(self, overrides: Mapping[str, Number] | None = None) -> ContactModel:
+        """Return a copy with parameters replaced by numbers."""
+        values = self.resolved_params(overrides)
+        out = ContactModel(self.name)
+        out.__dict__.update(self.__dict__)
+        out.param_values = values
+        sub = lambda e: None if e is None else self._substitute(e, values)  # noqa: E731
+        out.mass = sub(self.mass)
+        out.forces = sub(self.forces)
+        out.contacts = {}
+        for k, c in self.contacts.items():
+            mu = c.friction
+            if mu is not None:
+                mu = float(ca.evalf(sub(_as_sx(mu))))
+                if mu < 0:
+                    raise ModelError(f"contact {k!r}: friction coefficient must be >= 0, found {mu}")
+            out.contacts[k] = Contact(c.name, sub(c.distance), sub(c.tangent), mu)
+        out.constraints = [
+            PathConstraint(sub(c.expr), c.lo, c.hi, c.modes, c.label) for c in self.constraints
+        ]
+        return out
+
+

@@ -1,0 +1,229 @@
+"""Symbolic models: :class:`HybridModel` (modes, guards, jumps) and :class:`ContactModel`.
+
+A model knows physics and nothing of knots. Both kinds are built the same way from a Python
+module in ``problems/`` (a ``build()`` function returning the model) and from an inline YAML
+model, so either source gives the same object.
+
+Parameters stay symbolic until :meth:`bind` substitutes numbers (defaults merged with the
+problem file's ``params``); everything downstream works on a bound model.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import casadi as ca
+
+from hybridopt.models.symbols import Bounds, ModelError, Number, PathConstraint, _as_sx, _column, _Symbols
+
+
+@dataclass
+class Mode:
+    """One continuous mode: ``x' = f(x, u)`` with the guards held at zero (its contact set)."""
+
+    name: str
+    rhs: ca.SX
+    contact: tuple[str, ...] = ()
+
+
+@dataclass
+class Transition:
+    """A switch ``source -> target``: optional guard φ(x⁻) = 0, jump map x⁺ = g(x⁻)."""
+
+    source: str
+    target: str
+    guard: str | None
+    jump: ca.SX
+
+
+class HybridModel(_Symbols):
+    """Named states and inputs with bounds, parameters, modes, guards φ and transitions."""
+
+    kind = "hybrid"
+
+    def __init__(self, name: str = "model"):
+        super().__init__(name)
+        self.state_names: list[str] = []
+        self.input_names: list[str] = []
+        self.state_bounds: dict[str, Bounds] = {}
+        self.input_bounds: dict[str, Bounds] = {}
+        self._state_syms: list[ca.SX] = []
+        self._input_syms: list[ca.SX] = []
+        self.modes: dict[str, Mode] = {}
+        self.guards: dict[str, ca.SX] = {}
+        self.transitions: dict[tuple[str, str], Transition] = {}
+        self._functions: dict[tuple, ca.Function] = {}
+
+    # -- declaration -------------------------------------------------------------------------
+    def state(self, name: str, bounds: Sequence[Number | None] | None = None) -> ca.SX:
+        """Declare a state with optional ``(lo, hi)`` bounds; return its symbol."""
+        return self._declare(name, bounds, self.state_names, self._state_syms, self.state_bounds)
+
+    def input(self, name: str, bounds: Sequence[Number | None] | None = None) -> ca.SX:
+        """Declare an input with optional ``(lo, hi)`` bounds; return its symbol."""
+        return self._declare(name, bounds, self.input_names, self._input_syms, self.input_bounds)
+
+    @property
+    def x(self) -> ca.SX:
+        return _column(self._state_syms)
+
+    @property
+    def u(self) -> ca.SX:
+        return _column(self._input_syms)
+
+    @property
+    def nx(self) -> int:
+        return len(self.state_names)
+
+    @property
+    def nu(self) -> int:
+        return len(self.input_names)
+
+    def symbols(self) -> dict[str, ca.SX | float]:
+        """Return name -> symbol for states, inputs, ``t`` and parameters (numbers once bound)."""
+        table: dict[str, ca.SX | float] = {}
+        table.update(zip(self.state_names, self._state_syms))
+        table.update(zip(self.input_names, self._input_syms))
+        if self.param_values is not None:
+            table.update(self.param_values)
+        else:
+            table.update(zip(self.param_names, self._param_syms))
+        table["t"] = self.t
+        return table
+
+    def add_guard(self, name: str, phi: ca.SX) -> None:
+        """Add a guard function φ(x); a mode's contact set holds it at zero."""
+        phi = _as_sx(phi)
+        self._check_depends(phi, allowed=set(self._state_syms) | set(self._param_syms),
+                            what=f"guard {name!r}", allowed_text="states and parameters")
+        if name in self.guards:
+            raise ModelError(f"guard {name!r} declared twice")
+        self.guards[name] = phi
+
+    def add_mode(
+        self,
+        name: str,
+        dynamics: Mapping[str, Any] | ca.SX | Sequence[Any],
+        contact: Iterable[str] = (),
+    ) -> None:
+        """Add a mode with ``x' = dynamics`` (a full vector, or a mapping state -> expression)."""
+        if name in self.modes:
+            raise ModelError(f"mode {name!r} declared twice")
+        if isinstance(dynamics, Mapping):
+            missing = [s for s in self.state_names if s not in dynamics]
+            extra = [k for k in dynamics if k not in self.state_names]
+            if missing:
+                raise ModelError(f"mode {name!r}: dynamics missing for state(s) {', '.join(missing)}")
+            if extra:
+                raise ModelError(f"mode {name!r}: dynamics given for unknown state(s) {', '.join(extra)}")
+            rhs = ca.vertcat(*[_as_sx(dynamics[s]) for s in self.state_names])
+        elif isinstance(dynamics, ca.SX):
+            rhs = dynamics
+        else:
+            rhs = ca.vertcat(*[_as_sx(d) for d in dynamics])
+        if rhs.shape != (self.nx, 1):
+            raise ModelError(f"mode {name!r}: dynamics has shape {rhs.shape}, expected ({self.nx}, 1)")
+        contact = tuple(contact)
+        for c in contact:
+            if c not in self.guards:
+                raise ModelError(f"mode {name!r}: contact guard {c!r} is not declared")
+        self._check_depends(
+            rhs, allowed=set(self._state_syms) | set(self._input_syms) | set(self._param_syms),
+            what=f"dynamics of mode {name!r}", allowed_text="states, inputs and parameters")
+        self.modes[name] = Mode(name, rhs, contact)
+
+    def add_transition(
+        self,
+        source: str,
+        target: str,
+        guard: str | None = None,
+        jump: Mapping[str, Any] | None = None,
+    ) -> None:
+        """Add ``source -> target``; the jump maps named states, the others carry over."""
+        for m in (source, target):
+            if m not in self.modes:
+                raise ModelError(f"transition {source}->{target}: unknown mode {m!r}")
+        if guard is not None and guard not in self.guards:
+            raise ModelError(f"transition {source}->{target}: unknown guard {guard!r}")
+        if (source, target) in self.transitions:
+            raise ModelError(f"transition {source}->{target} declared twice")
+        jump = dict(jump or {})
+        for k in jump:
+            if k not in self.state_names:
+                raise ModelError(f"transition {source}->{target}: jump of unknown state {k!r}")
+        post = ca.vertcat(*[_as_sx(jump.get(s, sym)) for s, sym in zip(self.state_names, self._state_syms)])
+        self._check_depends(post, allowed=set(self._state_syms) | set(self._param_syms),
+                            what=f"jump map {source}->{target}", allowed_text="states and parameters")
+        self.transitions[(source, target)] = Transition(source, target, guard, post)
+
+    def _check_depends(self, expr: ca.SX, allowed: set, what: str, allowed_text: str) -> None:
+        allowed_ids = {s.element_hash() for s in allowed}
+        bad = [s.name() for s in ca.symvar(expr) if s.element_hash() not in allowed_ids]
+        if bad:
+            raise ModelError(f"{what} may depend on {allowed_text} only, found {', '.join(bad)}")
+
+    # -- binding -----------------------------------------------------------------------------
+    def bind(self, overrides: Mapping[str, Number] | None = None) -> HybridModel:
+        """Return a copy with parameters replaced by numbers (defaults merged with overrides)."""
+        values = self.resolved_params(overrides)
+        out = HybridModel(self.name)
+        out.__dict__.update({k: v for k, v in self.__dict__.items() if k != "_functions"})
+        out._functions = {}
+        out.param_values = values
+        sub = lambda e: self._substitute(e, values)  # noqa: E731
+        out.modes = {k: Mode(m.name, sub(m.rhs), m.contact) for k, m in self.modes.items()}
+        out.guards = {k: sub(g) for k, g in self.guards.items()}
+        out.transitions = {
+            k: Transition(t.source, t.target, t.guard, sub(t.jump)) for k, t in self.transitions.items()
+        }
+        out.constraints = [
+            PathConstraint(sub(c.expr), c.lo, c.hi, c.modes, c.label) for c in self.constraints
+        ]
+        return out
+
+    def _require_bound(self) -> None:
+        if self.param_values is None and self.param_names:
+            raise ModelError("call bind() before asking for numeric functions")
+
+    # -- functions (bound models) ------------------------------------------------------------
+    def dynamics_function(self, mode: str) -> ca.Function:
+        """Return ``f_mode(x, u) -> x'`` as one CasADi Function."""
+        self._require_bound()
+        key = ("f", mode)
+        if key not in self._functions:
+            self._functions[key] = ca.Function(
+                f"f_{mode}", [self.x, self.u], [self.modes[mode].rhs], ["x", "u"], ["xdot"]
+            )
+        return self._functions[key]
+
+    def guard_function(self, guard: str) -> ca.Function:
+        """Return ``phi(x) -> scalar`` for a named guard."""
+        self._require_bound()
+        key = ("phi", guard)
+        if key not in self._functions:
+            self._functions[key] = ca.Function(f"phi_{guard}", [self.x], [self.guards[guard]], ["x"], ["phi"])
+        return self._functions[key]
+
+    def jump_function(self, source: str, target: str) -> ca.Function:
+        """Return ``g(x⁻) -> x⁺`` for the transition ``source -> target``."""
+        self._require_bound()
+        key = ("g", source, target)
+        if key not in self._functions:
+            tr = self.transitions[(source, target)]
+            self._functions[key] = ca.Function(f"g_{source}_{target}", [self.x], [tr.jump], ["x"], ["xplus"])
+        return self._functions[key]
+
+    def mapped(self, fn: ca.Function, n: int) -> ca.Function:
+        """Return ``fn.map(n)``, built once per function and count."""
+        key = ("map", fn.name(), n)
+        if key not in self._functions:
+            self._functions[key] = fn.map(n)
+        return self._functions[key]
+
+    def constraints_for(self, mode: str) -> list[PathConstraint]:
+        """Return the model's path constraints that apply in ``mode``."""
+        return [c for c in self.constraints if c.modes is None or mode in c.modes]
+
+

@@ -1,0 +1,130 @@
+"""What every model shares: named symbols, parameters and their binding, path constraints."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import casadi as ca
+
+from hybridopt.models.drawing import Drawing
+
+Bounds = tuple[float, float]
+Number = float | int
+
+
+class ModelError(ValueError):
+    """A model definition that is inconsistent (unknown name, wrong dependency, ...)."""
+
+
+def _bounds(value: Sequence[Number | None] | None) -> Bounds:
+    if value is None:
+        return (-math.inf, math.inf)
+    lo, hi = value
+    lo = -math.inf if lo is None else float(lo)
+    hi = math.inf if hi is None else float(hi)
+    if lo > hi:
+        raise ModelError(f"lower bound {lo} exceeds upper bound {hi}")
+    return (lo, hi)
+
+
+def _column(syms: list[ca.SX]) -> ca.SX:
+    return ca.vertcat(*syms) if syms else ca.SX(0, 1)
+
+
+def _as_sx(value: Any) -> ca.SX:
+    if isinstance(value, ca.SX):
+        return value
+    return ca.SX(value)
+
+
+@dataclass
+class PathConstraint:
+    """``lo <= expr(x, u, t) <= hi`` wherever one of ``modes`` holds (all modes if None)."""
+
+    expr: ca.SX
+    lo: float
+    hi: float
+    modes: tuple[str, ...] | None = None
+    label: str = ""
+
+
+class _Symbols:
+    """Named scalar symbols shared by both model kinds."""
+
+    def __init__(self, name: str):
+        self.name = name
+        self.param_names: list[str] = []
+        self.param_defaults: dict[str, float] = {}
+        self._param_syms: list[ca.SX] = []
+        self.param_values: dict[str, float] | None = None
+        self.t = ca.SX.sym("t")
+        self.constraints: list[PathConstraint] = []
+        self.drawing: Drawing | None = None
+        self._taken: set[str] = {"t", "T", "pi"}
+
+    def _claim(self, name: str) -> None:
+        if not name.isidentifier():
+            raise ModelError(f"{name!r} is not a valid name (letters, digits, underscore)")
+        if name in self._taken:
+            raise ModelError(f"name {name!r} is used twice or reserved")
+        self._taken.add(name)
+
+    def _declare(self, name: str, bounds, names: list[str], syms: list[ca.SX],
+                 table: dict[str, Bounds]) -> ca.SX:
+        """Claim ``name``, make its symbol, record it and its bounds; return the symbol."""
+        self._claim(name)
+        s = ca.SX.sym(name)
+        names.append(name)
+        table[name] = _bounds(bounds)
+        syms.append(s)
+        return s
+
+    def param(self, name: str, default: Number) -> ca.SX:
+        """Declare a parameter with a default value; return its symbol."""
+        self._claim(name)
+        s = ca.SX.sym(name)
+        self.param_names.append(name)
+        self.param_defaults[name] = float(default)
+        self._param_syms.append(s)
+        return s
+
+    @property
+    def p(self) -> ca.SX:
+        return _column(self._param_syms)
+
+    def param_symbol(self, name: str) -> ca.SX:
+        return self._param_syms[self.param_names.index(name)]
+
+    def resolved_params(self, overrides: Mapping[str, Number] | None = None) -> dict[str, float]:
+        """Return the defaults merged with ``overrides``; an unknown name is a ModelError."""
+        values = dict(self.param_defaults)
+        for k, v in (overrides or {}).items():
+            if k not in values:
+                known = ", ".join(self.param_names) or "(none)"
+                raise ModelError(f"unknown parameter {k!r}; the model's parameters are: {known}")
+            values[k] = float(v)
+        return values
+
+    def _substitute(self, expr: ca.SX, values: Mapping[str, float]) -> ca.SX:
+        if not self._param_syms:
+            return expr
+        pv = ca.DM([values[n] for n in self.param_names])
+        return ca.substitute(_as_sx(expr), self.p, pv)
+
+    def add_constraint(
+        self,
+        expr: ca.SX,
+        lo: Number = -math.inf,
+        hi: Number = math.inf,
+        modes: Iterable[str] | None = None,
+        label: str = "",
+    ) -> None:
+        """Add a model path constraint ``lo <= expr <= hi``, optionally only in ``modes``."""
+        self.constraints.append(
+            PathConstraint(_as_sx(expr), float(lo), float(hi), tuple(modes) if modes else None, label)
+        )
+
+

@@ -1,0 +1,1 @@
+"""Output: atomic files and the manifest, plots, animation."""

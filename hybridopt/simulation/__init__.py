@@ -1,0 +1,1 @@
+"""Simulation: event-based and time-stepping integrators, plans, verification replays."""

@@ -1,0 +1,488 @@
+"""Event-based simulation of a bound :class:`~hybridopt.model.HybridModel`.
+
+Within a mode the dynamics ``x' = f_m(x, u(t))`` are integrated by adaptive Dormand–Prince
+RK45 or fixed-step RK4. After each step every *watched* guard of the mode is checked; a
+crossing φ: + → − is located by root finding on the step length (the step from the last
+accepted state is the method's continuous extension), to ``event_tol`` seconds, and the
+transition's jump map ``x⁺ = g(x⁻)`` is applied before integration resumes in the target mode.
+The mode sequence is found by the simulation, never prescribed.
+
+Which transitions can fire from mode ``a``:
+
+- guarded ``a → b`` with guard ``g`` not in ``a``'s contact set: fires when φ_g crosses zero
+  from positive to negative (from φ ≤ 0, i.e. sitting on the surface after a jump, it fires
+  once φ < −``guard_tol``);
+- unguarded ``a → b`` (e.g. lift-off, whose timing is a decision of the optimizer): the
+  *release rule* — it fires at the time given by a ``schedule`` (:class:`ScheduledSwitch`,
+  consumed in order; the first pending entry fires once the simulation is in its source mode
+  and its time has come). With no schedule it never fires.
+
+Chattering/Zeno: when the same guarded transition fires twice within ``zeno_interval``
+seconds, the state is projected onto the guard at rest, ``{φ = 0, φ̇ = ∇φ·f = 0}``, the event
+is reported as ``settle`` and the guard is *held* (the state is projected back onto that set
+after every step) until the free dynamics would move the state off the surface (φ > 0).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Protocol
+
+import casadi as ca
+import numpy as np
+
+from hybridopt.models import HybridModel
+
+# Dormand–Prince 5(4) tableau
+_DP_C = (0.0, 1 / 5, 3 / 10, 4 / 5, 8 / 9, 1.0)
+_DP_A = (
+    (),
+    (1 / 5,),
+    (3 / 40, 9 / 40),
+    (44 / 45, -56 / 15, 32 / 9),
+    (19372 / 6561, -25360 / 2187, 64448 / 6561, -212 / 729),
+    (9017 / 3168, -355 / 33, 46732 / 5247, 49 / 176, -5103 / 18656),
+    (35 / 384, 0.0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84),
+)
+_DP_B5 = (35 / 384, 0.0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84, 0.0)
+_DP_B4 = (5179 / 57600, 0.0, 7571 / 16695, 393 / 640, -92097 / 339200, 187 / 2100, 1 / 40)
+_RK4_C = (0.0, 0.5, 1.0)
+
+
+class InputSignal(Protocol):
+    """Inputs over time: ``u(t, phase, mode)``; ``breakpoints`` are times where u has kinks."""
+
+    breakpoints: np.ndarray
+
+    def __call__(self, t: float, phase: int | None = None, mode: str | None = None) -> np.ndarray: ...
+
+
+@dataclass
+class ZeroInput:
+    """u(t) = 0."""
+
+    nu: int
+    breakpoints: np.ndarray = field(default_factory=lambda: np.zeros(0))
+
+    def __call__(self, t: float, phase: int | None = None, mode: str | None = None) -> np.ndarray:
+        return np.zeros(self.nu)
+
+
+@dataclass
+class ConstantInput:
+    """u(t) = constant values."""
+
+    values: np.ndarray
+    breakpoints: np.ndarray = field(default_factory=lambda: np.zeros(0))
+
+    def __call__(self, t: float, phase: int | None = None, mode: str | None = None) -> np.ndarray:
+        return np.asarray(self.values, dtype=float).ravel()
+
+
+@dataclass
+class ScheduledSwitch:
+    """An unguarded transition ``source → target`` released at time ``t``."""
+
+    t: float
+    source: str
+    target: str
+
+
+@dataclass
+class Event:
+    """One switch found by the simulation: time, guard (None if scheduled), modes, kind."""
+
+    t: float
+    guard: str | None
+    source: str
+    target: str
+    kind: str  # "guard" | "scheduled" | "settle" | "release"
+
+    def to_dict(self) -> dict:
+        return {"t": self.t, "guard": self.guard, "from": self.source, "to": self.target, "kind": self.kind}
+
+
+@dataclass
+class SimOptions:
+    """Integrator and event options (times in seconds)."""
+
+    method: str = "rk45"  # "rk45" (adaptive Dormand–Prince) or "rk4" (fixed step)
+    step: float = 1e-3  # RK4 step; RK45 initial step
+    max_step: float = math.inf  # RK45 largest step
+    rtol: float = 1e-10
+    atol: float = 1e-12
+    event_tol: float = 1e-12  # width of the bracket around a guard crossing
+    guard_tol: float = 1e-9  # penetration that counts as a crossing when starting on a surface
+    zeno_interval: float = 1e-3  # successive impacts closer than this settle into contact
+    output_dt: float | None = None  # sample spacing of the output; default duration / 200
+    output_times: Sequence[float] | None = None  # explicit sample times instead of a grid
+    max_events: int = 10_000
+
+
+@dataclass
+class Trajectory:
+    """Simulated rows (``t``, mode, states, inputs) and the events found."""
+
+    state_names: list[str]
+    input_names: list[str]
+    t: np.ndarray
+    modes: list[str]
+    phases: np.ndarray  # stretch index per row: the number of switches before it
+    x: np.ndarray  # (rows, nx)
+    u: np.ndarray  # (rows, nu)
+    events: list[Event]
+    settled: float | None = None  # time of the first settle event
+    stopped: str | None = None  # why the simulation ended early, if it did
+    extra: dict[str, np.ndarray] = field(default_factory=dict)  # more columns (contact forces)
+
+    def state(self, name: str) -> np.ndarray:
+        return self.x[:, self.state_names.index(name)]
+
+    @property
+    def mode_sequence(self) -> list[str]:
+        """Modes visited, one entry per stretch between switches (self-loops repeat)."""
+        seq = [self.modes[0]] if self.modes else []
+        for ev in self.events:
+            if ev.kind != "settle":
+                seq.append(ev.target)
+        return seq
+
+    def to_csv(self, path: str | Path) -> Path:
+        """Write ``t, mode, states..., inputs..., extra...`` one row per sample, atomically."""
+        from hybridopt.output.files import write_csv
+
+        names = list(self.extra)
+        rows = ([float(self.t[i]), self.modes[i], *map(float, self.x[i]), *map(float, self.u[i]),
+                 *(float(self.extra[n][i]) for n in names)] for i in range(len(self.t)))
+        return write_csv(path, ["t", "mode", *self.state_names, *self.input_names, *names], rows)
+
+    def summary(self) -> dict:
+        return {
+            "t_start": float(self.t[0]) if len(self.t) else None,
+            "t_end": float(self.t[-1]) if len(self.t) else None,
+            "mode_sequence": self.mode_sequence,
+            "events": [e.to_dict() for e in self.events],
+            "settled": self.settled,
+            "stopped": self.stopped,
+        }
+
+
+class _ModeIntegrator:
+    """One mode's stepping Functions (state, stage inputs, step length) and watched guards."""
+
+    def __init__(self, model: HybridModel, mode: str, method: str):
+        f = model.dynamics_function(mode)
+        x = ca.SX.sym("x", model.nx)
+        h = ca.SX.sym("h")
+        nu = model.nu
+        if method == "rk4":
+            U = ca.SX.sym("U", nu, 3)
+            k1 = f(x, U[:, 0])
+            k2 = f(x + h / 2 * k1, U[:, 1])
+            k3 = f(x + h / 2 * k2, U[:, 1])
+            k4 = f(x + h * k3, U[:, 2])
+            xn = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+            self.step = ca.Function(f"rk4_{mode}", [x, U, h], [xn, ca.DM.zeros(model.nx)])
+            self.c = _RK4_C
+        elif method == "rk45":
+            U = ca.SX.sym("U", nu, 6)
+            ks = []
+            for i in range(7):
+                xi = x + h * sum((a * k for a, k in zip(_DP_A[i], ks)), ca.SX.zeros(model.nx))
+                ks.append(f(xi, U[:, min(i, 5)]))
+            x5 = x + h * sum((b * k for b, k in zip(_DP_B5, ks)), ca.SX.zeros(model.nx))
+            x4 = x + h * sum((b * k for b, k in zip(_DP_B4, ks)), ca.SX.zeros(model.nx))
+            self.step = ca.Function(f"dp45_{mode}", [x, U, h], [x5, x5 - x4])
+            self.c = _DP_C
+        else:
+            raise ValueError(f"unknown integration method {method!r}; use 'rk45' or 'rk4'")
+        self.f = f
+        contact = set(model.modes[mode].contact)
+        #: guard name -> list of (target, transition) that it can fire
+        self.watched: dict[str, list[str]] = {}
+        self.unguarded: list[str] = []
+        for (src, dst), tr in model.transitions.items():
+            if src != mode:
+                continue
+            if tr.guard is None:
+                self.unguarded.append(dst)
+            elif tr.guard not in contact:
+                self.watched.setdefault(tr.guard, []).append(dst)
+        self.guard_names = list(self.watched)
+        phis = [model.guards[g] for g in self.guard_names]
+        self.phi = ca.Function(f"phi_{mode}", [model.x], [ca.vertcat(*phis) if phis else ca.DM.zeros(0)])
+
+
+def _hold_function(model: HybridModel, mode: str, guard: str) -> ca.Function:
+    """Return c(x, u) = [φ; ∇φ·f] and its Jacobian in x: the guard at rest."""
+    phi = model.guards[guard]
+    dphi = ca.mtimes(ca.jacobian(phi, model.x), model.modes[mode].rhs)
+    c = ca.vertcat(phi, dphi)
+    return ca.Function(f"hold_{guard}", [model.x, model.u], [c, ca.jacobian(c, model.x)])
+
+
+def _project(hold: ca.Function, x: np.ndarray, u: np.ndarray, iters: int = 4) -> np.ndarray:
+    """Minimal-norm Gauss–Newton projection of x onto {c(x, u) = 0}."""
+    for _ in range(iters):
+        c, C = hold(x, u)
+        c = np.array(c).ravel()
+        if np.max(np.abs(c)) < 1e-14:
+            break
+        C = np.array(C)
+        x = x - C.T @ np.linalg.lstsq(C @ C.T, c, rcond=None)[0]
+    return x
+
+
+def _find_root(fun: Callable[[float], float], a: float, b: float, fa: float, fb: float, tol: float) -> float:
+    """Root of ``fun`` on [a, b] with fa > 0 > fb to within tol: Illinois steps, every third a bisection."""
+    side = 0
+    for i in range(300):
+        if b - a <= tol:
+            break
+        c = (a * fb - b * fa) / (fb - fa)
+        if i % 3 == 2 or not a < c < b:
+            c, side = 0.5 * (a + b), 0
+        fc = fun(c)
+        if fc > 0:
+            a, fa = c, fc
+            if side == -1:
+                fb *= 0.5
+            side = -1
+        elif fc < 0:
+            b, fb = c, fc
+            if side == 1:
+                fa *= 0.5
+            side = 1
+        else:
+            return c
+    return 0.5 * (a + b)
+
+
+_SURFACE_SAMPLES = 32
+
+
+def _return_crossing(fun: Callable[[float], float], h: float, f_end: float, tol: float) -> float | None:
+    """For a step starting on a guard surface: the first + → − crossing found by sampling, or None."""
+    taus = h * np.arange(1, _SURFACE_SAMPLES + 1) / _SURFACE_SAMPLES
+    vals = [fun(tau) for tau in taus[:-1]] + [f_end]
+    for j in range(len(vals) - 1):
+        if vals[j] > 0 and vals[j + 1] < 0:
+            return _find_root(fun, taus[j], taus[j + 1], vals[j], vals[j + 1], tol)
+    return None
+
+
+def simulate_hybrid(
+    model: HybridModel,
+    x0: Sequence[float] | np.ndarray,
+    mode: str,
+    duration: float,
+    inputs: InputSignal | None = None,
+    schedule: Sequence[ScheduledSwitch] = (),
+    options: SimOptions | None = None,
+    t0: float = 0.0,
+) -> Trajectory:
+    """Simulate a bound model from ``(t0, x0)`` in ``mode`` for ``duration`` seconds."""
+    opt = options or SimOptions()
+    if mode not in model.modes:
+        raise ValueError(f"unknown mode {mode!r}; the model's modes are: {', '.join(model.modes)}")
+    if duration <= 0:
+        raise ValueError(f"duration must be positive, found {duration}")
+    inputs = inputs or ZeroInput(model.nu)
+    integrators: dict[str, _ModeIntegrator] = {}
+
+    def integ(m: str) -> _ModeIntegrator:
+        if m not in integrators:
+            integrators[m] = _ModeIntegrator(model, m, opt.method)
+        return integrators[m]
+
+    t_end = t0 + duration
+    if opt.output_times is not None:
+        out_times = np.unique(np.asarray(opt.output_times, dtype=float))
+        out_times = out_times[(out_times > t0) & (out_times < t_end)]
+    else:
+        dt_out = opt.output_dt or duration / 200
+        n_out = max(1, int(math.floor(duration / dt_out + 1e-9)))
+        out_times = t0 + dt_out * np.arange(1, n_out + 1)
+    if out_times.size == 0 or out_times[-1] < t_end - 1e-12:
+        out_times = np.append(out_times, t_end)
+    out_times[-1] = min(out_times[-1], t_end)
+    bps = np.asarray(getattr(inputs, "breakpoints", np.zeros(0)), dtype=float)
+    stops = np.unique(np.concatenate([out_times, bps[(bps > t0) & (bps < t_end)]]))
+    out_set = set(out_times.tolist())
+    pending = list(schedule)
+
+    x = np.asarray(x0, dtype=float).ravel().copy()
+    if x.size != model.nx:
+        raise ValueError(f"initial state has {x.size} entries, the model has {model.nx} states")
+    t = t0
+    phase = 0
+    rows_t: list[float] = []
+    rows_p: list[int] = []
+    rows_m: list[str] = []
+    rows_x: list[np.ndarray] = []
+    rows_u: list[np.ndarray] = []
+    events: list[Event] = []
+    last_fire: dict[tuple[str, str, str], float] = {}
+    held: dict[str, ca.Function] = {}
+    surface: dict[str, float] = {}  # guards just fired, with the level (≤ 0) they fired at
+    settled: float | None = None
+    stopped: str | None = None
+
+    def u_at(tt: float) -> np.ndarray:
+        return np.asarray(inputs(tt, phase, mode), dtype=float).ravel()
+
+    def record(tt: float, xx: np.ndarray) -> None:
+        rows_t.append(tt)
+        rows_p.append(phase)
+        rows_m.append(mode)
+        rows_x.append(xx.copy())
+        rows_u.append(u_at(tt))
+
+    def stage_inputs(tt: float, h: float, c: Sequence[float]) -> np.ndarray:
+        if model.nu == 0:
+            return np.zeros((0, len(c)))
+        return np.column_stack([u_at(tt + ci * h) for ci in c])
+
+    def do_step(it: _ModeIntegrator, tt: float, xx: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
+        xn, err = it.step(xx, stage_inputs(tt, h, it.c), h)
+        return np.array(xn).ravel(), np.array(err).ravel()
+
+    def switch(tt: float, x_minus: np.ndarray, target: str, guard: str | None, kind: str) -> np.ndarray:
+        nonlocal mode, phase
+        source = mode
+        record(tt, x_minus)
+        x_plus = np.array(model.jump_function(source, target)(x_minus)).ravel()
+        if target != source:
+            held.clear()
+        mode = target
+        phase += 1
+        events.append(Event(tt, guard, source, target, kind))
+        record(tt, x_plus)
+        return x_plus
+
+    record(t, x)
+    h_try = opt.step
+    i_stop = 0
+    while t < t_end - 1e-14:
+        if len(events) >= opt.max_events:
+            stopped = f"more than {opt.max_events} events by t = {t:.6g}"
+            break
+        it = integ(mode)
+        # scheduled (unguarded) switch pending from this mode?
+        t_sched = math.inf
+        if pending and pending[0].source == mode:
+            if pending[0].target not in it.unguarded:
+                raise ValueError(
+                    f"scheduled switch {pending[0].source}->{pending[0].target} is not an unguarded "
+                    "transition of the model")
+            if pending[0].t <= t + 1e-14:
+                sw = pending.pop(0)
+                x = switch(t, x, sw.target, None, "scheduled")
+                continue
+            t_sched = pending[0].t
+        while i_stop < len(stops) and stops[i_stop] <= t + 1e-14:
+            i_stop += 1
+        t_next_stop = stops[i_stop] if i_stop < len(stops) else t_end
+        t_limit = min(t_next_stop, t_sched, t_end)
+        h = min(opt.step if opt.method == "rk4" else h_try, t_limit - t)
+        x_new, err = do_step(it, t, x, h)
+        if opt.method == "rk45":
+            scale = opt.atol + opt.rtol * np.maximum(np.abs(x), np.abs(x_new))
+            e = float(np.max(np.abs(err) / scale)) if err.size else 0.0
+            if not np.all(np.isfinite(x_new)):
+                e = math.inf
+            factor = 5.0 if e == 0 else min(5.0, max(0.2, 0.9 * e ** (-0.2)))
+            if e > 1.0:
+                h_try = h * min(factor, 0.5)
+                if h_try < 1e-14:
+                    stopped = f"step size underflow at t = {t:.6g}"
+                    break
+                continue
+            if h >= min(h_try, t_limit - t) * (1 - 1e-12):
+                h_try = min(h * factor, opt.max_step)
+        elif not np.all(np.isfinite(x_new)):
+            stopped = f"non-finite state at t = {t + h:.6g}"
+            break
+        # held (settled) guards: project back, or release when the free motion leaves the surface
+        for g in list(held):
+            phi_free = float(model.guard_function(g)(x_new))
+            if phi_free > opt.guard_tol:
+                del held[g]
+                events.append(Event(t + h, g, mode, mode, "release"))
+            else:
+                x_new = _project(held[g], x_new, u_at(t + h))
+        # guard crossings
+        best: tuple[float, str] | None = None
+        if it.guard_names:
+            g_old = np.array(it.phi(x)).ravel()
+            g_new = np.array(it.phi(x_new)).ravel()
+            for k, g in enumerate(it.guard_names):
+                ref = surface.get(g, 0.0)
+                if g_new[k] > 0:
+                    surface.pop(g, None)
+                if g in held or g_new[k] >= 0 or g_old[k] < ref - opt.guard_tol:
+                    continue
+
+                def fun(tau: float, k: int = k, it: _ModeIntegrator = it, t0: float = t,
+                        x0: np.ndarray = x) -> float:
+                    return float(np.array(it.phi(do_step(it, t0, x0, tau)[0])).ravel()[k])
+
+                if g_old[k] > 0:
+                    tau = _find_root(fun, 0.0, h, g_old[k], g_new[k], opt.event_tol)
+                else:
+                    # starting on the surface: a lift-off and return inside the step (found by
+                    # sampling), else penetration, which counts once it exceeds guard_tol
+                    found = _return_crossing(fun, h, g_new[k], opt.event_tol)
+                    level = ref - opt.guard_tol
+                    if found is not None:
+                        tau = found
+                    elif g_new[k] < level:
+                        tau = _find_root(lambda s, f=fun, c=level: f(s) - c, 0.0, h,
+                                         g_old[k] - level, g_new[k] - level, opt.event_tol)
+                    else:
+                        continue
+                if best is None or tau < best[0]:
+                    best = (tau, g)
+        if best is not None:
+            tau, g = best
+            x_e, _ = do_step(it, t, x, tau) if tau > 0 else (x, None)
+            t_e = t + tau
+            surface[g] = min(0.0, float(model.guard_function(g)(x_e)))
+            targets = it.watched[g]
+            target = targets[0]
+            key = (mode, target, g)
+            if key in last_fire and t_e - last_fire[key] < opt.zeno_interval:
+                hold = _hold_function(model, target, g)
+                source = mode
+                record(t_e, x_e)
+                mode = target
+                x = _project(hold, np.array(model.jump_function(source, target)(x_e)).ravel(), u_at(t_e))
+                held[g] = hold
+                events.append(Event(t_e, g, source, target, "settle"))
+                if settled is None:
+                    settled = t_e
+                record(t_e, x)
+            else:
+                last_fire[key] = t_e
+                x = switch(t_e, x_e, target, g, "guard")
+            t = t_e
+            continue
+        t = t + h if t + h < t_limit - 1e-14 else t_limit
+        x = x_new
+        if t in out_set or abs(t - t_end) < 1e-14:
+            record(t, x)
+    return Trajectory(
+        state_names=list(model.state_names),
+        input_names=list(model.input_names),
+        t=np.array(rows_t),
+        modes=rows_m,
+        phases=np.array(rows_p, dtype=int),
+        x=np.array(rows_x).reshape(len(rows_t), model.nx),
+        u=np.array(rows_u).reshape(len(rows_t), model.nu),
+        events=events,
+        settled=settled,
+        stopped=stopped,
+    )

@@ -1,0 +1,413 @@
+"""Simulation, the library entry: planned trajectories as inputs, and simulating a problem file.
+
+Two simulators live beside this module: :mod:`hybridopt.simulate_events` (event-based hybrid
+simulation of a ``HybridModel``) and :mod:`hybridopt.simulate_qp` (time stepping with a QP per
+step for a ``ContactModel``). This module adds what both need from a solve:
+
+- :class:`Plan`: a solution's phases with every collocation point, from a :class:`Solution`
+  or read back from a results directory (``collocation.csv`` when present, else
+  ``solution.csv``; the scheme from ``summary.json``);
+- :class:`PlanInput`: the plan's inputs interpolated as the scheme that produced them —
+  piecewise-linear (trapezoidal), piecewise-quadratic through knot, midpoint and knot
+  (Hermite–Simpson), the degree-(d−1) polynomial through the collocation points (Radau); from
+  knots alone, piecewise-linear;
+- :func:`simulate_problem`: what ``hybridopt simulate FILE`` runs.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from hybridopt.models import ContactModel, HybridModel
+from hybridopt.simulation.events import (
+    ConstantInput,
+    Event,
+    InputSignal,
+    ScheduledSwitch,
+    SimOptions,
+    Trajectory,
+    ZeroInput,
+    simulate_hybrid,
+)
+from hybridopt.simulation.time_stepping import QPOptions, TimeStepper, simulate_time_stepping
+
+__all__ = [
+    "ConstantInput", "Event", "InputSignal", "Plan", "PlanInput", "PlannedPhase", "QPOptions",
+    "ScheduledSwitch", "SimOptions", "TimeStepper", "Trajectory", "ZeroInput", "simulate_hybrid",
+    "simulate_problem", "simulate_time_stepping",
+]
+
+
+class PlanError(ValueError):
+    """A results file that cannot be read as a plan (missing columns, unknown names)."""
+
+
+@dataclass
+class PlannedPhase:
+    """One planned phase: every collocation point (knots every ``stride`` points)."""
+
+    index: int
+    mode: str
+    points_t: np.ndarray  # (P,)
+    points_X: np.ndarray  # (nx, P)
+    points_U: np.ndarray  # (nu, P)
+    stride: int = 1
+
+    @property
+    def t0(self) -> float:
+        return float(self.points_t[0])
+
+    @property
+    def t1(self) -> float:
+        return float(self.points_t[-1])
+
+    @property
+    def knot_t(self) -> np.ndarray:
+        return self.points_t[:: self.stride]
+
+    @property
+    def knot_spacing(self) -> float:
+        """The largest distance between adjacent knots of the phase."""
+        kt = self.knot_t
+        return float(np.max(np.diff(kt))) if len(kt) > 1 else self.t1 - self.t0
+
+
+@dataclass
+class Plan:
+    """A solved trajectory as the simulator needs it: names, scheme and planned phases."""
+
+    state_names: list[str]
+    input_names: list[str]
+    scheme: str
+    phases: list[PlannedPhase]
+    source: str = ""  # where it came from (for messages)
+    summary: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def t0(self) -> float:
+        return self.phases[0].t0
+
+    @property
+    def t1(self) -> float:
+        return self.phases[-1].t1
+
+    @property
+    def x0(self) -> np.ndarray:
+        return self.phases[0].points_X[:, 0].copy()
+
+    @property
+    def modes(self) -> list[str]:
+        return [p.mode for p in self.phases]
+
+    @classmethod
+    def from_solution(cls, solution: Any) -> Plan:
+        """Build from a core :class:`~hybridopt.solution.Solution` (all collocation points)."""
+        phases = []
+        for ph in solution.phases:
+            if ph.points_t is not None and ph.points_X is not None:
+                P = len(ph.points_t)
+                stride = max(1, (P - 1) // max(1, len(ph.t) - 1))
+                U = ph.points_U if ph.points_U is not None and ph.points_U.size else \
+                    np.zeros((len(solution.input_names), P))
+                phases.append(PlannedPhase(ph.index, ph.mode, np.asarray(ph.points_t, float),
+                                           np.asarray(ph.points_X, float), np.asarray(U, float), stride))
+            else:
+                phases.append(PlannedPhase(
+                    ph.index, ph.mode, np.asarray(ph.t, float), ph.state_matrix(solution.state_names),
+                    ph.input_matrix(solution.input_names), 1))
+        return cls(list(solution.state_names), list(solution.input_names), solution.scheme, phases,
+                   source=f"solution {solution.name}", summary=solution.summary)
+
+    @classmethod
+    def from_files(cls, path: str | Path, model: HybridModel | ContactModel) -> Plan:
+        """Read a results directory, or a ``solution.csv`` and the files beside it, for ``model``."""
+        from hybridopt.output.files import read_csv
+
+        path = Path(path)
+        directory = path if path.is_dir() else path.parent
+        csv_path = path if path.is_file() else directory / "solution.csv"
+        summary: dict[str, Any] = {}
+        if (directory / "summary.json").is_file():
+            try:
+                summary = json.loads((directory / "summary.json").read_text())
+            except ValueError as exc:
+                raise PlanError(f"{directory / 'summary.json'}: not valid JSON ({exc})") from None
+        colloc = directory / "collocation.csv"
+        use_points = colloc.is_file() and csv_path.name == "solution.csv"
+        source = colloc if use_points else csv_path
+        if not source.is_file():
+            raise PlanError(f"{source}: no such file (expected a results directory or a solution CSV)")
+        try:
+            table = read_csv(source)
+        except ValueError as exc:
+            raise PlanError(str(exc)) from None
+        header = table.header
+        for col in ("phase", "mode", "t"):
+            if col not in header:
+                raise PlanError(f"{source}: column {col!r} is missing (the header is {', '.join(header)})")
+        states, inputs = list(model.state_names), list(model.input_names)
+        missing = [n for n in states + inputs if n not in header]
+        if missing:
+            raise PlanError(f"{source}: no column for {', '.join(missing)} of model {model.name}")
+        phase_col = np.asarray(table.columns["phase"], dtype=float).astype(int)
+        phases = []
+        for p in sorted(set(phase_col.tolist())):
+            rows = np.flatnonzero(phase_col == p)
+            t = table.columns["t"][rows]
+            X = np.array([table.columns[n][rows] for n in states]).reshape(len(states), len(rows))
+            U = np.array([table.columns[n][rows] for n in inputs]).reshape(len(inputs), len(rows))
+            stride = 1
+            if use_points:
+                kinds = [table.columns["point"][i] for i in rows]
+                knots = [i for i, k in enumerate(kinds) if k == "knot"]
+                if len(knots) > 1:
+                    stride = knots[1] - knots[0]
+            phases.append(PlannedPhase(p, table.columns["mode"][rows[0]], t, X, U, stride))
+        scheme = str(summary.get("scheme", "trapezoidal")) if use_points else "knots"
+        return cls(states, inputs, scheme, phases, source=str(source), summary=summary)
+
+    def schedule(self, model: HybridModel) -> list[ScheduledSwitch]:
+        """The planned times of the unguarded switches (the release rule's schedule)."""
+        out = []
+        for a, b in zip(self.phases, self.phases[1:]):
+            tr = model.transitions.get((a.mode, b.mode))
+            if tr is None:
+                raise PlanError(f"the plan switches {a.mode} -> {b.mode}, which the model does not declare")
+            if tr.guard is None:
+                out.append(ScheduledSwitch(a.t1, a.mode, b.mode))
+        return out
+
+    def inputs(self) -> PlanInput:
+        return PlanInput(self)
+
+
+class PlanInput:
+    """A plan's inputs as the scheme interpolates them (see the module docstring)."""
+
+    def __init__(self, plan: Plan):
+        self.plan = plan
+        self.nu = len(plan.input_names)
+        self._pieces: list[tuple[np.ndarray, list[tuple[np.ndarray, np.ndarray, np.ndarray]]]] = []
+        radau = plan.scheme == "radau"
+        knots_all = []
+        for ph in plan.phases:
+            s = ph.stride
+            kt = ph.points_t[::s]
+            knots_all.append(kt)
+            pieces = []
+            for k in range(len(kt) - 1):
+                idx = np.arange(k * s + (1 if radau and s > 1 else 0), (k + 1) * s + 1)
+                tt = ph.points_t[idx]
+                UU = ph.points_U[:, idx]
+                # barycentric weights of the interval's points
+                w = np.array([1.0 / np.prod([tt[j] - tt[m] for m in range(len(tt)) if m != j])
+                              for j in range(len(tt))]) if len(tt) > 1 else np.ones(1)
+                pieces.append((tt, UU, w))
+            if not pieces:  # a phase of one point
+                pieces.append((ph.points_t[:1], ph.points_U[:, :1], np.ones(1)))
+            self._pieces.append((kt, pieces))
+        self.breakpoints = np.unique(np.concatenate(knots_all)) if knots_all else np.zeros(0)
+
+    def _phase_at(self, t: float) -> int:
+        for i, ph in enumerate(self.plan.phases):
+            if t < ph.t1:
+                return i
+        return len(self.plan.phases) - 1
+
+    def __call__(self, t: float, phase: int | None = None, mode: str | None = None) -> np.ndarray:
+        if self.nu == 0:
+            return np.zeros(0)
+        n = len(self.plan.phases)
+        if phase is None or not 0 <= phase < n or (mode is not None and self.plan.phases[phase].mode != mode):
+            phase = self._phase_at(t)
+        kt, pieces = self._pieces[phase]
+        t = min(max(t, kt[0]), kt[-1])
+        k = int(np.clip(np.searchsorted(kt, t, side="right") - 1, 0, len(pieces) - 1))
+        tt, UU, w = pieces[k]
+        if len(tt) == 1:
+            return UU[:, 0].copy()
+        d = t - tt
+        hit = np.flatnonzero(d == 0)
+        if hit.size:
+            return UU[:, hit[0]].copy()
+        c = w / d
+        return UU @ c / np.sum(c)
+
+
+# -- hybridopt simulate FILE ---------------------------------------------------------------
+
+
+@dataclass
+class SimulationRun:
+    """A simulation of a problem file: the trajectory, how it was started, notes to print."""
+
+    trajectory: Trajectory
+    method: str
+    start_mode: str
+    x0: dict[str, float]
+    duration: float
+    notes: list[str]
+
+    def summary(self) -> dict[str, Any]:
+        out = {"method": self.method, "start_mode": self.start_mode, "initial": self.x0,
+               "duration": self.duration}
+        out.update(self.trajectory.summary())
+        if self.notes:
+            out["notes"] = self.notes
+        return out
+
+
+def format_run(run: SimulationRun) -> str:
+    """Return what ``hybridopt simulate`` prints: start, events, settling."""
+    tr = run.trajectory
+    start = ", ".join(f"{k} = {v:g}" for k, v in run.x0.items())
+    lines = [f"simulated {run.duration:g} s by {run.method} from mode {run.start_mode}: {start}"]
+    lines += [f"note: {n}" for n in run.notes]
+    shown = tr.events if len(tr.events) <= 20 else tr.events[:10] + tr.events[-10:]
+    for i, e in enumerate(shown):
+        if len(tr.events) > 20 and i == 10:
+            lines.append(f"  ... {len(tr.events) - 20} more events ...")
+        what = e.kind if not e.guard else f"guard {e.guard}" + ("" if e.kind == "guard" else f", {e.kind}")
+        lines.append(f"  t = {e.t:.10g}  {e.source} -> {e.target}  ({what})")
+    if not tr.events:
+        lines.append("  no events")
+    runs: list[list] = []
+    for m in tr.mode_sequence:
+        if runs and runs[-1][0] == m:
+            runs[-1][1] += 1
+        else:
+            runs.append([m, 1])
+    lines.append("mode sequence: " + " -> ".join(m if n == 1 else f"{m} (x{n})" for m, n in runs))
+    if tr.settled is not None:
+        lines.append(f"settled at t = {tr.settled:.10g}")
+    if tr.stopped:
+        lines.append(f"stopped early: {tr.stopped}")
+    return "\n".join(lines)
+
+
+def _start_state(problem: Any, names: list[str], overrides: dict[str, float]) -> tuple[np.ndarray, list[str]]:
+    """Initial state from the problem's ``initial``: fixed values; free states at 0 (or a bound)."""
+    notes, x0, free = [], [], []
+    for n in names:
+        if n in overrides:
+            x0.append(float(overrides[n]))
+            continue
+        lo, hi = problem.initial.get(n, (-math.inf, math.inf))
+        if lo == hi:
+            x0.append(float(lo))
+        else:
+            b_lo, b_hi = problem.state_bounds.get(n, (-math.inf, math.inf))
+            lo, hi = max(lo, b_lo), min(hi, b_hi)
+            value = min(max(0.0, lo), hi)
+            x0.append(value)
+            free.append(f"{n} = {value:g}")
+    if free:
+        notes.append("initial value not fixed by the problem file, used: " + ", ".join(free))
+    return np.array(x0), notes
+
+
+def default_duration(problem: Any) -> float:
+    """Sum of the phases' fixed durations or upper bounds (contact-implicit: the horizon)."""
+    if problem.method == "contact-implicit":
+        d = problem.horizon.get("duration")
+        return float(d[1] if isinstance(d, (tuple, list)) else d)
+    total = 0.0
+    for ph in problem.phases:
+        d = ph.duration
+        total += float(d[1] if isinstance(d, (tuple, list)) else d)
+    return total
+
+
+def simulate_problem(
+    problem: Any,
+    inputs_path: str | Path | None = None,
+    duration: float | None = None,
+    method: str | None = None,
+    initial: dict[str, float] | None = None,
+    options: SimOptions | None = None,
+    qp_options: QPOptions | None = None,
+    constant_inputs: dict[str, float] | None = None,
+) -> SimulationRun:
+    """Simulate a loaded problem: its model from its ``initial`` state (or a solution's start).
+
+    Inputs: a solution's (``inputs_path``), constants by name (others zero), or zero.
+    """
+    model = problem.model
+    is_contact = isinstance(model, ContactModel)
+    method = method or ("time-stepping" if is_contact else "events")
+    if method not in ("events", "time-stepping"):
+        raise ValueError(f"--method must be 'events' or 'time-stepping', found {method!r}")
+    if method == "events" and is_contact:
+        raise ValueError(f"model {model.name} is a contact model; simulate it with --method time-stepping")
+    if method == "time-stepping" and not is_contact:
+        raise ValueError(f"model {model.name} is a hybrid model (modes, guards); --method time-stepping "
+                         "needs a contact model (coordinates, mass, contacts)")
+    overrides = dict(initial or {})
+    unknown = [n for n in overrides if n not in model.state_names]
+    if unknown:
+        raise ValueError(f"--initial names unknown state(s) {', '.join(unknown)}; the states are: "
+                         f"{', '.join(model.state_names)}")
+    notes: list[str] = []
+    plan = None
+    if inputs_path is not None and constant_inputs:
+        raise ValueError("give either --inputs (a solution) or --input NAME=VALUE (constants), not both")
+    if inputs_path is not None:
+        plan = Plan.from_files(inputs_path, model)
+        x0 = plan.x0
+        for n, v in overrides.items():
+            x0[model.state_names.index(n)] = v
+        t0 = plan.t0
+        T = duration if duration is not None else plan.t1 - plan.t0
+        signal: InputSignal = plan.inputs()
+        start_mode = plan.phases[0].mode
+    else:
+        x0, notes = _start_state(problem, list(model.state_names), overrides)
+        t0 = 0.0
+        T = duration if duration is not None else default_duration(problem)
+        if constant_inputs:
+            bad = [n for n in constant_inputs if n not in model.input_names]
+            if bad:
+                raise ValueError(f"--input names unknown input(s) {', '.join(bad)}; the inputs are: "
+                                 f"{', '.join(model.input_names) or '(none)'}")
+            values = np.array([float(constant_inputs.get(n, 0.0)) for n in model.input_names])
+            signal = ConstantInput(values)
+            notes.append("constant inputs: " + ", ".join(f"{n} = {v:g}" for n, v in
+                                                         zip(model.input_names, values)))
+        else:
+            signal = ZeroInput(model.nu)
+            if model.nu:
+                notes.append("no --inputs: inputs held at zero")
+        start_mode = problem.phases[0].mode if not is_contact else "contact"
+    if not T > 0:
+        raise ValueError(f"duration must be positive, found {T}")
+    if is_contact:
+        qp = qp_options or QPOptions()
+        if qp_options is None and problem.horizon.get("knots") and problem.horizon.get("duration"):
+            d = problem.horizon["duration"]
+            d = d[1] if isinstance(d, (tuple, list)) else d
+            qp.h = float(d) / int(problem.horizon["knots"])
+        nq = model.nq
+        traj = simulate_time_stepping(model, x0[:nq], x0[nq:], T, inputs=_TimeOnly(signal), options=qp, t0=t0)
+        start_mode = traj.modes[0]
+    else:
+        schedule = plan.schedule(model) if plan is not None else []
+        traj = simulate_hybrid(model, x0, start_mode, T, inputs=signal, schedule=schedule,
+                               options=options, t0=t0)
+    return SimulationRun(traj, method, start_mode, dict(zip(model.state_names, map(float, x0))), T, notes)
+
+
+class _TimeOnly:
+    """Adapt an input signal to the time stepper, which asks by time only."""
+
+    def __init__(self, signal: InputSignal):
+        self.signal = signal
+        self.breakpoints = getattr(signal, "breakpoints", np.zeros(0))
+
+    def __call__(self, t: float, phase: int | None = None, mode: str | None = None) -> np.ndarray:
+        return self.signal(t, None, None)

@@ -1,0 +1,267 @@
+"""Time stepping of a bound :class:`~hybridopt.model.ContactModel` with a QP per step.
+
+Backward Euler with the contact impulses Λ solved for jointly with the new velocity:
+
+    M (v⁺ − vₙ) = h F(qₙ, vₙ, uₙ) + J_nᵀ Λ_n + J_tᵀ β,   q⁺ = qₙ + h v⁺,
+    φ(qₙ) + h J_n v⁺ ≥ 0  ⊥  Λ_n ≥ 0,
+
+is the KKT system of the QP (``casadi.conic``: qpOASES by default, or OSQP, ...)
+
+    min_v ½ vᵀ M v − vᵀ (M vₙ + h F + J_tᵀ β)   s.t.   φ(qₙ)/h + J_n v ≥ 0,
+
+whose multipliers are the normal impulses Λ_n (force × h). With friction (contacts that name a
+tangent and a coefficient μ), the friction impulse β follows maximum dissipation: for a given
+Λ_n it minimises the kinetic energy after the step over the box |β| ≤ μ Λ_n — the QP
+``min_β ½ βᵀ (J_t M⁻¹ J_tᵀ) β + βᵀ J_t v*`` with ``v*`` the velocity without friction. The two
+QPs alternate (staggered projections) until the impulses stop changing.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import ctypes
+import math
+import os
+import sys
+from collections.abc import Iterator
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from hybridopt.models import ContactModel
+from hybridopt.simulation.events import Event, InputSignal, Trajectory, ZeroInput
+
+
+@dataclass
+class QPOptions:
+    """Step length, QP solver plugin and friction iteration controls."""
+
+    h: float = 0.01
+    solver: str = "qpoases"  # any casadi conic plugin: qpoases, osqp, proxqp, qrqp, hpipm, ...
+    friction: bool = True
+    friction_iters: int = 100
+    friction_tol: float = 1e-12
+    contact_tol: float = 1e-12  # an impulse above this counts as an active contact
+    implicit: bool = False  # M, forces, Jacobians at the step's end (fixed-point QPs)
+    implicit_iters: int = 50
+    implicit_tol: float = 1e-12
+
+
+@dataclass
+class StepResult:
+    """One step: new q, v, normal and tangential impulses (per contact), friction iterations."""
+
+    q: np.ndarray
+    v: np.ndarray
+    impulse_normal: np.ndarray
+    impulse_tangent: np.ndarray
+    iterations: int
+
+
+def _libc_fflush() -> None:
+    try:
+        ctypes.CDLL(None).fflush(None)
+    except (OSError, AttributeError):
+        pass
+
+
+@contextlib.contextmanager
+def _quiet_stdout() -> Iterator[None]:
+    """Silence C-level stdout (qpOASES prints a banner when it is constructed)."""
+    sys.stdout.flush()
+    saved = os.dup(1)
+    try:
+        with open(os.devnull, "w") as null:
+            os.dup2(null.fileno(), 1)
+            try:
+                yield
+            finally:
+                _libc_fflush()
+    finally:
+        os.dup2(saved, 1)
+        os.close(saved)
+
+
+def _solver_options(name: str) -> dict:
+    if name == "qpoases":
+        return {"printLevel": "none", "error_on_fail": True}
+    if name == "osqp":
+        return {"osqp": {"verbose": False, "eps_abs": 1e-12, "eps_rel": 1e-12, "polish": False,
+                         "max_iter": 200000}, "error_on_fail": True}
+    if name == "qrqp":
+        return {"print_iter": False, "print_header": False, "error_on_fail": True}
+    if name == "proxqp":
+        return {"proxqp": {"eps_abs": 1e-12}, "error_on_fail": True}
+    return {"error_on_fail": True}
+
+
+class TimeStepper:
+    """The QP time-stepping scheme for one bound contact model."""
+
+    def __init__(self, model: ContactModel, options: QPOptions | None = None):
+        if model.param_values is None and model.param_names:
+            raise ValueError("bind() the contact model before simulating it")
+        if model.mass is None or model.forces is None:
+            raise ValueError("the contact model needs a mass matrix and forces")
+        self.model = model
+        self.opt = options or QPOptions()
+        q, v, u = model.q, model.v, model.u
+        self.contact_names = list(model.contacts)
+        phi = ca.vertcat(*[c.distance for c in model.contacts.values()])
+        self.friction_names = [
+            n for n, c in model.contacts.items()
+            if self.opt.friction and c.tangent is not None and c.friction is not None
+        ]
+        tang = ca.vertcat(*[model.contacts[n].tangent for n in self.friction_names]) \
+            if self.friction_names else ca.SX(0, 1)
+        self.mu = np.array([float(model.contacts[n].friction) for n in self.friction_names])
+        self.nq, self.nc, self.nf = model.nq, len(self.contact_names), len(self.friction_names)
+        self.fun = ca.Function(
+            "contact_terms", [q, v, u],
+            [model.mass, model.forces, phi, ca.jacobian(phi, q), ca.jacobian(tang, q)],
+            ["q", "v", "u"], ["M", "F", "phi", "Jn", "Jt"])
+        self.phi = ca.Function("phi", [q], [phi])
+        with _quiet_stdout():
+            self._build_solvers()
+
+    def _build_solvers(self) -> None:
+        sp_h = ca.Sparsity.dense(self.nq, self.nq)
+        self.normal_qp = ca.conic("normal_step", self.opt.solver,
+                                  {"h": sp_h, "a": ca.Sparsity.dense(self.nc, self.nq)},
+                                  _solver_options(self.opt.solver))
+        self.friction_qp = None
+        if self.nf:
+            self.friction_qp = ca.conic("friction_step", self.opt.solver,
+                                        {"h": ca.Sparsity.dense(self.nf, self.nf),
+                                         "a": ca.Sparsity(0, self.nf)},
+                                        _solver_options(self.opt.solver))
+        # solver memory is created on the first call: make that call here, silenced
+        self.normal_qp(h=np.eye(self.nq), g=np.zeros(self.nq), a=np.zeros((self.nc, self.nq)),
+                       lba=np.full(self.nc, -np.inf), uba=np.full(self.nc, np.inf))
+        if self.friction_qp is not None:
+            self.friction_qp(h=np.eye(self.nf), g=np.zeros(self.nf), lbx=-np.ones(self.nf),
+                             ubx=np.ones(self.nf))
+
+    def terms(self, q: np.ndarray, v: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, ...]:
+        """Return M, F, φ, J_n, J_t at (q, v, u) as numpy arrays."""
+        out = self.fun(q, v, u)
+        M, F, phi, Jn, Jt = (np.array(o, dtype=float) for o in out)
+        return M, F.ravel(), phi.ravel(), Jn.reshape(self.nc, self.nq), Jt.reshape(self.nf, self.nq)
+
+    def _normal(self, M, b, phi, Jn, h) -> tuple[np.ndarray, np.ndarray]:
+        """min ½vᵀMv − vᵀb s.t. φ/h + J_n v ≥ 0; return v and the normal impulses (multipliers)."""
+        sol = self.normal_qp(h=M, g=-b, a=Jn, lba=-phi / h, uba=np.full(self.nc, np.inf),
+                             lbx=np.full(self.nq, -np.inf), ubx=np.full(self.nq, np.inf))
+        v = np.array(sol["x"]).ravel()
+        lam = -np.array(sol["lam_a"]).ravel()  # casadi: L = f + lam_aᵀ(A v); impulse = −lam_a
+        return v, np.maximum(lam, 0.0)
+
+    def _tangent(self, M, v_star, Jt, bound) -> np.ndarray:
+        """min over |β| ≤ bound of the kinetic energy after adding J_tᵀβ to the momentum."""
+        Minv_JtT = np.linalg.solve(M, Jt.T)
+        H = Jt @ Minv_JtT
+        sol = self.friction_qp(h=H, g=Jt @ v_star, a=ca.DM(0, self.nf), lba=ca.DM(0, 1),
+                               uba=ca.DM(0, 1), lbx=-bound, ubx=bound)
+        return np.array(sol["x"]).ravel()
+
+    def step(self, q: np.ndarray, v: np.ndarray, u: np.ndarray) -> StepResult:
+        """Advance one backward-Euler step of length h from (q, v) with input u.
+
+        Explicit (default): M, forces and Jacobians at (qₙ, vₙ), as the QP above. Implicit
+        (``implicit=True``): at the step's end (q⁺, v⁺), as the contact-implicit NLP does — the
+        QP is re-linearized at the last iterate, with φ(q⁺) ≈ φ(q̂) + J(q̂)(qₙ + h v − q̂), until
+        v⁺ stops changing.
+        """
+        h = self.opt.h
+        q_lin, v_lin = q, v
+        outer = self.opt.implicit_iters if self.opt.implicit else 1
+        for _ in range(outer):
+            M, F, phi_lin, Jn, Jt = self.terms(q_lin, v_lin, u)
+            phi = phi_lin + Jn @ (q - q_lin)
+            v_new, lam, beta, iters = self._solve(M, M @ v + h * F, phi, Jn, Jt)
+            change = float(np.max(np.abs(v_new - v_lin), initial=0.0))
+            q_lin, v_lin = q + h * v_new, v_new
+            if change <= self.opt.implicit_tol * max(1.0, float(np.max(np.abs(v_new), initial=0.0))):
+                break
+        tangent = np.zeros(self.nc)
+        for k, n in enumerate(self.friction_names):
+            tangent[self.contact_names.index(n)] = beta[k]
+        return StepResult(q + h * v_new, v_new, lam, tangent, iters)
+
+    def _solve(self, M, p0, phi, Jn, Jt) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
+        """Normal QP, then alternate friction and normal QPs until the impulses settle."""
+        h = self.opt.h
+        beta = np.zeros(self.nf)
+        v_new, lam = self._normal(M, p0, phi, Jn, h)
+        iters = 0
+        if self.nf:
+            for iters in range(1, self.opt.friction_iters + 1):  # noqa: B007 (reported below)
+                v_star = np.linalg.solve(M, p0 + Jn.T @ lam)
+                bound = self.mu * lam[[self.contact_names.index(n) for n in self.friction_names]]
+                beta_new = self._tangent(M, v_star, Jt, bound)
+                v_new, lam_new = self._normal(M, p0 + Jt.T @ beta_new, phi, Jn, h)
+                change = np.max(np.abs(beta_new - beta), initial=0.0) + np.max(np.abs(lam_new - lam),
+                                                                                 initial=0.0)
+                beta, lam = beta_new, lam_new
+                if change <= self.opt.friction_tol * max(1.0, np.max(np.abs(lam), initial=0.0)):
+                    break
+        return v_new, lam, beta, iters
+
+
+def simulate_time_stepping(
+    model: ContactModel,
+    q0: np.ndarray,
+    v0: np.ndarray,
+    duration: float,
+    inputs: InputSignal | None = None,
+    options: QPOptions | None = None,
+    t0: float = 0.0,
+) -> Trajectory:
+    """Simulate ``duration`` seconds by QP steps; rows per step, contact forces as extra columns."""
+    stepper = TimeStepper(model, options)
+    h = stepper.opt.h
+    n = max(1, int(math.ceil(duration / h - 1e-9)))
+    inputs = inputs or ZeroInput(model.nu)
+    q = np.asarray(q0, dtype=float).ravel().copy()
+    v = np.asarray(v0, dtype=float).ravel().copy()
+    nc = stepper.nc
+    ts, modes, xs, us = [], [], [], []
+    imp_n = np.full((n + 1, nc), np.nan)  # row k: the step from t_k; the last row has none
+    imp_t = np.full((n + 1, nc), np.nan)
+    events: list[Event] = []
+    prev = "free"
+    for k in range(n + 1):
+        t = t0 + k * h
+        u = np.asarray(inputs(t), dtype=float).ravel()
+        ts.append(t)
+        xs.append(np.concatenate([q, v]))
+        us.append(u)
+        if k == n:
+            modes.append(prev)
+            break
+        res = stepper.step(q, v, u)
+        imp_n[k], imp_t[k] = res.impulse_normal, res.impulse_tangent
+        active = [c for c, lam in zip(stepper.contact_names, res.impulse_normal)
+                  if lam > stepper.opt.contact_tol]
+        mode = "+".join(active) if active else "free"
+        if k > 0 and mode != prev:
+            events.append(Event(t, None, prev, mode, "contact"))
+        modes.append(mode)
+        prev = mode
+        q, v = res.q, res.v
+    extra: dict[str, np.ndarray] = {}
+    for j, c in enumerate(stepper.contact_names):
+        extra[f"{c}.normal"] = imp_n[:, j] / h
+        extra[f"{c}.tangent"] = imp_t[:, j] / h
+    return Trajectory(
+        state_names=list(model.state_names),
+        input_names=list(model.input_names),
+        t=np.array(ts),
+        modes=modes,
+        phases=np.zeros(len(ts), dtype=int),
+        x=np.array(xs),
+        u=np.array(us).reshape(len(ts), model.nu),
+        events=events,
+        extra=extra,
+    )

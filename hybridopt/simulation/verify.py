@@ -1,0 +1,317 @@
+"""Independent check of a solution: replay its inputs through the event-based simulator.
+
+From the plan's initial state and first mode, the plan's inputs (interpolated as its scheme
+does, :class:`~hybridopt.simulate.PlanInput`) drive :func:`~hybridopt.simulate_events.simulate_hybrid`.
+Guarded switches must be *found* by the simulator; unguarded ones (a decision, e.g. lift-off)
+are released at their planned times. The ``verification`` block reports:
+
+- ``found_sequence`` against ``planned_sequence`` (``sequence_matches``); an extra event within
+  one knot spacing of the end of the horizon counts as ``terminal`` (a plan that ends on a
+  guard), not as a mismatch;
+- each planned switch's time against the event found (``switches``, ``max_switch_error``);
+  a switch passes when the event found is the planned transition, within the knot spacing of
+  the phase it ends;
+- the state deviation at every collocation point of the plan, compared phase against phase
+  (so that a switch found slightly earlier or later does not count as the jump itself):
+  the largest along the way and at the end, per state, and the first time any state leaves
+  its tolerance ``atol + rtol · max|x_plan|``.
+
+``ok`` is true when the sequence matches, every switch is within its knot spacing and no state
+leaves its tolerance. A replay that diverges says so, with the first time it leaves tolerance.
+"""
+
+from __future__ import annotations
+
+import traceback
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from hybridopt.models import ContactModel, HybridModel
+from hybridopt.simulation.events import SimOptions, Trajectory, simulate_hybrid
+from hybridopt.simulation.plans import Plan, PlanError
+
+#: a knot whose signed distance is at most this [m] counts as in contact (as the NLP labels it)
+CONTACT_GAP = 1e-5
+
+
+@dataclass
+class VerifyOptions:
+    """Tolerances of the check and the simulator's options."""
+
+    atol: float = 1e-2
+    rtol: float = 5e-2  # of each state's largest magnitude along the plan
+    sim: SimOptions = field(default_factory=lambda: SimOptions(rtol=1e-9, atol=1e-11))
+
+
+def _stretch_states(traj: Trajectory, stretch: int, times: np.ndarray) -> np.ndarray:
+    """States of the simulation's ``stretch``-th mode stretch at ``times`` (held at its ends)."""
+    rows = np.flatnonzero(traj.phases == stretch)
+    if rows.size == 0:  # the simulation never reached this stretch: compare by time
+        rows = np.arange(len(traj.t))
+    tt, X = traj.t[rows], traj.x[rows]
+    # duplicate times (event rows) inside a stretch: keep the last row at each time
+    keep = np.r_[np.diff(tt) > 0, True]
+    tt, X = tt[keep], X[keep]
+    out = np.empty((len(times), X.shape[1]))
+    for j in range(X.shape[1]):
+        out[:, j] = np.interp(times, tt, X[:, j])
+    return out
+
+
+def verify_plan(model: HybridModel, plan: Plan, options: VerifyOptions | None = None) -> dict[str, Any]:
+    """Replay ``plan`` through the event-based simulator of the bound ``model``; return the block."""
+    opt = options or VerifyOptions()
+    if list(plan.state_names) != list(model.state_names):
+        raise PlanError("the plan's states do not match the model's: "
+                        f"{', '.join(plan.state_names)} vs {', '.join(model.state_names)}")
+    schedule = plan.schedule(model)
+    times = np.unique(np.concatenate([ph.points_t for ph in plan.phases]))
+    sim_opt = SimOptions(**{**opt.sim.__dict__, "output_times": tuple(times)})
+    traj = simulate_hybrid(model, plan.x0, plan.phases[0].mode, plan.t1 - plan.t0, inputs=plan.inputs(),
+                           schedule=schedule, options=sim_opt, t0=plan.t0)
+
+    # switches: planned p -> p+1 against the p-th event found
+    found = [e for e in traj.events if e.kind in ("guard", "scheduled")]
+    switches = []
+    for p, (a, b) in enumerate(zip(plan.phases, plan.phases[1:])):
+        tr = model.transitions[(a.mode, b.mode)]
+        ev = found[p] if p < len(found) else None
+        err = None if ev is None else float(ev.t - a.t1)
+        switches.append({
+            "after_phase": a.index, "from": a.mode, "to": b.mode, "guard": tr.guard,
+            "kind": "scheduled" if tr.guard is None else "guard",
+            "planned_t": a.t1, "found_t": None if ev is None else float(ev.t),
+            "found_from": None if ev is None else ev.source, "found_to": None if ev is None else ev.target,
+            "error": err, "tolerance": a.knot_spacing,
+            "within_tolerance": ev is not None and abs(err) <= a.knot_spacing
+            and (ev.source, ev.target) == (a.mode, b.mode),
+        })
+    planned_seq = plan.modes
+    n_sw = len(plan.phases) - 1
+    extra = found[n_sw:]
+    terminal = [e for e in extra if plan.t1 - e.t <= plan.phases[-1].knot_spacing]
+    found_seq = [traj.modes[0]] + [e.target for e in found]
+    matches = found_seq[: len(planned_seq)] == planned_seq and len(extra) == len(terminal)
+
+    # state deviation phase against phase, at every collocation point
+    worst, worst_t, worst_state = 0.0, plan.t0, model.state_names[0]
+    per_state = dict.fromkeys(model.state_names, 0.0)
+    scale = np.max(np.abs(np.hstack([ph.points_X for ph in plan.phases])), axis=1)
+    tol = opt.atol + opt.rtol * scale
+    first_exceeded: tuple[float, str, float] | None = None
+    final_dev = {}
+    for p, ph in enumerate(plan.phases):
+        sim_x = _stretch_states(traj, p, ph.points_t)
+        dev = np.abs(sim_x - ph.points_X.T)  # (P, nx)
+        for j, n in enumerate(model.state_names):
+            per_state[n] = max(per_state[n], float(np.max(dev[:, j])))
+        k, j = np.unravel_index(int(np.argmax(dev)), dev.shape)
+        if dev[k, j] > worst:
+            worst, worst_t, worst_state = float(dev[k, j]), float(ph.points_t[k]), model.state_names[j]
+        bad = np.argwhere(dev > tol[None, :])
+        if bad.size and first_exceeded is None:
+            k, j = bad[0]
+            first_exceeded = (float(ph.points_t[k]), model.state_names[j], float(dev[k, j]))
+        if p == len(plan.phases) - 1:
+            final_dev = {n: float(dev[-1, j]) for j, n in enumerate(model.state_names)}
+    switches_ok = all(s["within_tolerance"] for s in switches)
+    ok = bool(matches and switches_ok and first_exceeded is None and traj.stopped is None)
+    if ok:
+        message = (f"replay follows the plan: sequence {' -> '.join(planned_seq)} found, largest state "
+                   f"deviation {worst:.2e} ({worst_state} at t = {worst_t:.6g})")
+    else:
+        parts = []
+        if not matches:
+            parts.append(f"mode sequence differs: planned {' -> '.join(planned_seq)}, "
+                         f"found {' -> '.join(found_seq)}")
+        if not switches_ok:
+            bad_sw = [s for s in switches if not s["within_tolerance"]]
+            s = bad_sw[0]
+            parts.append(f"switch {s['from']} -> {s['to']} planned at t = {s['planned_t']:.6g} "
+                         + ("not found" if s["found_t"] is None else f"found at t = {s['found_t']:.6g}")
+                         + f" (tolerance {s['tolerance']:.3g} s)")
+        if first_exceeded is not None:
+            t_x, n_x, d_x = first_exceeded
+            parts.append(f"the replay diverges: {n_x} leaves its tolerance at t = {t_x:.6g} "
+                         f"(off by {d_x:.3g}); largest deviation {worst:.3g} in {worst_state} "
+                         f"at t = {worst_t:.6g}")
+        if traj.stopped:
+            parts.append(f"the simulation stopped early: {traj.stopped}")
+        message = "; ".join(parts)
+    return {
+        "ok": ok,
+        "message": message,
+        "simulator": {"method": sim_opt.method, "rtol": sim_opt.rtol, "atol": sim_opt.atol,
+                      "event_tol": sim_opt.event_tol, "inputs": f"{plan.scheme} interpolation"},
+        "planned_sequence": planned_seq,
+        "found_sequence": found_seq,
+        "sequence_matches": matches,
+        "terminal_events": [e.to_dict() for e in terminal],
+        "switches": switches,
+        "max_switch_error": max((abs(s["error"]) for s in switches if s["error"] is not None), default=0.0),
+        "max_state_deviation": worst,
+        "max_state_deviation_at": {"t": worst_t, "state": worst_state},
+        "state_deviation": per_state,
+        "final_state_deviation": final_dev,
+        "max_final_deviation": max(final_dev.values(), default=0.0),
+        "tolerance": {"atol": opt.atol, "rtol": opt.rtol,
+                      "per_state": dict(zip(model.state_names, map(float, tol)))},
+        "first_exceeded": None if first_exceeded is None else
+        {"t": first_exceeded[0], "state": first_exceeded[1], "deviation": first_exceeded[2]},
+        "settled": traj.settled,
+        "stopped": traj.stopped,
+        "events": [e.to_dict() for e in traj.events],
+    }
+
+
+def verify_solution(solution: Any, model: HybridModel | None = None,
+                    options: VerifyOptions | None = None) -> dict[str, Any]:
+    """Verify a core :class:`~hybridopt.solution.Solution` (its problem's bound model by default)."""
+    if model is None:
+        problem = getattr(solution, "problem", None)
+        if problem is None:
+            raise ValueError("the solution does not know its problem; pass the bound model")
+        model = problem.model
+    if isinstance(model, ContactModel):
+        ph = solution.phases[0]
+        return verify_contact(model, ph.t, ph.state_matrix(model.state_names),
+                              ph.input_matrix(model.input_names), ph.modes, ph.extra, options)
+    return verify_plan(model, Plan.from_solution(solution), options)
+
+
+def verify_contact(model: ContactModel, t: np.ndarray, X: np.ndarray, U: np.ndarray,
+                   labels: list[str] | None = None, forces: dict[str, np.ndarray] | None = None,
+                   options: VerifyOptions | None = None) -> dict[str, Any]:
+    """Replay a contact-implicit solution step by step through the QP time stepper.
+
+    Knot n's input drives the step from t_n to t_n+1 (h = the knot spacing; the step is the
+    implicit variant, M, forces and Jacobians at the step's end as in the NLP); the states at the
+    knots, the contact schedule (φ ≤ ``CONTACT_GAP`` at a knot) and, where the plan has them,
+    the normal forces ``<contact>.normal`` are compared with the plan's.
+    """
+    from hybridopt.simulation.time_stepping import QPOptions, TimeStepper
+
+    opt = options or VerifyOptions()
+    t = np.asarray(t, dtype=float)
+    N = len(t) - 1
+    h = float(t[-1] - t[0]) / N
+    if np.max(np.abs(np.diff(t) - h), initial=0.0) > 1e-9 * max(1.0, abs(t[-1])):
+        raise PlanError("the contact-implicit plan's knots are not evenly spaced")
+    stepper = TimeStepper(model, QPOptions(h=h, implicit=True))
+    nq = model.nq
+    Xs = np.empty_like(X, dtype=float)
+    Xs[:, 0] = X[:, 0]
+    imp = np.zeros((stepper.nc, N))
+    for n in range(N):
+        res = stepper.step(Xs[:nq, n], Xs[nq:, n], U[:, n] if U.size else np.zeros(0))
+        Xs[:nq, n + 1], Xs[nq:, n + 1] = res.q, res.v
+        imp[:, n] = res.impulse_normal
+    dev = np.abs(Xs - X)  # (nx, N+1)
+    scale = np.max(np.abs(X), axis=1)
+    tol = opt.atol + opt.rtol * scale
+    k, j = np.unravel_index(int(np.argmax(dev.T)), dev.T.shape)
+    worst, worst_t, worst_state = float(dev[j, k]), float(t[k]), model.state_names[j]
+    bad = np.argwhere(dev.T > tol[None, :])
+    first = None if not bad.size else {"t": float(t[bad[0][0]]), "state": model.state_names[bad[0][1]],
+                                       "deviation": float(dev[bad[0][1], bad[0][0]])}
+    phi = np.array([np.array(stepper.phi(Xs[:nq, n])).ravel() for n in range(N + 1)]).T
+    table = getattr(model, "mode_labels", None) or {}
+    found_labels = []
+    for n in range(N + 1):
+        active = tuple(c for i, c in enumerate(stepper.contact_names) if phi[i, n] <= CONTACT_GAP)
+        found_labels.append(table.get(active, "+".join(active) if active else "free"))
+    mismatched = [float(t[n]) for n in range(N + 1) if labels is not None and labels[n] != found_labels[n]]
+    force_dev = {}
+    for i, c in enumerate(stepper.contact_names):
+        key = f"{c}.normal"
+        if forces and key in forces:
+            force_dev[key] = float(np.max(np.abs(np.asarray(forces[key])[:N] - imp[i] / h)))
+    ok = first is None and not mismatched
+    if ok:
+        message = (f"time-stepping replay follows the plan: largest state deviation {worst:.2e} "
+                   f"({worst_state} at t = {worst_t:.6g}), contact schedule matches")
+    else:
+        parts = []
+        if first is not None:
+            parts.append(f"the replay diverges: {first['state']} leaves its tolerance at "
+                         f"t = {first['t']:.6g} (off by {first['deviation']:.3g}); largest deviation "
+                         f"{worst:.3g} in {worst_state} at t = {worst_t:.6g}")
+        if mismatched:
+            parts.append(f"contact schedule differs at {len(mismatched)} knot(s), "
+                         f"first at t = {mismatched[0]:.6g}")
+        message = "; ".join(parts)
+    return {
+        "ok": bool(ok),
+        "message": message,
+        "simulator": {"method": "time-stepping", "h": h, "qp": stepper.opt.solver,
+                      "implicit": "M, forces and Jacobians at the step's end, as the NLP"},
+        "planned_sequence": _runs(labels) if labels is not None else None,
+        "found_sequence": _runs(found_labels),
+        "sequence_matches": not mismatched,
+        "schedule_mismatch_times": mismatched[:20],
+        "switches": [],
+        "max_state_deviation": worst,
+        "max_state_deviation_at": {"t": worst_t, "state": worst_state},
+        "state_deviation": {n: float(np.max(dev[i])) for i, n in enumerate(model.state_names)},
+        "final_state_deviation": {n: float(dev[i, -1]) for i, n in enumerate(model.state_names)},
+        "max_final_deviation": float(np.max(dev[:, -1])),
+        "max_normal_force_deviation": force_dev,
+        "tolerance": {"atol": opt.atol, "rtol": opt.rtol,
+                      "per_state": dict(zip(model.state_names, map(float, tol)))},
+        "first_exceeded": first,
+    }
+
+
+def _runs(labels: list[str]) -> list[str]:
+    """Collapse per-knot labels into the sequence of runs."""
+    out: list[str] = []
+    for lab in labels:
+        if not out or out[-1] != lab:
+            out.append(lab)
+    return out
+
+
+def attach_verification(solution: Any, options: VerifyOptions | None = None) -> dict[str, Any]:
+    """Put a ``verification`` block in ``solution.summary``; never raises (errors are reported)."""
+    try:
+        problem = getattr(solution, "problem", None)
+        if problem is not None and getattr(problem, "source", None) is not None:
+            solution.summary.setdefault("source", str(Path(problem.source).resolve()))
+        model = getattr(problem, "model", None)
+        if not isinstance(model, (HybridModel, ContactModel)):
+            block: dict[str, Any] = {"skipped": "the solution does not carry its model"}
+        else:
+            block = verify_solution(solution, model, options)
+    except Exception as exc:  # noqa: BLE001 - a failing check must not lose the solve
+        block = {"ok": False, "error": f"{type(exc).__name__}: {exc}",
+                 "message": "the verification itself failed; the solution is unchecked",
+                 "traceback": traceback.format_exc(limit=4)}
+    solution.summary["verification"] = block
+    return block
+
+
+def format_block(block: dict[str, Any]) -> str:
+    """Return the few lines the CLI prints for a verification block."""
+    if "skipped" in block:
+        return f"verification skipped: {block['skipped']}"
+    if "error" in block:
+        return f"verification FAILED to run: {block['error']}"
+    lines = [f"verification {'ok' if block['ok'] else 'FAILED'}: {block['message']}",
+             f"  planned sequence  {' -> '.join(block['planned_sequence'] or ['?'])}",
+             f"  found sequence    {' -> '.join(block['found_sequence'])}"]
+    for s in block["switches"]:
+        found = "not found" if s["found_t"] is None else f"{s['found_t']:.9g} (error {s['error']:+.2e})"
+        lines.append(f"  switch {s['from']}->{s['to']} [{s['kind']}] planned {s['planned_t']:.9g}, "
+                     f"found {found}")
+    lines.append(f"  max state deviation {block['max_state_deviation']:.3e}, at the end "
+                 f"{block['max_final_deviation']:.3e}")
+    if block.get("settled") is not None:
+        lines.append(f"  settled at t = {block['settled']:.9g}")
+    return "\n".join(lines)
+
+
+__all__ = ["VerifyOptions", "attach_verification", "format_block", "verify_contact", "verify_plan",
+           "verify_solution"]

@@ -1,0 +1,1 @@
+"""Solving: Ipopt, complementarity strategies, guesses, residuals, the Solution, the run pipeline."""

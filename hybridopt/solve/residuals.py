@@ -1,0 +1,105 @@
+"""Measure a returned trajectory against its own equations, independently of Ipopt's numbers.
+
+Everything here is recomputed from the unpacked per-phase arrays with numpy: the scheme's
+defects with the mode's dynamics, guard values at the knots, path constraints, the jump maps
+and guards at every switch, and the boundary conditions.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import casadi as ca
+import numpy as np
+
+from hybridopt.models import HybridModel, PathConstraint
+from hybridopt.transcription.hybrid import PhaseTrajectory
+from hybridopt.transcription.schemes import Scheme, point_blocks
+
+
+@dataclass
+class Residuals:
+    """Largest violations of each kind of equation, in the units of the quantities involved."""
+
+    max_defect: float = 0.0
+    max_guard_violation: float = 0.0
+    max_path_violation: float = 0.0
+    max_jump_violation: float = 0.0
+    max_boundary_violation: float = 0.0
+    max_complementarity: float = 0.0
+
+    def as_dict(self) -> dict[str, float]:
+        return {k: float(v) for k, v in asdict(self).items()}
+
+
+def _excess(values: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> float:
+    if values.size == 0:
+        return 0.0
+    below = np.where(np.isfinite(lo), lo - values, 0.0)
+    above = np.where(np.isfinite(hi), values - hi, 0.0)
+    return float(max(0.0, np.max(below), np.max(above)))
+
+
+def _numeric(fn: ca.Function, *args) -> np.ndarray:
+    return np.asarray(fn(*args), float)
+
+
+def measure_hybrid(
+    model: HybridModel,
+    scheme: Scheme,
+    trajs: list[PhaseTrajectory],
+    constraints: list[PathConstraint],
+    initial: dict[str, tuple[float, float]],
+    final: dict[str, tuple[float, float]],
+    periodic: dict[str, float],
+) -> Residuals:
+    """Return the largest defect, guard, path, jump and boundary violations of ``trajs``."""
+    res = Residuals()
+    s = scheme.stride
+    for tr in trajs:
+        M = tr.X.shape[1]
+        N = (M - 1) // s
+        h = tr.duration / N
+        F = _numeric(model.mapped(model.dynamics_function(tr.mode), M), tr.X, tr.U)
+        for d in scheme.defects(h, point_blocks(tr.X, s, N), point_blocks(F, s, N)):
+            res.max_defect = max(res.max_defect, float(np.max(np.abs(d))) if d.size else 0.0)
+        knots = tr.X[:, ::s]
+        contact = set(model.modes[tr.mode].contact)
+        for g in model.guards:
+            phi = _numeric(model.mapped(model.guard_function(g), N + 1), knots).ravel()
+            v = np.max(np.abs(phi)) if g in contact else max(0.0, -np.min(phi))
+            res.max_guard_violation = max(res.max_guard_violation, float(v))
+        cons = model.constraints_for(tr.mode) + [c for c in constraints
+                                                 if c.modes is None or tr.mode in c.modes]
+        if cons:
+            cf = ca.Function("c", [model.x, model.u, model.t], [ca.vertcat(*[c.expr for c in cons])])
+            vals = _numeric(cf.map(N + 1), knots, tr.U[:, ::s], tr.t[None, ::s])
+            lo = np.array([c.lo for c in cons])[:, None]
+            hi = np.array([c.hi for c in cons])[:, None]
+            res.max_path_violation = max(res.max_path_violation,
+                                         _excess(vals, np.broadcast_to(lo, vals.shape),
+                                                 np.broadcast_to(hi, vals.shape)))
+        xlo = np.array([model.state_bounds[n][0] for n in model.state_names])[:, None]
+        xhi = np.array([model.state_bounds[n][1] for n in model.state_names])[:, None]
+        res.max_path_violation = max(res.max_path_violation,
+                                     _excess(tr.X, np.broadcast_to(xlo, tr.X.shape),
+                                             np.broadcast_to(xhi, tr.X.shape)))
+    for a, b in zip(trajs[:-1], trajs[1:]):
+        t = model.transitions[(a.mode, b.mode)]
+        xm = a.X[:, -1]
+        if t.guard is not None:
+            res.max_guard_violation = max(res.max_guard_violation,
+                                          abs(float(_numeric(model.guard_function(t.guard), xm).item())))
+        xp = _numeric(model.jump_function(a.mode, b.mode), xm).ravel()
+        res.max_jump_violation = max(res.max_jump_violation, float(np.max(np.abs(b.X[:, 0] - xp))))
+    x0, xf = trajs[0].X[:, 0], trajs[-1].X[:, -1]
+    for i, name in enumerate(model.state_names):
+        for cond, x in ((initial, x0), (final, xf)):
+            if name in cond:
+                lo, hi = cond[name]
+                res.max_boundary_violation = max(res.max_boundary_violation, lo - x[i], x[i] - hi)
+        if name in periodic:
+            res.max_boundary_violation = max(res.max_boundary_violation,
+                                             abs(xf[i] - x0[i] - periodic[name]))
+    res.max_boundary_violation = max(0.0, res.max_boundary_violation)
+    return res

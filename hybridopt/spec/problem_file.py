@@ -1,0 +1,524 @@
+"""Loading a problem file: YAML → checked fields → model → :class:`~hybridopt.problem.Problem`.
+
+Every field of ``spec/config.md`` is checked before anything numeric is built; all errors of a
+file are collected and raised together as one :class:`ConfigError`, each naming the file, the
+field path (``sequence[2].knots``), the line, what was expected and what was found.
+"""
+
+from __future__ import annotations
+
+import importlib
+import importlib.util
+import math
+import pkgutil
+import sys
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import casadi as ca
+
+from hybridopt.models import ContactModel, HybridModel, ModelError, PathConstraint
+from hybridopt.solve.problem import OutputOptions, Problem
+from hybridopt.spec import inline
+from hybridopt.spec.diagnostics import (
+    ConfigError,
+    Report,
+    check_bounds,
+    check_int,
+    check_mapping,
+    check_names,
+    check_number,
+    is_number,
+)
+from hybridopt.spec.tracking import check_tracking
+from hybridopt.spec.yaml_lines import Document, YAMLProblem, load_text
+from hybridopt.transcription.hybrid import PhaseSpec
+from hybridopt.transcription.schemes import SCHEMES, make_scheme
+
+__all__ = ["ConfigError", "load_problem", "SECTION_CHECKS"]
+
+TOP_KEYS = {"name", "model", "params", "method", "transcription", "sequence", "horizon", "initial",
+            "final", "periodic", "bounds", "constraints", "cost", "guess", "complementarity",
+            "solver", "output"}
+METHODS = ("hybrid", "contact-implicit")
+MAX_KNOTS = 10_000  # per phase (or horizon steps)
+MAX_PHASES = 500
+MAX_VARIABLES = 2_000_000
+DEFAULT_KNOTS = 20
+
+#: further top-level sections: name -> check(report, value, model) returning the parsed value
+SECTION_CHECKS: dict[str, Callable[[Report, Any, Any], Any]] = {}
+SECTION_CHECKS["tracking"] = check_tracking  # `hybridopt track`: reference, perturb, Q, R, ...
+
+
+def _read(path: Path, report: Report) -> Document | None:
+    try:
+        raw = path.read_bytes()
+    except FileNotFoundError:
+        report.error((), "file not found")
+        return None
+    except OSError as exc:
+        report.error((), f"cannot read the file ({exc.strerror})")
+        return None
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError:
+        report.error((), "expected UTF-8 text, found undecodable bytes")
+        return None
+    try:
+        doc = load_text(text)
+    except YAMLProblem as exc:
+        line = f" (line {exc.line})" if exc.line else ""
+        where = f"{path}: " + (".".join(map(str, exc.path)) + line if exc.path else f"(file){line}")
+        report.messages.append(f"{where}: {exc}")
+        return None
+    if doc.data is None:
+        report.error((), "expected a mapping of problem fields, found an empty file")
+        return None
+    if not isinstance(doc.data, dict):
+        report.doc = doc
+        report.expected((), "a mapping of problem fields at the top level", doc.data)
+        return None
+    return doc
+
+
+def _builtin_names() -> list[str]:
+    import hybridopt.problems as pkg
+
+    return sorted(m.name for m in pkgutil.iter_modules(pkg.__path__) if not m.name.startswith("_"))
+
+
+def _model_from_module(report: Report, value: str, base: Path) -> HybridModel | ContactModel | None:
+    path = ("model",)
+    if value.endswith(".py"):
+        file = (base / value).resolve()
+        if not file.is_file():
+            report.error(path, f"expected a Python model file, found no file at {file}")
+            return None
+        mod_name = f"hybridopt_user_model_{abs(hash(str(file)))}"
+        spec = importlib.util.spec_from_file_location(mod_name, file)
+        module = importlib.util.module_from_spec(spec)
+        sys.modules[mod_name] = module
+        try:
+            spec.loader.exec_module(module)
+        except Exception as exc:  # noqa: BLE001 - a user's module may fail in any way
+            report.error(path, f"importing {file} failed: {type(exc).__name__}: {exc}")
+            return None
+    else:
+        if not value.isidentifier():
+            report.expected(path, "a built-in model name, a .py file or an inline mapping", value)
+            return None
+        try:
+            module = importlib.import_module(f"hybridopt.problems.{value}")
+        except ModuleNotFoundError as exc:
+            if exc.name != f"hybridopt.problems.{value}":
+                raise
+            report.error(path, f"unknown built-in model {value!r}; built-in models are: "
+                         f"{', '.join(_builtin_names()) or '(none)'}")
+            return None
+    build = getattr(module, "build", None)
+    if not callable(build):
+        report.error(path, f"model module {value!r} has no build() function")
+        return None
+    try:
+        model = build()
+    except ModelError as exc:
+        report.error(path, f"building model {value!r} failed: {exc}")
+        return None
+    except Exception as exc:  # noqa: BLE001 - a user's build() may fail in any way
+        report.error(path, f"build() of model {value!r} raised {type(exc).__name__}: {exc}")
+        return None
+    if not isinstance(model, (HybridModel, ContactModel)):
+        report.error(path, f"build() of {value!r} returned {type(model).__name__}, "
+                     "expected a HybridModel or ContactModel")
+        return None
+    return model
+
+
+def _resolve_model(report: Report, data: dict, base: Path, name: str, method: str):
+    if "model" not in data:
+        report.error((), "missing required key 'model'")
+        return None
+    value = data["model"]
+    if isinstance(value, str):
+        model = _model_from_module(report, value, base)
+    elif isinstance(value, dict):
+        builder = inline.build_contact if method == "contact-implicit" else inline.build_hybrid
+        model = builder(report, ("model",), value, name)
+    else:
+        report.expected(("model",), "a built-in model name, a .py path or an inline mapping", value)
+        return None
+    if model is None:
+        return None
+    want = ContactModel if method == "contact-implicit" else HybridModel
+    if not isinstance(model, want):
+        kind = "a contact model (coordinates, contacts)" if want is ContactModel else \
+            "a hybrid model (states, modes)"
+        report.error(("model",), f"method {method!r} needs {kind}, found a {model.kind} model")
+        return None
+    params = data.get("params", {}) or {}
+    if check_mapping(report, ("params",), params) is None:
+        return None
+    overrides = {}
+    for k, v in params.items():
+        if k not in model.param_defaults:
+            report.error(("params", k), f"unknown parameter {k!r}; the model's parameters are: "
+                         f"{', '.join(model.param_names) or '(none)'}")
+        elif check_number(report, ("params", k), v) is not None:
+            overrides[k] = float(v)
+    if not report.ok:
+        return None
+    try:
+        return model.bind(overrides)
+    except ModelError as exc:
+        report.error(("params",), str(exc))
+        return None
+
+
+def _expand_sequence(report: Report, value: Any, path: tuple, default_knots: int,
+                     modes: dict, out: list, depth: int = 0) -> None:
+    if not isinstance(value, list) or not value:
+        report.expected(path, "a non-empty list of phases", value)
+        return
+    for i, item in enumerate(value):
+        p = path + (i,)
+        if not isinstance(item, dict):
+            report.expected(p, "a phase {mode, knots, duration} or {repeat, phases}", item)
+            continue
+        if "repeat" in item:
+            check_mapping(report, p, item, {"repeat", "phases"})
+            n = check_int(report, p + ("repeat",), item["repeat"], 1, MAX_PHASES)
+            if depth > 5:
+                report.error(p, "repeat nested deeper than 5 levels")
+                continue
+            if n is None or "phases" not in item:
+                if "phases" not in item:
+                    report.error(p, "missing key 'phases' (the phases to repeat)")
+                continue
+            block: list = []
+            _expand_sequence(report, item["phases"], p + ("phases",), default_knots, modes, block,
+                             depth + 1)
+            for _ in range(n):
+                out.extend(dict(b) for b in block)
+                if len(out) > MAX_PHASES:
+                    report.error(p, f"expected at most {MAX_PHASES} phases in all, found more")
+                    return
+            continue
+        check_mapping(report, p, item, {"mode", "knots", "duration"})
+        mode = item.get("mode")
+        if mode is None:
+            report.error(p, "missing key 'mode'")
+        elif mode not in modes:
+            report.error(p + ("mode",), f"unknown mode {mode!r}; the model's modes are: "
+                         f"{', '.join(modes)}")
+        knots = check_int(report, p + ("knots",), item.get("knots", default_knots), 1, MAX_KNOTS)
+        duration = _duration(report, p + ("duration",), item.get("duration"))
+        out.append({"mode": mode, "knots": knots, "duration": duration, "path": p})
+        if len(out) > MAX_PHASES:
+            report.error(p, f"expected at most {MAX_PHASES} phases in all, found more")
+            return
+
+
+def _duration(report: Report, path: tuple, value: Any):
+    if value is None:
+        report.error(path[:-1], "missing key 'duration' (a number, or [lo, hi] for a free duration)")
+        return None
+    if is_number(value):
+        return check_number(report, path, value, positive=True)
+    b = check_bounds(report, path, value)
+    if b is None:
+        return None
+    if not (b[0] > 0 and math.isfinite(b[1])):
+        report.expected(path, "[lo, hi] with 0 < lo <= hi < inf", value)
+        return None
+    return b if b[0] < b[1] else b[0]
+
+
+def _boundary(report: Report, key: str, value: Any, states: list[str]) -> dict:
+    out: dict[str, tuple[float, float]] = {}
+    if value is None:
+        return out
+    if check_mapping(report, (key,), value) is None:
+        return out
+    for s, v in value.items():
+        p = (key, s)
+        if s not in states:
+            report.error(p, f"unknown state {s!r}; states are: {', '.join(states)}")
+            continue
+        if is_number(v):
+            out[s] = (float(v), float(v))
+        else:
+            b = check_bounds(report, p, v)
+            if b is not None:
+                out[s] = b
+    return out
+
+
+def _periodic(report: Report, value: Any, states: list[str]) -> dict[str, float]:
+    out: dict[str, float] = {}
+    if value is None:
+        return out
+    if isinstance(value, list):
+        for i, s in enumerate(check_names(report, ("periodic",), value) or []):
+            if s not in states:
+                report.error(("periodic", i), f"unknown state {s!r}; states are: {', '.join(states)}")
+            else:
+                out[s] = 0.0
+    elif check_mapping(report, ("periodic",), value) is not None:
+        for s, off in value.items():
+            if s not in states:
+                report.error(("periodic", s), f"unknown state {s!r}; states are: {', '.join(states)}")
+            elif check_number(report, ("periodic", s), off) is not None:
+                out[s] = float(off)
+    return out
+
+
+def _bounds(report: Report, value: Any, model) -> tuple[dict, dict]:
+    sb, ib = dict(model.state_bounds), dict(model.input_bounds)
+    if value is None or check_mapping(report, ("bounds",), value, {"states", "inputs"}) is None:
+        return sb, ib
+    for key, table, names in (("states", sb, model.state_names), ("inputs", ib, model.input_names)):
+        section = value.get(key, {}) or {}
+        if check_mapping(report, ("bounds", key), section) is None:
+            continue
+        for n, b in section.items():
+            if n not in names:
+                report.error(("bounds", key, n), f"unknown {key[:-1]} {n!r}; {key} are: "
+                             f"{', '.join(names) or '(none)'}")
+                continue
+            parsed = check_bounds(report, ("bounds", key, n), b)
+            if parsed is not None:
+                table[n] = parsed
+    return sb, ib
+
+
+def _cost(report: Report, value: Any, model, T_sym) -> tuple[Any, Any, float]:
+    if value is None:
+        return None, None, 0.0
+    if check_mapping(report, ("cost",), value, {"running", "terminal", "time"}) is None:
+        return None, None, 0.0
+    names = model.symbols()
+    running = terminal = None
+    if "running" in value:
+        running = inline.expression(report, ("cost", "running"), value["running"], names)
+    if "terminal" in value:
+        tnames = {k: v for k, v in names.items() if k not in model.input_names and k != "t"}
+        tnames["T"] = T_sym
+        terminal = inline.expression(report, ("cost", "terminal"), value["terminal"], tnames)
+    weight = 0.0
+    if "time" in value:
+        weight = check_number(report, ("cost", "time"), value["time"], nonnegative=True) or 0.0
+    return running, terminal, weight
+
+
+def _solver(report: Report, value: Any) -> dict:
+    out: dict[str, Any] = {}
+    if value is None or check_mapping(report, ("solver",), value) is None:
+        return out
+    for k, v in value.items():
+        if isinstance(v, bool):
+            out[k] = "yes" if v else "no"
+        elif isinstance(v, (int, float)):
+            out[k] = v
+        elif isinstance(v, str):
+            try:  # a quoted number is still meant as a number
+                out[k] = float(v)
+            except ValueError:
+                out[k] = v
+        else:
+            report.expected(("solver", k), "a number or a word (an Ipopt option value)", v)
+    if out and _ipopt_refuses(out):  # one probe for all; find the culprits only on failure
+        for k, v in out.items():
+            problem = _ipopt_refuses({k: v})
+            if problem:
+                report.error(("solver", k), f"Ipopt does not accept {k} = {v!r}: {problem}")
+    return out
+
+
+def _ipopt_refuses(options: dict[str, Any]) -> str | None:
+    """Return why Ipopt refuses ``options``, or None if it takes them."""
+    x = ca.SX.sym("x")
+    try:
+        s = ca.nlpsol("probe", "ipopt", {"x": x, "f": x**2},
+                      {"ipopt": {**options, "print_level": 0, "sb": "yes", "max_iter": 0},
+                       "print_time": False})
+        s(x0=0)
+    except RuntimeError as exc:
+        lines = [ln.strip() for ln in str(exc).splitlines() if ln.strip()]
+        return lines[-1] if lines else "unknown option or wrong value type"
+    return None
+
+
+def _output(report: Report, value: Any, name: str, out_override: str | None) -> OutputOptions:
+    opts = OutputOptions(dir=Path("results") / name)
+    if value is not None and check_mapping(report, ("output",), value,
+                                           {"dir", "csv", "plot", "animate"}) is not None:
+        if "dir" in value:
+            if isinstance(value["dir"], str) and value["dir"]:
+                opts.dir = Path(value["dir"])
+            else:
+                report.expected(("output", "dir"), "a directory path", value["dir"])
+        for key in ("csv", "plot", "animate"):
+            if key in value:
+                if isinstance(value[key], bool):
+                    setattr(opts, key, value[key])
+                else:
+                    report.expected(("output", key), "true or false", value[key])
+    if out_override:
+        opts.dir = Path(out_override)
+    return opts
+
+
+def _complementarity(report: Report, value: Any) -> dict:
+    if value is None:
+        return {"strategy": "penalty"}
+    allowed = {"strategy", "weight", "weight_factor", "max_stages", "start", "end", "factor", "tol",
+               "fallback"}
+    if check_mapping(report, ("complementarity",), value, allowed) is None:
+        return {}
+    out = dict(value)
+    strategy = out.setdefault("strategy", "penalty")
+    if strategy not in ("penalty", "relaxation"):
+        report.expected(("complementarity", "strategy"), "'penalty' or 'relaxation'", strategy)
+    for k in ("weight", "weight_factor", "start", "end", "factor", "tol"):
+        if k in out:
+            out[k] = check_number(report, ("complementarity", k), out[k], positive=True)
+    if "max_stages" in out:
+        out["max_stages"] = check_int(report, ("complementarity", "max_stages"), out["max_stages"], 1, 100)
+    if "fallback" in out and not isinstance(out["fallback"], bool):
+        report.expected(("complementarity", "fallback"), "true or false", out["fallback"])
+    return out
+
+
+def _horizon(report: Report, value: Any) -> dict:
+    if value is None:
+        report.error((), "method 'contact-implicit' needs a 'horizon' mapping {knots, duration}")
+        return {}
+    if check_mapping(report, ("horizon",), value, {"knots", "duration"}) is None:
+        return {}
+    knots = check_int(report, ("horizon", "knots"), value.get("knots", DEFAULT_KNOTS), 1, MAX_KNOTS)
+    duration = _duration(report, ("horizon", "duration"), value.get("duration"))
+    return {"knots": knots, "duration": duration}
+
+
+def load_problem(path: str | Path, out_override: str | None = None) -> Problem:
+    """Read, check and build the problem in ``path``; raise :class:`ConfigError` on any error."""
+    path = Path(path)
+    report = Report(str(path))
+    doc = _read(path, report)
+    report.raise_if_any()
+    report.doc = doc
+    data = doc.data
+    report.unknown_keys((), data, TOP_KEYS | set(SECTION_CHECKS))
+
+    name = data.get("name", path.stem)
+    if not isinstance(name, str) or not name:
+        report.expected(("name",), "a non-empty name", name)
+        name = path.stem
+    method = data.get("method", "hybrid")
+    if method not in METHODS:
+        report.expected(("method",), "'hybrid' or 'contact-implicit'", method)
+        method = "hybrid"
+
+    tr = data.get("transcription", {}) or {}
+    scheme_name, default_knots, degree = "hermite-simpson", DEFAULT_KNOTS, 3
+    if check_mapping(report, ("transcription",), tr, {"scheme", "knots", "degree"}) is not None:
+        scheme_name = tr.get("scheme", scheme_name)
+        if scheme_name not in SCHEMES:
+            report.expected(("transcription", "scheme"), f"one of {', '.join(SCHEMES)}", scheme_name)
+            scheme_name = "hermite-simpson"
+        default_knots = check_int(report, ("transcription", "knots"), tr.get("knots", DEFAULT_KNOTS),
+                                  1, MAX_KNOTS) or DEFAULT_KNOTS
+        degree = check_int(report, ("transcription", "degree"), tr.get("degree", 3), 1, 9) or 3
+
+    output = _output(report, data.get("output"), name, out_override)
+    solver = _solver(report, data.get("solver"))
+    guess: str | Path = "linear"
+    g = data.get("guess", "linear")
+    if g != "linear":
+        if isinstance(g, dict) and check_mapping(report, ("guess",), g, {"csv"}) is not None:
+            csv = g.get("csv")
+            if not isinstance(csv, str):
+                report.expected(("guess", "csv"), "a path to a solution CSV", csv)
+            else:
+                candidates = [path.parent / csv, Path(csv)]
+                found = next((c for c in candidates if c.is_file()), None)
+                if found is None:
+                    report.error(("guess", "csv"), f"expected an existing CSV file, found no file at {csv}")
+                else:
+                    guess = found
+        elif not isinstance(g, dict):
+            report.expected(("guess",), "'linear' or {csv: PATH}", g)
+
+    # the model needs a valid method; name errors further down need the model
+    # a fresh report: the model's builders ask "any errors yet?" about the model alone
+    model_report = Report(report.file, doc)
+    model = _resolve_model(model_report, data, path.parent, name, method)
+    report.messages += model_report.messages
+    if model is None:
+        report.raise_if_any()
+
+    T_sym = ca.SX.sym("T")
+    phases: list[PhaseSpec] = []
+    horizon: dict = {}
+    complementarity: dict = {}
+    if method == "hybrid":
+        for key in ("horizon", "complementarity"):
+            if key in data:
+                report.error((key,), f"{key!r} belongs to method 'contact-implicit'; this file's "
+                             "method is 'hybrid'")
+        if "sequence" not in data:
+            report.error((), "method 'hybrid' needs a 'sequence' of phases")
+        else:
+            expanded: list = []
+            _expand_sequence(report, data["sequence"], ("sequence",), default_knots, model.modes, expanded)
+            if report.ok:
+                for i, (a, b) in enumerate(zip(expanded[:-1], expanded[1:])):
+                    if (a["mode"], b["mode"]) not in model.transitions:
+                        known = ", ".join(f"{x}->{y}" for x, y in model.transitions) or "(none)"
+                        report.error(b["path"], f"phase {i + 1} switches {a['mode']}->{b['mode']}, "
+                                     f"but the model declares no such transition; it has: {known}")
+                phases = [PhaseSpec(i, e["mode"], e["knots"], e["duration"]) for i, e in enumerate(expanded)]
+    else:
+        if "sequence" in data:
+            report.error(("sequence",), "method 'contact-implicit' finds the contact schedule "
+                         "itself; remove 'sequence' (or use method 'hybrid')")
+        horizon = _horizon(report, data.get("horizon"))
+        complementarity = _complementarity(report, data.get("complementarity"))
+
+    states = list(model.state_names)
+    initial = _boundary(report, "initial", data.get("initial"), states)
+    final = _boundary(report, "final", data.get("final"), states)
+    periodic = _periodic(report, data.get("periodic"), states)
+    state_bounds, input_bounds = _bounds(report, data.get("bounds"), model)
+    names = model.symbols()
+    modes = list(model.modes) if isinstance(model, HybridModel) else None
+    constraints = [PathConstraint(c.expr, c.lo, c.hi, only, text) for c, only, text in
+                   inline.constraint_list(report, ("constraints",), data.get("constraints", []) or [],
+                                          names, modes)]
+    running, terminal, time_weight = _cost(report, data.get("cost"), model, T_sym)
+    sections = {}
+    for key, check in SECTION_CHECKS.items():
+        if key in data:
+            sections[key] = check(report, data[key], model)
+
+    # refuse sizes that would exhaust memory before any of it is spent
+    if phases:
+        stride = {"trapezoidal": 1, "hermite-simpson": 2, "radau": degree}[scheme_name]
+        n_var = sum((ph.knots * stride + 1) * (model.nx + model.nu) for ph in phases)
+        if n_var > MAX_VARIABLES:
+            report.error(("sequence",), f"expected at most {MAX_VARIABLES} NLP variables, found "
+                         f"{n_var} from the knot counts; use fewer knots")
+    report.raise_if_any()
+
+    return Problem(
+        name=name, source=path, method=method, model=model,
+        scheme=make_scheme(scheme_name, degree) if method == "hybrid" else None,
+        phases=phases, initial=initial, final=final, periodic=periodic,
+        state_bounds=state_bounds, input_bounds=input_bounds, constraints=constraints,
+        running=running, terminal=terminal, T_symbol=T_sym, time_weight=time_weight,
+        guess=guess, solver=solver, output=output, horizon=horizon,
+        complementarity=complementarity, sections=sections,
+    )
+

@@ -1,0 +1,1 @@
+"""Transcriptions: collocation schemes, the multi-phase hybrid NLP, the contact-implicit NLP."""

@@ -1,0 +1,345 @@
+"""Multi-phase hybrid direct collocation: build the NLP of a mode sequence and invert it.
+
+Phase p runs mode m_p for a duration T_p (fixed, or a decision variable in bounds) over N_p
+intervals of length h_p = T_p / N_p, with states X_p and inputs U_p at every collocation point.
+
+- dynamics: the scheme's defects with ``f_{m_p}`` vanish in every interval;
+- guards: each guard in m_p's contact set is φ = 0 at every knot, every other guard φ ≥ 0;
+- switch p → p+1 (modes a → b): φ_guard(x_p(end)) = 0 when the transition names a guard, and
+  ``x_{p+1}(0) = g_ab(x_p(end))``; time is continuous, so t0_{p+1} = t0_p + T_p;
+- boundary: ``initial``/``final`` bound the first/last point, ``periodic`` ties them;
+- path constraints of the model and of the file hold at every knot of the modes they name;
+- cost: Σ_p h_p Σ_intervals Σ_j w_j L(x_j, u_j, t_j) + Φ(x(T), T) + c_T T.
+
+The class that builds the NLP also unpacks Ipopt's answer into per-phase arrays, so the
+reduction and its inverse cannot disagree about the layout.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from hybridopt.models import HybridModel, PathConstraint
+from hybridopt.transcription.schemes import Scheme, point_blocks
+
+
+@dataclass
+class PhaseSpec:
+    """One entry of the expanded mode sequence."""
+
+    index: int
+    mode: str
+    knots: int
+    duration: float | tuple[float, float]
+
+    @property
+    def free(self) -> bool:
+        return isinstance(self.duration, tuple)
+
+    def duration_bounds(self) -> tuple[float, float]:
+        if isinstance(self.duration, tuple):
+            return self.duration
+        return (float(self.duration), float(self.duration))
+
+    def duration_guess(self) -> float:
+        lo, hi = self.duration_bounds()
+        return 0.5 * (lo + hi)
+
+
+@dataclass
+class PhaseTrajectory:
+    """A phase's numbers: times and values at every collocation point (knots and interior)."""
+
+    index: int
+    mode: str
+    t: np.ndarray  # (M,)
+    X: np.ndarray  # (nx, M)
+    U: np.ndarray  # (nu, M)
+    duration: float
+    stride: int
+
+    @property
+    def knot_slice(self) -> slice:
+        return slice(None, None, self.stride)
+
+
+@dataclass
+class Layout:
+    """Where one phase's variables sit in the NLP vector."""
+
+    x: slice
+    u: slice
+    T: int | None
+    points: int
+
+
+
+
+class HybridTranscription:
+    """The NLP of a mode sequence (variables, bounds, constraints, cost) and its inverse."""
+
+    def __init__(
+        self,
+        model: HybridModel,
+        phases: list[PhaseSpec],
+        scheme: Scheme,
+        *,
+        initial: dict[str, tuple[float, float]],
+        final: dict[str, tuple[float, float]],
+        periodic: dict[str, float],
+        state_bounds: dict[str, tuple[float, float]],
+        input_bounds: dict[str, tuple[float, float]],
+        constraints: list[PathConstraint],
+        running: ca.SX | None,
+        terminal: ca.SX | None,
+        T_symbol: ca.SX,
+        time_weight: float,
+    ):
+        self.model = model
+        self.phases = phases
+        self.scheme = scheme
+        self.initial, self.final, self.periodic = initial, final, periodic
+        self.state_bounds, self.input_bounds = state_bounds, input_bounds
+        self.constraints = constraints
+        self.running, self.terminal, self.T_symbol = running, terminal, T_symbol
+        self.time_weight = time_weight
+        self.nx, self.nu = model.nx, model.nu
+        self._layout()
+        self._build()
+
+    # -- layout ------------------------------------------------------------------------------
+    def _layout(self) -> None:
+        s = self.scheme.stride
+        offset = 0
+        self.layouts: list[Layout] = []
+        for ph in self.phases:
+            M = ph.knots * s + 1
+            xs = slice(offset, offset + self.nx * M)
+            offset = xs.stop
+            us = slice(offset, offset + self.nu * M)
+            offset = us.stop
+            T = None
+            if ph.free:
+                T = offset
+                offset += 1
+            self.layouts.append(Layout(xs, us, T, M))
+        self.n_variables = offset
+        # fractions of the phase duration at each point, shared by all phases with equal knots
+        self._fractions = {}
+        for ph in self.phases:
+            if ph.knots not in self._fractions:
+                k = np.arange(ph.knots)[:, None] + self.scheme.tau[None, :-1]
+                self._fractions[ph.knots] = np.concatenate([k.ravel(), [ph.knots]]) / ph.knots
+
+    def fractions(self, phase: PhaseSpec) -> np.ndarray:
+        """Return each point's position in its phase as a fraction of the duration."""
+        return self._fractions[phase.knots]
+
+    # -- building ----------------------------------------------------------------------------
+    def _build(self) -> None:
+        model, scheme, s = self.model, self.scheme, self.scheme.stride
+        w = ca.SX.sym("w", self.n_variables)
+        lbw = np.full(self.n_variables, -np.inf)
+        ubw = np.full(self.n_variables, np.inf)
+        g_parts, lbg_parts, ubg_parts = [], [], []
+        self.constraint_groups: list[tuple[str, int, int]] = []  # (label, start, stop)
+
+        def add(label: str, expr: ca.SX, lo, hi) -> None:
+            expr = ca.vec(expr)
+            n = expr.numel()
+            if n == 0:
+                return
+            start = self.constraint_groups[-1][2] if self.constraint_groups else 0
+            g_parts.append(expr)
+            lbg_parts.append(np.broadcast_to(np.asarray(lo, float), (n,)))
+            ubg_parts.append(np.broadcast_to(np.asarray(hi, float), (n,)))
+            self.constraint_groups.append((label, start, start + n))
+
+        xlo = np.array([self.state_bounds[n][0] for n in model.state_names])
+        xhi = np.array([self.state_bounds[n][1] for n in model.state_names])
+        ulo = np.array([self.input_bounds[n][0] for n in model.input_names])
+        uhi = np.array([self.input_bounds[n][1] for n in model.input_names])
+
+        Xs, Us, Ts = [], [], []
+        t0 = ca.SX(0)
+        cost = ca.SX(0)
+        self._t0_expr = []
+        running_fn = None
+        if self.running is not None:
+            running_fn = ca.Function("L", [model.x, model.u, model.t], [self.running])
+        for ph, lay in zip(self.phases, self.layouts):
+            M = lay.points
+            X = ca.reshape(w[lay.x], self.nx, M)
+            U = ca.reshape(w[lay.u], self.nu, M)
+            lbw[lay.x] = np.tile(xlo, M)
+            ubw[lay.x] = np.tile(xhi, M)
+            lbw[lay.u] = np.tile(ulo, M)
+            ubw[lay.u] = np.tile(uhi, M)
+            if lay.T is not None:
+                T = w[lay.T]
+                lbw[lay.T], ubw[lay.T] = ph.duration_bounds()
+            else:
+                T = ca.SX(float(ph.duration))
+            Xs.append(X)
+            Us.append(U)
+            Ts.append(T)
+            self._t0_expr.append(t0)
+            h = T / ph.knots
+            N = ph.knots
+            needs_t = running_fn is not None or bool(self.constraints) or bool(model.constraints)
+            tpts = t0 + T * ca.DM(self.fractions(ph)).T if needs_t else None  # 1 × M
+
+            # dynamics: one Function mapped over all points of the phase
+            f = model.mapped(model.dynamics_function(ph.mode), M)
+            F = f(X, U)
+            for k, d in enumerate(scheme.defects(h, point_blocks(X, s, N), point_blocks(F, s, N))):
+                add(f"phase {ph.index} ({ph.mode}) defects[{k}]", d, 0.0, 0.0)
+
+            if scheme.name == "radau" and self.nu:
+                # Radau collocates at τ_1 … τ_d only, so nothing uses the phase's very first
+                # input; tie it to the first collocation point's instead of leaving it free
+                add(f"phase {ph.index} ({ph.mode}) first input", U[:, 0] - U[:, 1], 0.0, 0.0)
+
+            # guards at every knot
+            knots = X[:, ::s]
+            contact = set(model.modes[ph.mode].contact)
+            for gname in model.guards:
+                phi = model.mapped(model.guard_function(gname), N + 1)(knots)
+                if gname in contact:
+                    add(f"phase {ph.index} ({ph.mode}) guard {gname} == 0", phi, 0.0, 0.0)
+                else:
+                    add(f"phase {ph.index} ({ph.mode}) guard {gname} >= 0", phi, 0.0, np.inf)
+
+            # path constraints of the model and the file that apply in this mode
+            cons = model.constraints_for(ph.mode) + [
+                c for c in self.constraints if c.modes is None or ph.mode in c.modes
+            ]
+            if cons:
+                cf = ca.Function("c", [model.x, model.u, model.t], [ca.vertcat(*[c.expr for c in cons])])
+                vals = cf.map(N + 1)(knots, U[:, ::s], tpts[:, ::s])
+                lo = np.array([c.lo for c in cons])
+                hi = np.array([c.hi for c in cons])
+                add(f"phase {ph.index} ({ph.mode}) path", vals, np.tile(lo, N + 1), np.tile(hi, N + 1))
+
+            if running_fn is not None:
+                Lv = running_fn.map(M)(X, U, tpts)
+                cost = cost + ca.sum2(scheme.quadrature(h, point_blocks(Lv, s, N)))
+            t0 = t0 + T
+
+        # switches between consecutive phases
+        for p in range(len(self.phases) - 1):
+            a, b = self.phases[p].mode, self.phases[p + 1].mode
+            tr = model.transitions[(a, b)]
+            xm = Xs[p][:, -1]
+            if tr.guard is not None:
+                add(f"switch {p}->{p + 1} guard {tr.guard}", model.guard_function(tr.guard)(xm), 0.0, 0.0)
+            add(f"switch {p}->{p + 1} jump", Xs[p + 1][:, 0] - model.jump_function(a, b)(xm), 0.0, 0.0)
+
+        # boundary conditions: fixed values and bounds go on the variables themselves
+        first, last = self.layouts[0], self.layouts[-1]
+        for i, name in enumerate(model.state_names):
+            if name in self.initial:
+                lo, hi = self.initial[name]
+                k = first.x.start + i
+                lbw[k], ubw[k] = max(lbw[k], lo), min(ubw[k], hi)
+            if name in self.final:
+                lo, hi = self.final[name]
+                k = last.x.start + self.nx * (last.points - 1) + i
+                lbw[k], ubw[k] = max(lbw[k], lo), min(ubw[k], hi)
+        if self.periodic:
+            idx = [model.state_names.index(n) for n in self.periodic]
+            off = np.array(list(self.periodic.values()))
+            add("periodic", Xs[-1][idx, -1] - Xs[0][idx, 0], off, off)
+
+        T_total = t0
+        if self.terminal is not None:
+            phi_T = ca.Function("Phi", [model.x, self.T_symbol], [self.terminal])
+            cost = cost + phi_T(Xs[-1][:, -1], T_total)
+        if self.time_weight:
+            cost = cost + self.time_weight * T_total
+
+        self.w = w
+        self.f = cost
+        self.g = ca.vertcat(*g_parts) if g_parts else ca.SX(0, 1)
+        self.lbw, self.ubw = lbw, ubw
+        self.lbg = np.concatenate(lbg_parts) if lbg_parts else np.zeros(0)
+        self.ubg = np.concatenate(ubg_parts) if ubg_parts else np.zeros(0)
+        self.n_constraints = self.g.numel()
+
+    # -- guesses -----------------------------------------------------------------------------
+    def linear_guess(self) -> np.ndarray:
+        """Return the spec's linear guess: states straight from initial to final, inputs mid-bounds."""
+        durations = [ph.duration_guess() for ph in self.phases]
+        total = sum(durations)
+        x_start, x_end = np.zeros(self.nx), np.zeros(self.nx)
+        for i, n in enumerate(self.model.state_names):
+            a, b = _boundary_value(self.initial.get(n)), _boundary_value(self.final.get(n))
+            if a is None and b is None:
+                a = b = _midpoint(self.state_bounds[n])
+            elif a is None:
+                a = b
+            elif b is None:
+                b = a
+            x_start[i], x_end[i] = a, b
+        u_mid = np.array([_midpoint(self.input_bounds[n]) for n in self.model.input_names])
+        trajs = []
+        t0 = 0.0
+        for ph, lay, T in zip(self.phases, self.layouts, durations):
+            t = t0 + T * self.fractions(ph)
+            frac = t / total if total > 0 else np.zeros_like(t)
+            X = x_start[:, None] + (x_end - x_start)[:, None] * frac[None, :]
+            U = np.tile(u_mid[:, None], (1, lay.points))
+            trajs.append(PhaseTrajectory(ph.index, ph.mode, t, X, U, T, self.scheme.stride))
+            t0 += T
+        return self.pack(trajs)
+
+    def pack(self, trajs: list[PhaseTrajectory]) -> np.ndarray:
+        """Return the NLP vector holding per-phase arrays (clipped into the variable bounds)."""
+        w = np.zeros(self.n_variables)
+        for tr, lay in zip(trajs, self.layouts):
+            w[lay.x] = np.asarray(tr.X, float).ravel(order="F")
+            w[lay.u] = np.asarray(tr.U, float).ravel(order="F")
+            if lay.T is not None:
+                w[lay.T] = tr.duration
+        return np.clip(w, self.lbw, self.ubw)
+
+    def unpack(self, w: np.ndarray) -> list[PhaseTrajectory]:
+        """Return per-phase arrays from an NLP vector (the inverse of :meth:`pack`)."""
+        w = np.asarray(w, float).ravel()
+        out = []
+        t0 = 0.0
+        for ph, lay in zip(self.phases, self.layouts):
+            M = lay.points
+            X = w[lay.x].reshape((self.nx, M), order="F")
+            U = w[lay.u].reshape((self.nu, M), order="F")
+            T = float(w[lay.T]) if lay.T is not None else float(ph.duration)
+            t = t0 + T * self.fractions(ph)
+            out.append(PhaseTrajectory(ph.index, ph.mode, t, X, U, T, self.scheme.stride))
+            t0 += T
+        return out
+
+
+def _boundary_value(b: tuple[float, float] | None) -> float | None:
+    if b is None:
+        return None
+    lo, hi = b
+    if lo == hi:
+        return lo
+    if math.isfinite(lo) and math.isfinite(hi):
+        return 0.5 * (lo + hi)
+    if math.isfinite(lo):
+        return lo
+    if math.isfinite(hi):
+        return hi
+    return None
+
+
+def _midpoint(b: tuple[float, float]) -> float:
+    lo, hi = b
+    if math.isfinite(lo) and math.isfinite(hi):
+        return 0.5 * (lo + hi)
+    return 0.0 if not (math.isfinite(lo) or math.isfinite(hi)) else min(max(0.0, lo), hi)
