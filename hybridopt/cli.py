@@ -12,31 +12,17 @@ import traceback
 from collections.abc import Callable
 from pathlib import Path
 
-EXIT_OK, EXIT_SOLVER, EXIT_INPUT = 0, 1, 2
-
-
-class InputError(Exception):
-    """Bad input detected outside the problem-file loader (paths, options)."""
-
-
-def _fail_input(messages: list[str]) -> int:
-    for m in messages:
-        print(f"error: {m}", file=sys.stderr)
-    return EXIT_INPUT
+from hybridopt.errors import EXIT_OK, EXIT_SOLVER, HybridoptError, InputError
 
 
 def _run(fn: Callable[[argparse.Namespace], int], args: argparse.Namespace) -> int:
-    """Run a subcommand, turning known failures into messages and exit codes."""
-    from hybridopt.output.files import OutputError
-    from hybridopt.solve.guess import GuessError
-    from hybridopt.spec.problem_file import ConfigError
-
+    """Run a subcommand; every error hybridopt raises carries its own message and exit code."""
     try:
         return fn(args)
-    except ConfigError as exc:
-        return _fail_input(exc.messages)
-    except (OutputError, GuessError, InputError) as exc:
-        return _fail_input([str(exc)])
+    except HybridoptError as exc:
+        for m in exc.messages:
+            print(f"error: {m}", file=sys.stderr)
+        return exc.exit_code
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return EXIT_SOLVER
@@ -97,14 +83,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
     if not args.quiet:
         print(problem.describe())
         print()
-    try:
-        solution = problem.solve(verbose=not args.quiet)
-    except RuntimeError as exc:
-        text = str(exc)
-        if "option" in text.lower() or "nlpsol" in text.lower():
-            raise InputError(f"{problem.source}: solver: Ipopt refused the options: "
-                             f"{text.splitlines()[-1] if text else text}") from None
-        raise
+    solution = problem.solve(verbose=not args.quiet)
     files = solution.write(out.dir, csv=out.csv, plot=out.plot, animate=out.animate, force=args.force)
     print()
     print(f"{problem.name}: {'converged' if solution.success else 'NOT CONVERGED'}")
@@ -117,8 +96,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
 
 
 def cmd_track(args: argparse.Namespace) -> int:
-    from hybridopt.control.lqr import LQRError
-    from hybridopt.control.tracking import OUTPUT_FILES, TrackingError, describe, track_problem, write_outputs
+    from hybridopt.control.tracking import OUTPUT_FILES, describe, track_problem, write_outputs
     from hybridopt.output.files import OutputDir
     from hybridopt.solve.solution import output_files
 
@@ -128,10 +106,7 @@ def cmd_track(args: argparse.Namespace) -> int:
     if args.solution is None:  # the trajectory is solved and written too
         planned += output_files(csv=out.csv, plot=out.plot, animate=False)
     OutputDir(out.dir, force=args.force).check(planned)
-    try:
-        solution, result = track_problem(problem, args.solution, verbose=not args.quiet)
-    except (TrackingError, LQRError) as exc:
-        raise InputError(str(exc)) from None
+    solution, result = track_problem(problem, args.solution, verbose=not args.quiet)
     written = []
     if solution is not None:
         written += solution.write(out.dir, csv=out.csv, plot=out.plot, force=args.force)
@@ -164,7 +139,7 @@ def _parse_assignments(items: list[str] | None, what: str) -> dict[str, float]:
 
 def cmd_simulate(args: argparse.Namespace) -> int:
     from hybridopt.output.files import OutputDir, write_json
-    from hybridopt.simulation.plans import PlanError, SimOptions, format_run, simulate_problem
+    from hybridopt.simulation.plans import SimOptions, format_run, simulate_problem
 
     problem = _load(args)
     out = Path(problem.output.dir) if args.out else Path(problem.output.dir) / "simulation"
@@ -179,12 +154,9 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         from hybridopt.simulation.time_stepping import QPOptions
 
         qp = QPOptions(h=args.step)
-    try:
-        run = simulate_problem(problem, args.inputs, args.duration, args.method,
-                               _parse_assignments(args.initial, "--initial"), options, qp,
-                               _parse_assignments(args.input, "--input"))
-    except (PlanError, ValueError) as exc:
-        raise InputError(str(exc)) from None
+    run = simulate_problem(problem, args.inputs, args.duration, args.method,
+                           _parse_assignments(args.initial, "--initial"), options, qp,
+                           _parse_assignments(args.input, "--input"))
     files = [run.trajectory.to_csv(out / "simulation.csv"),
              write_json(out / "summary.json", {"problem": problem.name, **run.summary()})]
     OutputDir(out).record(files)
@@ -194,30 +166,20 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 
 
 def cmd_verify(args: argparse.Namespace) -> int:
-    from hybridopt.simulation.plans import PlanError
     from hybridopt.simulation.verify import VerifyOptions, format_block
     from hybridopt.simulation.verify_results import verify_directory
 
     opts = VerifyOptions(**{k: v for k, v in (("atol", args.atol), ("rtol", args.rtol)) if v is not None})
-    try:
-        block = verify_directory(args.dir, args.problem, opts)
-    except PlanError as exc:
-        raise InputError(str(exc)) from None
+    block = verify_directory(args.dir, args.problem, opts)
     print(format_block(block))
     return EXIT_OK if block.get("ok") else EXIT_SOLVER
 
 
 def cmd_schedule(args: argparse.Namespace) -> int:
     from hybridopt.output.files import write_text
-    from hybridopt.transcription.contact import schedule_from, sequence_yaml
+    from hybridopt.solve.schedule import schedule_from, sequence_yaml
 
-    try:
-        intervals = schedule_from(args.file)
-    except ValueError as exc:
-        raise InputError(str(exc)) from None
-    except RuntimeError as exc:  # the contact-implicit solve did not converge
-        print(f"error: {exc}", file=sys.stderr)
-        return EXIT_SOLVER
+    intervals = schedule_from(args.file)
     text = sequence_yaml(intervals, slack=args.slack)
     if args.out:
         write_text(args.out, text)

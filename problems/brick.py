@@ -29,6 +29,6 @@ def build() -> ContactModel:
     b.set_forces({"vx": fx, "vy": -m * g})
     b.add_contact("ground", distance=y, tangent=x, friction=mu)
     b.drawing = Drawing(bodies=[DrawingBody("brick", "x", "y", 0.05, "C1")], ground=0.0)
-    # per-knot labels of the contact schedule: active contact set -> label
-    b.mode_labels = {("ground",): "contact", (): "free"}
+    b.label_contact_set(["ground"], "contact")
+    b.label_contact_set([], "free")
     return b

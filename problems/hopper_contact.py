@@ -52,5 +52,6 @@ def build() -> ContactModel:
     h.drawing = Drawing(bodies=[DrawingBody("body", "xb", "zb", 0.1, "C0"),
                                 DrawingBody("foot", "xf", "zf", 0.05, "C3")],
                         links=[("body", "foot")], ground=0.0)
-    h.mode_labels = {("foot",): "stance", (): "flight"}
+    h.label_contact_set(["foot"], "stance")
+    h.label_contact_set([], "flight")
     return h

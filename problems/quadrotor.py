@@ -53,6 +53,6 @@ def build() -> HybridModel:
     m.add_mode("flight", ca.vertcat(rdot, qdot, vdot, wdot))
 
     # which states form a unit quaternion, for LQR on reduced Jacobians and for tracking errors
-    m.quaternions = {"attitude": ("qw", "qx", "qy", "qz")}
-    m.position = ("x", "y", "z")
+    m.add_quaternion("attitude", ("qw", "qx", "qy", "qz"))
+    m.set_position(("x", "y", "z"))
     return m

@@ -21,6 +21,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 import hybridopt  # noqa: E402
+from hybridopt.solve.complementarity import Penalty, Relaxation  # noqa: E402
 
 SLIDE = """name: brick_slide
 model: brick
@@ -29,8 +30,7 @@ horizon: {knots: 50, duration: 1.0}
 initial: {x: 0, y: 0, vx: 2, vy: 0}
 bounds: {inputs: {fx: [0, 0]}}
 """
-STRATEGIES = {"penalty": {"strategy": "penalty", "fallback": False},
-              "relaxation": {"strategy": "relaxation"}, "file": None}
+STRATEGIES = {"penalty": Penalty(fallback=False), "relaxation": Relaxation(), "file": None}
 
 
 def problems(tmp: Path) -> dict[str, Path]:
@@ -46,7 +46,7 @@ def run(path: Path, strategy: str, repeat: int) -> dict:
     for _ in range(repeat):
         problem = hybridopt.load(path)
         if STRATEGIES[strategy] is not None:
-            problem.complementarity = dict(STRATEGIES[strategy])
+            problem.complementarity = STRATEGIES[strategy]
         start = time.perf_counter()
         sol = problem.solve(verify=False)
         wall = time.perf_counter() - start

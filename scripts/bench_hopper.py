@@ -90,15 +90,16 @@ def run_hybridopt_parts(path: Path) -> dict:
     """hybridopt's NLP through the library's own steps, keeping Ipopt's timing statistics:
     how much of each iteration is CasADi evaluating the NLP functions, how much Ipopt/MUMPS."""
     import hybridopt
+    from hybridopt.solve.guess import initial_point
     from hybridopt.solve.ipopt import build_solver, ipopt_options, solve_nlp
 
     problem = hybridopt.load(path)
     t0 = time.perf_counter()
     tr = problem.transcribe()
-    solver = build_solver(tr.w, tr.f, tr.g, ipopt_options(problem.solver, False))
-    w0 = problem.initial_guess(tr)
+    solver = build_solver(tr.nlp(), ipopt_options(problem.solver, False))
+    w0 = initial_point(tr, problem.guess)
     build = time.perf_counter() - t0
-    res = solve_nlp(solver, w0, tr.lbw, tr.ubw, tr.lbg, tr.ubg, build_seconds=build)
+    res = solve_nlp(solver, w0, tr.lbw, tr.ubw, tr.lbg, tr.ubg)
     evals = sum(v for k, v in res.stats.items() if k.startswith("t_wall_nlp_"))
     return {"build": build, "solve": res.solve_seconds, "iterations": res.iterations,
             "objective": res.objective, "status": res.status, "variables": tr.n_variables,

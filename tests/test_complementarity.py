@@ -9,7 +9,7 @@ import pytest
 
 import hybridopt
 from hybridopt.cli import main
-from hybridopt.solve.complementarity import _schedule, settings
+from hybridopt.solve.complementarity import STRATEGIES, Penalty, Relaxation
 
 SLIDE = ("model: brick\nmethod: contact-implicit\nhorizon: {knots: 50, duration: 1.0}\n"
          "initial: {x: 0, y: 0, vx: 2, vy: 0}\nbounds: {inputs: {fx: [0, 0]}}\n")
@@ -23,13 +23,26 @@ def slide_file(tmp_path: Path, complementarity: str) -> Path:
 
 
 def test_default_schedules():
-    pen = settings({})
-    assert pen["strategy"] == "penalty" and _schedule(pen)[:3] == [100.0, 1000.0, 10000.0]
-    rel = settings({"strategy": "relaxation"})
-    sigmas = _schedule(rel)
+    assert STRATEGIES == {"penalty": Penalty, "relaxation": Relaxation}
+    assert Penalty().schedule()[:3] == [100.0, 1000.0, 10000.0]
+    sigmas = Relaxation().schedule()
     assert len(sigmas) == 8 and sigmas[0] == 0.1 and sigmas[-1] == pytest.approx(1e-8)
-    assert _schedule(settings({"strategy": "relaxation", "start": 1.0, "end": 1e-3,
-                               "factor": 0.5}))[-1] == pytest.approx(1e-3)
+    assert Relaxation(start=1.0, end=1e-3, factor=0.5).schedule()[-1] == pytest.approx(1e-3)
+
+
+def test_an_option_of_another_strategy_is_refused(tmp_path, capsys):
+    """max_stages belongs to the penalty; under relaxation it would not be what runs (exit 2)."""
+    assert main(["check", str(slide_file(tmp_path, "{strategy: relaxation, max_stages: 2}"))]) == 2
+    err = capsys.readouterr().err
+    assert "complementarity.max_stages" in err
+    assert "'max_stages' is an option of strategy 'penalty', not of 'relaxation'" in err
+
+
+def test_check_prints_the_schedule_that_runs(tmp_path, capsys):
+    assert main(["check", str(slide_file(tmp_path, "{strategy: relaxation, start: 0.01, end: 1e-4}"))]) == 0
+    out = capsys.readouterr().out
+    assert "relaxation, sigma 0.01 -> 0.0001 by x0.1" in out
+    assert Relaxation(start=0.01, end=1e-4).schedule() == pytest.approx([1e-2, 1e-3, 1e-4])
 
 
 def test_relaxation_homotopy_reaches_the_same_answer_warm_started(tmp_path):
@@ -63,7 +76,7 @@ def test_stalled_penalty_falls_back_to_relaxation(tmp_path):
     path.write_text("model: brick\nmethod: contact-implicit\nhorizon: {knots: 40, duration: 1.0}\n"
                     "initial: {x: 0, y: 0.5, vx: 2, vy: 0}\nbounds: {inputs: {fx: [0, 0]}}\n")
     pure = hybridopt.load(path)
-    pure.complementarity = {"strategy": "penalty", "fallback": False}
+    pure.complementarity = Penalty(fallback=False)
     assert not pure.solve(verify=False).success
     sol = hybridopt.load(path).solve(verify=False)
     info = sol.summary["complementarity"]

@@ -11,7 +11,8 @@ import yaml
 
 import hybridopt
 from hybridopt.cli import main
-from hybridopt.transcription.contact import schedule, sequence_yaml
+from hybridopt.solve.schedule import sequence_yaml
+from hybridopt.transcription.contact import contact_schedule as schedule
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIGS = sorted(p for p in (ROOT / "configs").glob("*.yaml")

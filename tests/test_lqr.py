@@ -82,7 +82,7 @@ def test_layout_of_quadrotor(quad):
     assert np.allclose(lay.E_left(x) @ lay.E(x), np.eye(12))
     dx = np.linspace(-0.2, 0.3, 12)
     assert np.allclose(lay.error(lay.retract(x, dx), x), dx)
-    with pytest.raises(KeyError, match="unknown state 'qw'"):
+    with pytest.raises(lqr.LQRError, match="unknown state .qw."):
         lay.weights({"qw": 1.0})
 
 

@@ -7,7 +7,7 @@ import copy
 from conftest import DATA, write_variant
 
 import hybridopt
-from hybridopt.solve.residuals import measure_hybrid
+from hybridopt.transcription.residuals import measure_hybrid
 
 
 def _solved(tmp_path):

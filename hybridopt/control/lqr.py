@@ -23,9 +23,10 @@ import casadi as ca
 import numpy as np
 
 from hybridopt.control import quaternion as qt
+from hybridopt.errors import InputError
 
 
-class LQRError(ValueError):
+class LQRError(InputError):
     """An LQR problem with no stabilizing solution, explained in words."""
 
 
@@ -46,12 +47,12 @@ class StateLayout:
         seen: set[str] = set()
         for group, comps in self.quaternions.items():
             if len(comps) != 4:
-                raise ValueError(f"quaternion {group!r} needs 4 state names, found {len(comps)}")
+                raise LQRError(f"quaternion {group!r} needs 4 state names, found {len(comps)}")
             for c in comps:
                 if c not in self.names:
-                    raise ValueError(f"quaternion {group!r}: unknown state {c!r}")
+                    raise LQRError(f"quaternion {group!r}: unknown state {c!r}")
                 if c in seen:
-                    raise ValueError(f"state {c!r} belongs to two quaternions")
+                    raise LQRError(f"state {c!r} belongs to two quaternions")
                 seen.add(c)
         self._qidx = {g: [self.names.index(c) for c in comps] for g, comps in self.quaternions.items()}
         # reduced coordinates: each quaternion's first component is replaced by 3 attitude parameters
@@ -68,7 +69,7 @@ class StateLayout:
     @classmethod
     def from_model(cls, model, attitude_map: str = "rodrigues") -> StateLayout:
         """Return the layout of a model; its quaternions come from ``model.quaternions`` if set."""
-        return cls(tuple(model.state_names), dict(getattr(model, "quaternions", {}) or {}), attitude_map)
+        return cls(tuple(model.state_names), dict(model.quaternions), attitude_map)
 
     @property
     def nx(self) -> int:
@@ -158,7 +159,7 @@ class StateLayout:
                 if not hits:
                     known = ", ".join([n for n in self.names if not self._in_quaternion(n)]
                                       + list(self.quaternions))
-                    raise KeyError(f"unknown state {key!r} for a weight; known: {known}")
+                    raise LQRError(f"unknown state {key!r} for a weight; known: {known}")
                 diag[hits] = float(w)
             return np.diag(diag)
         arr = np.asarray(spec, dtype=float)
@@ -168,7 +169,7 @@ class StateLayout:
             return np.diag(arr)
         if arr.shape == (self.nr, self.nr):
             return arr
-        raise ValueError(f"weights have shape {arr.shape}, expected a number, ({self.nr},) or square")
+        raise LQRError(f"weights have shape {arr.shape}, expected a number, ({self.nr},) or square")
 
     def _in_quaternion(self, name: str) -> bool:
         return any(name in comps for comps in self.quaternions.values())

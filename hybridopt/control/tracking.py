@@ -33,6 +33,7 @@ from hybridopt.control.lqr import (
     rk4_step,
     tvlqr_about,
 )
+from hybridopt.errors import InputError
 from hybridopt.output import files
 from hybridopt.spec.tracking import TrackingSpec
 
@@ -40,7 +41,7 @@ HOLD_AFTER = 2.0  # default closed-loop time after the trajectory ends [s]
 HOVER_DURATION = 5.0
 
 
-class TrackingError(ValueError):
+class TrackingError(InputError):
     """A tracking request this model or trajectory cannot serve, explained in words."""
 
 
@@ -156,7 +157,7 @@ class TrackingResult:
 
 
 def _position_indices(model: Any, layout: StateLayout) -> list[int]:
-    names = getattr(model, "position", None)
+    names = model.position
     if names is None:
         names = [n for n in ("x", "y", "z") if n in model.state_names]
     return [model.state_names.index(n) for n in names]

@@ -7,8 +7,12 @@ from dataclasses import dataclass
 from typing import Any
 
 import casadi as ca
+import numpy as np
 
 from hybridopt.models.symbols import Bounds, ModelError, Number, PathConstraint, _as_sx, _column, _Symbols
+
+#: a knot whose signed distance is at most this [m] counts as in contact (schedules, replays)
+CONTACT_GAP = 1e-5
 
 
 @dataclass
@@ -39,6 +43,8 @@ class ContactModel(_Symbols):
         self.mass: ca.SX | None = None
         self.forces: ca.SX | None = None
         self.contacts: dict[str, Contact] = {}
+        #: per-knot labels of the contact schedule: active contact set -> label
+        self.mode_labels: dict[tuple[str, ...], str] = {}
 
     def coordinate(self, name: str, bounds: Sequence[Number | None] | None = None) -> ca.SX:
         """Declare a generalized coordinate; return its symbol."""
@@ -127,6 +133,26 @@ class ContactModel(_Symbols):
             raise ModelError(f"contact {name!r}: friction coefficient must be >= 0, found {friction}")
         self.contacts[name] = Contact(name, _as_sx(distance),
                                       None if tangent is None else _as_sx(tangent), friction)
+
+    def label_contact_set(self, active: Sequence[str], label: str) -> None:
+        """Name the contact set ``active`` (e.g. ``("foot",)`` -> "stance"; ``()`` -> "flight")."""
+        unknown = [c for c in active if c not in self.contacts]
+        if unknown:
+            raise ModelError(f"contact set label {label!r}: unknown contact(s) {', '.join(unknown)}")
+        if not label or not isinstance(label, str):
+            raise ModelError(f"contact set {tuple(active)}: expected a non-empty label, found {label!r}")
+        self.mode_labels[tuple(c for c in self.contacts if c in active)] = label
+
+    def contact_label(self, active: Sequence[str]) -> str:
+        """Return the label of the active contact set (declared, else ``a+b``, else "free")."""
+        key = tuple(active)
+        return self.mode_labels.get(key, "+".join(key) if key else "free")
+
+    def contact_labels(self, phi: np.ndarray) -> list[str]:
+        """Return each column's label, from the distances ``phi`` (contacts × knots)."""
+        names = list(self.contacts)
+        return [self.contact_label([c for i, c in enumerate(names) if phi[i, k] <= CONTACT_GAP])
+                for k in range(phi.shape[1])]
 
     def bind(self, overrides: Mapping[str, Number] | None = None) -> ContactModel:
         """Return a copy with parameters replaced by numbers."""

@@ -9,14 +9,13 @@ from typing import Any
 
 import casadi as ca
 
+from hybridopt.errors import ModelError
 from hybridopt.models.drawing import Drawing
 
 Bounds = tuple[float, float]
 Number = float | int
 
 
-class ModelError(ValueError):
-    """A model definition that is inconsistent (unknown name, wrong dependency, ...)."""
 
 
 def _bounds(value: Sequence[Number | None] | None) -> Bounds:
@@ -63,7 +62,32 @@ class _Symbols:
         self.t = ca.SX.sym("t")
         self.constraints: list[PathConstraint] = []
         self.drawing: Drawing | None = None
+        #: unit quaternions among the states (group -> (w, x, y, z) state names), for LQR on
+        #: reduced Jacobians and attitude errors in tracking
+        self.quaternions: dict[str, tuple[str, str, str, str]] = {}
+        #: the states that are a body's world position, for tracking's position error
+        self.position: tuple[str, ...] = ()
         self._taken: set[str] = {"t", "T", "pi"}
+
+    def add_quaternion(self, group: str, components: Sequence[str]) -> None:
+        """Declare that four states (w, x, y, z) form the unit quaternion ``group``."""
+        comps = tuple(components)
+        if len(comps) != 4:
+            raise ModelError(f"quaternion {group!r}: expected 4 state names (w, x, y, z), found {len(comps)}")
+        unknown = [c for c in comps if c not in self.state_names]
+        if unknown:
+            raise ModelError(f"quaternion {group!r}: unknown state(s) {', '.join(unknown)}")
+        taken = {c for g in self.quaternions.values() for c in g}
+        if taken & set(comps) or len(set(comps)) != 4:
+            raise ModelError(f"quaternion {group!r}: a state belongs to two quaternions")
+        self.quaternions[group] = comps  # type: ignore[assignment]
+
+    def set_position(self, names: Sequence[str]) -> None:
+        """Declare the states that hold a body's world position (for tracking errors in metres)."""
+        unknown = [n for n in names if n not in self.state_names]
+        if unknown:
+            raise ModelError(f"position: unknown state(s) {', '.join(unknown)}")
+        self.position = tuple(names)
 
     def _claim(self, name: str) -> None:
         if not name.isidentifier():

@@ -21,11 +21,11 @@ from typing import Any
 
 import numpy as np
 
+from hybridopt.errors import InputError, OutputError
+
 MANIFEST = ".hybridopt.json"
 
 
-class OutputError(Exception):
-    """An output that cannot be written without destroying something a user wrote."""
 
 
 def write_bytes(path: str | Path, data: bytes) -> Path:
@@ -104,7 +104,7 @@ def read_csv(path: str | Path, text_columns: Sequence[str] = ("mode", "point")) 
         try:
             header = next(reader)
         except StopIteration:
-            raise ValueError(f"{path}: empty CSV file") from None
+            raise InputError(f"{path}: empty CSV file") from None
         rows = [r for r in reader if r]
     cols: dict[str, Any] = {}
     for j, name in enumerate(header):
@@ -115,7 +115,7 @@ def read_csv(path: str | Path, text_columns: Sequence[str] = ("mode", "point")) 
             try:
                 cols[name] = np.array([float(v) if v != "" else np.nan for v in values])
             except ValueError:
-                raise ValueError(f"{path}: column {name!r} holds a value that is not a number") from None
+                raise InputError(f"{path}: column {name!r} holds a value that is not a number") from None
     return TableCSV(header, cols)
 
 

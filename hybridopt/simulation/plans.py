@@ -24,6 +24,7 @@ from typing import Any
 
 import numpy as np
 
+from hybridopt.errors import InputError
 from hybridopt.models import ContactModel, HybridModel
 from hybridopt.simulation.events import (
     ConstantInput,
@@ -36,6 +37,7 @@ from hybridopt.simulation.events import (
     simulate_hybrid,
 )
 from hybridopt.simulation.time_stepping import QPOptions, TimeStepper, simulate_time_stepping
+from hybridopt.transcription.schemes import scheme_of_points
 
 __all__ = [
     "ConstantInput", "Event", "InputSignal", "Plan", "PlanInput", "PlannedPhase", "QPOptions",
@@ -44,7 +46,7 @@ __all__ = [
 ]
 
 
-class PlanError(ValueError):
+class PlanError(InputError):
     """A results file that cannot be read as a plan (missing columns, unknown names)."""
 
 
@@ -111,8 +113,7 @@ class Plan:
         phases = []
         for ph in solution.phases:
             if ph.points_t is not None and ph.points_X is not None:
-                P = len(ph.points_t)
-                stride = max(1, (P - 1) // max(1, len(ph.t) - 1))
+                P, stride = len(ph.points_t), ph.stride
                 U = ph.points_U if ph.points_U is not None and ph.points_U.size else \
                     np.zeros((len(solution.input_names), P))
                 phases.append(PlannedPhase(ph.index, ph.mode, np.asarray(ph.points_t, float),
@@ -194,15 +195,15 @@ class PlanInput:
         self.plan = plan
         self.nu = len(plan.input_names)
         self._pieces: list[tuple[np.ndarray, list[tuple[np.ndarray, np.ndarray, np.ndarray]]]] = []
-        radau = plan.scheme == "radau"
         knots_all = []
         for ph in plan.phases:
             s = ph.stride
+            scheme = scheme_of_points(plan.scheme, s)
             kt = ph.points_t[::s]
             knots_all.append(kt)
             pieces = []
             for k in range(len(kt) - 1):
-                idx = np.arange(k * s + (1 if radau and s > 1 else 0), (k + 1) * s + 1)
+                idx = scheme.input_points(k)
                 tt = ph.points_t[idx]
                 UU = ph.points_U[:, idx]
                 # barycentric weights of the interval's points
@@ -342,21 +343,21 @@ def simulate_problem(
     is_contact = isinstance(model, ContactModel)
     method = method or ("time-stepping" if is_contact else "events")
     if method not in ("events", "time-stepping"):
-        raise ValueError(f"--method must be 'events' or 'time-stepping', found {method!r}")
+        raise PlanError(f"--method must be 'events' or 'time-stepping', found {method!r}")
     if method == "events" and is_contact:
-        raise ValueError(f"model {model.name} is a contact model; simulate it with --method time-stepping")
+        raise PlanError(f"model {model.name} is a contact model; simulate it with --method time-stepping")
     if method == "time-stepping" and not is_contact:
-        raise ValueError(f"model {model.name} is a hybrid model (modes, guards); --method time-stepping "
+        raise PlanError(f"model {model.name} is a hybrid model (modes, guards); --method time-stepping "
                          "needs a contact model (coordinates, mass, contacts)")
     overrides = dict(initial or {})
     unknown = [n for n in overrides if n not in model.state_names]
     if unknown:
-        raise ValueError(f"--initial names unknown state(s) {', '.join(unknown)}; the states are: "
+        raise PlanError(f"--initial names unknown state(s) {', '.join(unknown)}; the states are: "
                          f"{', '.join(model.state_names)}")
     notes: list[str] = []
     plan = None
     if inputs_path is not None and constant_inputs:
-        raise ValueError("give either --inputs (a solution) or --input NAME=VALUE (constants), not both")
+        raise PlanError("give either --inputs (a solution) or --input NAME=VALUE (constants), not both")
     if inputs_path is not None:
         plan = Plan.from_files(inputs_path, model)
         x0 = plan.x0
@@ -373,7 +374,7 @@ def simulate_problem(
         if constant_inputs:
             bad = [n for n in constant_inputs if n not in model.input_names]
             if bad:
-                raise ValueError(f"--input names unknown input(s) {', '.join(bad)}; the inputs are: "
+                raise PlanError(f"--input names unknown input(s) {', '.join(bad)}; the inputs are: "
                                  f"{', '.join(model.input_names) or '(none)'}")
             values = np.array([float(constant_inputs.get(n, 0.0)) for n in model.input_names])
             signal = ConstantInput(values)
@@ -385,7 +386,7 @@ def simulate_problem(
                 notes.append("no --inputs: inputs held at zero")
         start_mode = problem.phases[0].mode if not is_contact else "contact"
     if not T > 0:
-        raise ValueError(f"duration must be positive, found {T}")
+        raise PlanError(f"duration must be positive, found {T}")
     if is_contact:
         qp = qp_options or QPOptions()
         if qp_options is None and problem.horizon.get("knots") and problem.horizon.get("duration"):

@@ -33,9 +33,6 @@ from hybridopt.models import ContactModel, HybridModel
 from hybridopt.simulation.events import SimOptions, Trajectory, simulate_hybrid
 from hybridopt.simulation.plans import Plan, PlanError
 
-#: a knot whose signed distance is at most this [m] counts as in contact (as the NLP labels it)
-CONTACT_GAP = 1e-5
-
 
 @dataclass
 class VerifyOptions:
@@ -189,8 +186,8 @@ def verify_contact(model: ContactModel, t: np.ndarray, X: np.ndarray, U: np.ndar
 
     Knot n's input drives the step from t_n to t_n+1 (h = the knot spacing; the step is the
     implicit variant, M, forces and Jacobians at the step's end as in the NLP); the states at the
-    knots, the contact schedule (φ ≤ ``CONTACT_GAP`` at a knot) and, where the plan has them,
-    the normal forces ``<contact>.normal`` are compared with the plan's.
+    knots, the contact schedule (φ ≤ ``models.contact.CONTACT_GAP`` at a knot) and, where the
+    plan has them, the normal forces ``<contact>.normal`` are compared with the plan's.
     """
     from hybridopt.simulation.time_stepping import QPOptions, TimeStepper
 
@@ -218,11 +215,7 @@ def verify_contact(model: ContactModel, t: np.ndarray, X: np.ndarray, U: np.ndar
     first = None if not bad.size else {"t": float(t[bad[0][0]]), "state": model.state_names[bad[0][1]],
                                        "deviation": float(dev[bad[0][1], bad[0][0]])}
     phi = np.array([np.array(stepper.phi(Xs[:nq, n])).ravel() for n in range(N + 1)]).T
-    table = getattr(model, "mode_labels", None) or {}
-    found_labels = []
-    for n in range(N + 1):
-        active = tuple(c for i, c in enumerate(stepper.contact_names) if phi[i, n] <= CONTACT_GAP)
-        found_labels.append(table.get(active, "+".join(active) if active else "free"))
+    found_labels = model.contact_labels(phi)
     mismatched = [float(t[n]) for n in range(N + 1) if labels is not None and labels[n] != found_labels[n]]
     force_dev = {}
     for i, c in enumerate(stepper.contact_names):

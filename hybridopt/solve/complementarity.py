@@ -1,10 +1,14 @@
-"""Complementarity strategies: the homotopy loops that make an MPCC solvable by Ipopt.
+"""Complementarity strategies: the homotopies that make an MPCC solvable by Ipopt.
 
-Every pair is c ≥ 0 ⊥ λ ≥ 0, c a complementarity function (see ``transcribe/contact.py``).
+Every pair is c ≥ 0 ⊥ λ ≥ 0, c a complementarity function (see ``transcription/contact.py``),
+and the transcription exposes the products c·λ as ``products``. Strategies, chosen by name
+from :data:`STRATEGIES`, each with its own option record (an option of another strategy is an
+error in the problem file, so what ``check`` prints is what runs):
 
 - ``penalty`` (default): min f + ρ Σ c·λ, an exact ℓ1 penalty (each product is ≥ 0); ρ starts
   at ``weight`` and is multiplied by ``weight_factor`` until the residual is below ``tol``,
-  for at most ``max_stages`` stages;
+  for at most ``max_stages`` stages; a penalty that stalls is followed by the relaxation
+  homotopy unless ``fallback: false``;
 - ``relaxation`` (Scholtes): min f s.t. c·λ ≤ σ, σ from ``start`` down by ``factor`` to ``end``.
 
 Each stage after the first is warm-started from the last one, primal and dual. The residual is
@@ -15,18 +19,16 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import asdict, dataclass, field
-from typing import Any
+from dataclasses import dataclass, fields
+from typing import Any, ClassVar
 
 import casadi as ca
 import numpy as np
 
-from hybridopt.solve.ipopt import SUCCESS_STATUSES, ipopt_options
+from hybridopt.solve.ipopt import build_solver, ipopt_options, solve_nlp
+from hybridopt.solve.strategies import Outcome, Stage
+from hybridopt.transcription.base import NLP
 
-DEFAULTS = {
-    "penalty": {"weight": 100.0, "weight_factor": 10.0, "max_stages": 5, "tol": 1e-7},
-    "relaxation": {"start": 1e-1, "end": 1e-8, "factor": 0.1, "tol": 1e-7},
-}
 #: a penalty stage whose residual is above this fraction of the last one's counts as stalled
 STALL = 0.5
 #: Ipopt defaults for contact-implicit NLPs (the file's ``solver`` overrides them): the adaptive
@@ -42,127 +44,150 @@ WARM_START = {
 }
 
 
-@dataclass
-class Stage:
-    """One solve of the homotopy: its parameter (ρ or σ), Ipopt's count and the residual after."""
+class _Homotopy:
+    """A sequence of parametric solves, each warm-started from the last (shared by both strategies)."""
 
-    stage: int
-    strategy: str
-    parameter: str
-    value: float
-    iterations: int
-    status: str
-    residual: float
-    seconds: float
-
-    def as_dict(self) -> dict[str, Any]:
-        return asdict(self)
-
-
-@dataclass
-class Outcome:
-    """The last stage's point and the record of every stage."""
-
-    strategy: str
+    name: ClassVar[str]
+    parameter: ClassVar[str]
+    #: the kind of each option, for the problem-file check: "positive", "int" or "bool"
+    kinds: ClassVar[dict[str, str]]
     tol: float
-    w: np.ndarray
-    objective: float
-    status: str
-    success: bool
-    iterations: int
-    build_seconds: float
-    solve_seconds: float
-    stages: list[Stage] = field(default_factory=list)
+
+    def schedule(self) -> list[float]:
+        raise NotImplementedError
+
+    def nlp(self, tr) -> NLP:
+        raise NotImplementedError
+
+    def stalled(self, stages: list[Stage]) -> bool:
+        return False
+
+    def run(self, tr, w0: np.ndarray, solver_options: dict[str, Any] | None,
+            verbose: bool = False) -> Outcome:
+        return self.homotopy(tr, w0, solver_options, verbose)
+
+    def homotopy(self, tr, w0: np.ndarray, solver_options: dict[str, Any] | None, verbose: bool,
+                 first_stage: int = 1) -> Outcome:
+        """Run the stages; success means Ipopt converged with the residual within ``tol``."""
+        start = time.perf_counter()
+        nlp = self.nlp(tr)
+        base = ipopt_options({**CONTACT_IPOPT, **(solver_options or {})}, verbose)
+        cold = build_solver(nlp, base, "contact")
+        cost = ca.Function("cost", [tr.w], [tr.f])
+        build = time.perf_counter() - start
+        warm = None
+        w, lam_x, lam_g = np.asarray(w0, float), None, None
+        stages: list[Stage] = []
+        status, met, total, solve_seconds = "not run", False, 0, 0.0
+        for k, value in enumerate(self.schedule()):
+            solver = cold
+            if k > 0:
+                if warm is None:
+                    t0 = time.perf_counter()
+                    user = solver_options or {}
+                    warm = build_solver(nlp, {**base, **{o: v for o, v in WARM_START.items()
+                                                         if o not in user}}, "contact_warm")
+                    build += time.perf_counter() - t0
+                solver = warm
+            res = solve_nlp(solver, w, tr.lbw, tr.ubw, nlp.lbg, nlp.ubg, p=value,
+                            lam_x0=lam_x, lam_g0=lam_g)
+            solve_seconds += res.solve_seconds
+            status = res.status
+            total += max(0, res.iterations)
+            w, lam_x, lam_g = res.w, res.lam_x, res.lam_g
+            residual = tr.residuals(tr.unpack(w))["max_complementarity"]
+            stages.append(Stage(first_stage + k, self.name, self.parameter, float(value),
+                                res.iterations, status, residual, round(res.solve_seconds, 4)))
+            if verbose:
+                print(f"complementarity {self.name} stage {first_stage + k}: {self.parameter} = "
+                      f"{value:g}, {res.iterations} iterations, {status}, residual {residual:.2e}")
+            met = res.success and residual <= self.tol
+            if met or self.stalled(stages):
+                break
+        return Outcome(self.name, w, float(cost(w)), status, met, total, build, solve_seconds,
+                       tol=self.tol, stages=stages)
 
 
-def settings(options: dict[str, Any]) -> dict[str, Any]:
-    """Return the strategy's settings: its defaults overridden by the file's ``complementarity``."""
-    strategy = options.get("strategy", "penalty")
-    out = dict(DEFAULTS[strategy])
-    out.update({k: v for k, v in options.items() if v is not None})
-    out["strategy"] = strategy
-    if strategy == "relaxation" and "max_stages" not in options:
-        out["max_stages"] = 1 + max(0, math.ceil(math.log(out["end"] / out["start"])
-                                                 / math.log(out["factor"]) - 1e-9))
-    return out
+@dataclass(frozen=True)
+class Relaxation(_Homotopy):
+    """Scholtes relaxation: min f s.t. c·λ ≤ σ, σ = start, start·factor, … down to end."""
+
+    start: float = 1e-1
+    end: float = 1e-8
+    factor: float = 0.1
+    tol: float = 1e-7
+
+    name: ClassVar[str] = "relaxation"
+    parameter: ClassVar[str] = "sigma"
+    kinds: ClassVar[dict[str, str]] = {"start": "positive", "end": "positive", "factor": "positive",
+                                       "tol": "positive"}
+
+    def schedule(self) -> list[float]:
+        n = 1 + max(0, math.ceil(math.log(self.end / self.start) / math.log(self.factor) - 1e-9))
+        return [max(self.end, self.start * self.factor ** k) for k in range(n)]
+
+    def describe(self) -> str:
+        return f"relaxation, sigma {self.start:g} -> {self.end:g} by x{self.factor:g}"
+
+    def nlp(self, tr) -> NLP:
+        base, p = tr.nlp(), ca.SX.sym("p")
+        n = tr.products.numel()
+        return NLP(base.w, base.f, ca.vertcat(base.g, tr.products - p),
+                   np.concatenate([base.lbg, np.full(n, -np.inf)]),
+                   np.concatenate([base.ubg, np.zeros(n)]), p)
 
 
-def _schedule(cfg: dict[str, Any]) -> list[float]:
-    n = int(cfg["max_stages"])
-    if cfg["strategy"] == "penalty":
-        return [cfg["weight"] * cfg["weight_factor"] ** k for k in range(n)]
-    return [max(cfg["end"], cfg["start"] * cfg["factor"] ** k) for k in range(n)]
+@dataclass(frozen=True)
+class Penalty(_Homotopy):
+    """Exact ℓ1 penalty: min f + ρ Σ c·λ, ρ = weight, weight·weight_factor, … (max_stages)."""
 
+    weight: float = 100.0
+    weight_factor: float = 10.0
+    max_stages: int = 5
+    tol: float = 1e-7
+    fallback: bool = True
 
-def run_strategy(tr, w0: np.ndarray, options: dict[str, Any], solver_options: dict[str, Any] | None,
-                 verbose: bool = False) -> Outcome:
-    """Solve the NLP of ``tr`` (a ContactTranscription) from ``w0`` with the chosen strategy.
+    name: ClassVar[str] = "penalty"
+    parameter: ClassVar[str] = "weight"
+    kinds: ClassVar[dict[str, str]] = {"weight": "positive", "weight_factor": "positive",
+                                       "max_stages": "int", "tol": "positive", "fallback": "bool"}
 
-    A penalty that stalls above ``tol`` (a local minimum of the penalized cost: the residual no
-    longer falls when ρ grows) is followed by the relaxation homotopy from ``w0``, unless the
-    file says ``fallback: false``.
-    """
-    cfg = settings(options)
-    out = _homotopy(tr, cfg, w0, solver_options, verbose)
-    if cfg["strategy"] == "penalty" and not out.success and cfg.get("fallback", True):
-        relax = settings({"strategy": "relaxation", "tol": cfg["tol"]})
-        second = _homotopy(tr, relax, w0, solver_options, verbose, first_stage=len(out.stages) + 1)
+    def schedule(self) -> list[float]:
+        return [self.weight * self.weight_factor ** k for k in range(self.max_stages)]
+
+    def describe(self) -> str:
+        return (f"penalty, weight {self.weight:g} x{self.weight_factor:g} up to {self.max_stages} "
+                "stages" + (", then relaxation if it stalls" if self.fallback else ""))
+
+    def nlp(self, tr) -> NLP:
+        base, p = tr.nlp(), ca.SX.sym("p")
+        return NLP(base.w, base.f + p * ca.sum1(tr.products), base.g, base.lbg, base.ubg, p)
+
+    def stalled(self, stages: list[Stage]) -> bool:
+        # a larger weight did not help: a local minimum of the penalized cost
+        return len(stages) > 1 and stages[-1].residual > STALL * stages[-2].residual
+
+    def run(self, tr, w0: np.ndarray, solver_options: dict[str, Any] | None,
+            verbose: bool = False) -> Outcome:
+        """Penalize; if that stalls above ``tol``, run the relaxation homotopy from ``w0``."""
+        out = self.homotopy(tr, w0, solver_options, verbose)
+        if out.success or not self.fallback:
+            return out
+        second = Relaxation(tol=self.tol).homotopy(tr, w0, solver_options, verbose,
+                                                    first_stage=len(out.stages) + 1)
         second.strategy = "penalty, then relaxation"
         second.stages = out.stages + second.stages
         second.iterations += out.iterations
         second.build_seconds += out.build_seconds
         second.solve_seconds += out.solve_seconds
-        out = second
-    return out
+        return second
 
 
-def _homotopy(tr, cfg: dict[str, Any], w0: np.ndarray, solver_options: dict[str, Any] | None,
-              verbose: bool, first_stage: int = 1) -> Outcome:
-    """Run one strategy's stages; success means Ipopt converged with the residual within tol."""
-    strategy, tol = cfg["strategy"], float(cfg["tol"])
-    start = time.perf_counter()
-    nlp, lbg, ubg = tr.nlp(strategy)
-    base = ipopt_options({**CONTACT_IPOPT, **(solver_options or {})}, verbose)
-    cold = ca.nlpsol("contact", "ipopt", nlp, {"ipopt": base, "print_time": False})
-    cost = ca.Function("cost", [tr.w], [tr.f])
-    build = time.perf_counter() - start
-    warm = None
-    w, lam_x, lam_g = np.asarray(w0, float), None, None
-    stages: list[Stage] = []
-    status, ok, met, total, solve_seconds = "not run", False, False, 0, 0.0
-    for k, value in enumerate(_schedule(cfg)):
-        solver = cold
-        args = dict(x0=w, p=value, lbx=tr.lbw, ubx=tr.ubw, lbg=lbg, ubg=ubg)
-        if k > 0:
-            if warm is None:
-                t0 = time.perf_counter()
-                opts = dict(base)
-                opts.update({k2: v for k2, v in WARM_START.items() if k2 not in (solver_options or {})})
-                warm = ca.nlpsol("contact_warm", "ipopt", nlp, {"ipopt": opts, "print_time": False})
-                build += time.perf_counter() - t0
-            solver = warm
-            args.update(lam_x0=lam_x, lam_g0=lam_g)
-        t0 = time.perf_counter()
-        sol = solver(**args)
-        seconds = time.perf_counter() - t0
-        solve_seconds += seconds
-        stats = solver.stats()
-        status = str(stats.get("return_status", "unknown"))
-        ok = status in SUCCESS_STATUSES
-        iters = int(stats.get("iter_count", -1))
-        total += max(0, iters)
-        w = np.asarray(sol["x"]).ravel()
-        lam_x, lam_g = np.asarray(sol["lam_x"]).ravel(), np.asarray(sol["lam_g"]).ravel()
-        residual = tr.residuals(tr.unpack(w))["max_complementarity"]
-        stages.append(Stage(first_stage + k, strategy, "weight" if strategy == "penalty" else "sigma",
-                            float(value), iters, status, residual, round(seconds, 4)))
-        if verbose:
-            print(f"complementarity {strategy} stage {first_stage + k}: "
-                  f"{stages[-1].parameter} = {value:g}, {iters} iterations, {status}, "
-                  f"residual {residual:.2e}")
-        met = ok and residual <= tol
-        if met:
-            break
-        if strategy == "penalty" and k > 0 and residual > STALL * stages[-2].residual:
-            break  # a larger weight did not help: a local minimum of the penalized cost
-    return Outcome(strategy, tol, w, float(cost(w)), status, met, total, build, solve_seconds, stages)
+#: complementarity strategies by the name a problem file gives them
+STRATEGIES: dict[str, type[_Homotopy]] = {"penalty": Penalty, "relaxation": Relaxation}
+DEFAULT_STRATEGY = "penalty"
+
+
+def option_names(strategy: str) -> list[str]:
+    """Return the options ``strategy`` takes (besides ``strategy`` itself)."""
+    return [f.name for f in fields(STRATEGIES[strategy])]

@@ -9,6 +9,9 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
+from hybridopt.errors import InputError
+from hybridopt.transcription.base import NLP
+
 #: Ipopt statuses that count as a converged solve
 SUCCESS_STATUSES = {"Solve_Succeeded", "Solved_To_Acceptable_Level"}
 
@@ -31,7 +34,6 @@ class NLPResult:
     status: str
     success: bool
     iterations: int
-    build_seconds: float
     solve_seconds: float
     stats: dict[str, Any] = field(default_factory=dict)
 
@@ -45,10 +47,29 @@ def ipopt_options(user: dict[str, Any] | None, verbose: bool = True) -> dict[str
     return opts
 
 
-def build_solver(w: ca.SX, f: ca.SX, g: ca.SX, options: dict[str, Any]) -> ca.Function:
-    """Return an Ipopt ``nlpsol`` for ``min f(w) s.t. g(w)`` (an SX NLP)."""
-    nlp = {"x": w, "f": f, "g": g}
-    return ca.nlpsol("solver", "ipopt", nlp, {"ipopt": options, "print_time": False})
+def refused_options(options: dict[str, Any]) -> str | None:
+    """Return why Ipopt refuses ``options`` (its own last line), or None if it takes them."""
+    x = ca.SX.sym("x")
+    try:
+        s = ca.nlpsol("probe", "ipopt", {"x": x, "f": x**2},
+                      {"ipopt": {**options, "print_level": 0, "sb": "yes", "max_iter": 0},
+                       "print_time": False})
+        s(x0=0)
+    except RuntimeError as exc:
+        lines = [ln.strip() for ln in str(exc).splitlines() if ln.strip()]
+        return lines[-1] if lines else "unknown option or wrong value type"
+    return None
+
+
+def build_solver(nlp: NLP, options: dict[str, Any], name: str = "solver") -> ca.Function:
+    """Return an Ipopt ``nlpsol`` for ``nlp`` (an SX NLP); refused options are an InputError."""
+    try:
+        return ca.nlpsol(name, "ipopt", nlp.as_dict(), {"ipopt": options, "print_time": False})
+    except RuntimeError:
+        why = refused_options(options)
+        if why is None:
+            raise
+        raise InputError(f"solver: Ipopt refused the options: {why}") from None
 
 
 def solve_nlp(
@@ -58,12 +79,15 @@ def solve_nlp(
     ubx: np.ndarray,
     lbg: np.ndarray,
     ubg: np.ndarray,
-    build_seconds: float = 0.0,
+    *,
+    p: float | None = None,
     lam_x0: np.ndarray | None = None,
     lam_g0: np.ndarray | None = None,
 ) -> NLPResult:
-    """Run ``solver`` from ``x0`` and return the result with Ipopt's status and timing."""
+    """Run ``solver`` from ``x0`` (and multipliers, for a warm start); return status and timing."""
     args = dict(x0=x0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
+    if p is not None:
+        args["p"] = p
     if lam_x0 is not None:
         args["lam_x0"] = lam_x0
     if lam_g0 is not None:
@@ -81,7 +105,6 @@ def solve_nlp(
         status=status,
         success=status in SUCCESS_STATUSES and bool(stats.get("success", True)),
         iterations=int(stats.get("iter_count", -1)),
-        build_seconds=build_seconds,
         solve_seconds=elapsed,
         stats={k: v for k, v in stats.items() if isinstance(v, (int, float, str, bool))},
     )

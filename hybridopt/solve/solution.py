@@ -2,13 +2,12 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from hybridopt.output import files
+from hybridopt.transcription.base import PhaseArrays
 
 
 def output_files(*, csv: bool, plot: bool, animate: bool) -> list[str]:
@@ -23,37 +22,8 @@ def output_files(*, csv: bool, plot: bool, animate: bool) -> list[str]:
     return names
 
 
-@dataclass
-class PhaseSolution:
-    """One phase: knot times and named state/input arrays, plus every collocation point.
-
-    ``states``/``inputs`` hold values at the knots (the CSV rows); ``points_t``, ``points_X``
-    and ``points_U`` hold all collocation points (knots and interior points) in time order.
-    ``extra`` holds further named per-knot columns (e.g. contact forces ``ground.normal``).
-    """
-
-    index: int
-    mode: str
-    t: np.ndarray
-    states: dict[str, np.ndarray]
-    inputs: dict[str, np.ndarray]
-    duration: float
-    points_t: np.ndarray | None = None
-    points_X: np.ndarray | None = None
-    points_U: np.ndarray | None = None
-    modes: list[str] | None = None  # per-knot mode labels, when a phase holds several
-    extra: dict[str, np.ndarray] = field(default_factory=dict)
-
-    @property
-    def t0(self) -> float:
-        return float(self.t[0])
-
-    def state_matrix(self, names: list[str]) -> np.ndarray:
-        """Return the knot values of ``names`` as an (n, K) array."""
-        return np.array([self.states[n] for n in names])
-
-    def input_matrix(self, names: list[str]) -> np.ndarray:
-        return np.array([self.inputs[n] for n in names]) if names else np.zeros((0, len(self.t)))
+#: one phase of a solution (the transcriptions' per-phase record)
+PhaseSolution = PhaseArrays
 
 
 @dataclass
@@ -106,9 +76,8 @@ class Solution:
         for ph in self.phases:
             if ph.points_t is None:
                 continue
-            stride = max(1, (len(ph.points_t) - 1) // max(1, len(ph.t) - 1))
             for k in range(len(ph.points_t)):
-                kind = "knot" if k % stride == 0 else "interior"
+                kind = "knot" if k % ph.stride == 0 else "interior"
                 row = [ph.index, ph.mode, ph.points_t[k], kind]
                 row += list(ph.points_X[:, k]) + (list(ph.points_U[:, k]) if ph.points_U.size else [])
                 rows.append(row)

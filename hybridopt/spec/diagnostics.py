@@ -4,15 +4,11 @@ from __future__ import annotations
 
 from typing import Any
 
+from hybridopt.errors import FileError
 from hybridopt.spec.yaml_lines import Document, Path, format_path
 
-
-class ConfigError(Exception):
-    """One or more problem-file errors, each a self-contained sentence."""
-
-    def __init__(self, messages: list[str]):
-        super().__init__("\n".join(messages))
-        self.messages = messages
+#: the problem-file error (one or more self-contained sentences); the name the loader raises
+ConfigError = FileError
 
 
 def describe(value: Any) -> str:

@@ -15,6 +15,8 @@ from dataclasses import dataclass
 
 import casadi as ca
 
+from hybridopt.errors import InputError
+
 #: name -> (number of arguments, CasADi function)
 FUNCTIONS: dict[str, tuple[int, object]] = {
     "sin": (1, ca.sin),
@@ -41,7 +43,7 @@ CONSTANTS = {"pi": math.pi}
 MAX_LENGTH = 10_000
 
 
-class ExpressionError(ValueError):
+class ExpressionError(InputError):
     """An expression string that is not in the language, or names something unknown."""
 
 

@@ -19,6 +19,8 @@ from typing import Any
 import casadi as ca
 
 from hybridopt.models import ContactModel, HybridModel, ModelError, PathConstraint
+from hybridopt.solve.complementarity import DEFAULT_STRATEGY, STRATEGIES, option_names
+from hybridopt.solve.ipopt import refused_options
 from hybridopt.solve.problem import OutputOptions, Problem
 from hybridopt.spec import inline
 from hybridopt.spec.diagnostics import (
@@ -328,26 +330,12 @@ def _solver(report: Report, value: Any) -> dict:
                 out[k] = v
         else:
             report.expected(("solver", k), "a number or a word (an Ipopt option value)", v)
-    if out and _ipopt_refuses(out):  # one probe for all; find the culprits only on failure
+    if out and refused_options(out):  # one probe for all; find the culprits only on failure
         for k, v in out.items():
-            problem = _ipopt_refuses({k: v})
+            problem = refused_options({k: v})
             if problem:
                 report.error(("solver", k), f"Ipopt does not accept {k} = {v!r}: {problem}")
     return out
-
-
-def _ipopt_refuses(options: dict[str, Any]) -> str | None:
-    """Return why Ipopt refuses ``options``, or None if it takes them."""
-    x = ca.SX.sym("x")
-    try:
-        s = ca.nlpsol("probe", "ipopt", {"x": x, "f": x**2},
-                      {"ipopt": {**options, "print_level": 0, "sb": "yes", "max_iter": 0},
-                       "print_time": False})
-        s(x0=0)
-    except RuntimeError as exc:
-        lines = [ln.strip() for ln in str(exc).splitlines() if ln.strip()]
-        return lines[-1] if lines else "unknown option or wrong value type"
-    return None
 
 
 def _output(report: Report, value: Any, name: str, out_override: str | None) -> OutputOptions:
@@ -370,25 +358,42 @@ def _output(report: Report, value: Any, name: str, out_override: str | None) -> 
     return opts
 
 
-def _complementarity(report: Report, value: Any) -> dict:
+def _complementarity(report: Report, value: Any):
+    """Return the complementarity strategy the file names, built with its own options only."""
+    path = ("complementarity",)
     if value is None:
-        return {"strategy": "penalty"}
-    allowed = {"strategy", "weight", "weight_factor", "max_stages", "start", "end", "factor", "tol",
-               "fallback"}
-    if check_mapping(report, ("complementarity",), value, allowed) is None:
-        return {}
-    out = dict(value)
-    strategy = out.setdefault("strategy", "penalty")
-    if strategy not in ("penalty", "relaxation"):
-        report.expected(("complementarity", "strategy"), "'penalty' or 'relaxation'", strategy)
-    for k in ("weight", "weight_factor", "start", "end", "factor", "tol"):
-        if k in out:
-            out[k] = check_number(report, ("complementarity", k), out[k], positive=True)
-    if "max_stages" in out:
-        out["max_stages"] = check_int(report, ("complementarity", "max_stages"), out["max_stages"], 1, 100)
-    if "fallback" in out and not isinstance(out["fallback"], bool):
-        report.expected(("complementarity", "fallback"), "true or false", out["fallback"])
-    return out
+        return STRATEGIES[DEFAULT_STRATEGY]()
+    if not isinstance(value, dict):
+        report.expected(path, "a mapping {strategy: ..., options}", value)
+        return None
+    strategy = value.get("strategy", DEFAULT_STRATEGY)
+    if not isinstance(strategy, str) or strategy not in STRATEGIES:
+        report.expected(path + ("strategy",), " or ".join(repr(s) for s in STRATEGIES), strategy)
+        return None
+    cls = STRATEGIES[strategy]
+    allowed = {"strategy", *option_names(strategy)}
+    for k in value:
+        if k not in allowed:
+            owner = [s for s in STRATEGIES if k in option_names(s)]
+            why = (f"{k!r} is an option of strategy {owner[0]!r}, not of {strategy!r}" if owner
+                   else f"unknown key {k!r}")
+            takes = ", ".join(sorted(allowed - {"strategy"}))
+            report.error(path + (k,), f"{why}; {strategy!r} takes {takes}")
+    options = {}
+    for k, kind in cls.kinds.items():
+        if k not in value:
+            continue
+        if kind == "positive":
+            options[k] = check_number(report, path + (k,), value[k], positive=True)
+        elif kind == "int":
+            options[k] = check_int(report, path + (k,), value[k], 1, 100)
+        elif not isinstance(value[k], bool):
+            report.expected(path + (k,), "true or false", value[k])
+        else:
+            options[k] = value[k]
+    if not report.ok:
+        return None
+    return cls(**options)
 
 
 def _horizon(report: Report, value: Any) -> dict:
@@ -462,7 +467,7 @@ def load_problem(path: str | Path, out_override: str | None = None) -> Problem:
     T_sym = ca.SX.sym("T")
     phases: list[PhaseSpec] = []
     horizon: dict = {}
-    complementarity: dict = {}
+    complementarity = None
     if method == "hybrid":
         for key in ("horizon", "complementarity"):
             if key in data:
@@ -505,7 +510,7 @@ def load_problem(path: str | Path, out_override: str | None = None) -> Problem:
 
     # refuse sizes that would exhaust memory before any of it is spent
     if phases:
-        stride = {"trapezoidal": 1, "hermite-simpson": 2, "radau": degree}[scheme_name]
+        stride = make_scheme(scheme_name, degree).stride
         n_var = sum((ph.knots * stride + 1) * (model.nx + model.nu) for ph in phases)
         if n_var > MAX_VARIABLES:
             report.error(("sequence",), f"expected at most {MAX_VARIABLES} NLP variables, found "

@@ -141,7 +141,7 @@ def check_tracking(report: Report, value: Any, model: Any) -> TrackingSpec | Non
     if "quaternions" in value:
         spec.quaternions = _quaternions(report, value["quaternions"], states)
     else:
-        spec.quaternions = dict(getattr(model, "quaternions", {}) or {})
+        spec.quaternions = dict(model.quaternions)
     groups = list(spec.quaternions)
     in_quat = {c for comps in spec.quaternions.values() for c in comps}
     plain = [s for s in states if s not in in_quat]

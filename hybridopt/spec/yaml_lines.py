@@ -13,6 +13,8 @@ from typing import Any
 
 import yaml
 
+from hybridopt.errors import InputError
+
 Path = tuple[str | int, ...]
 
 _ALLOWED_SCALAR_TAGS = {
@@ -33,7 +35,7 @@ MAX_BYTES = 2_000_000
 MAX_NODES = 200_000
 
 
-class YAMLProblem(ValueError):
+class YAMLProblem(InputError):
     """The text is not YAML we accept; ``line`` is 1-based when known."""
 
     def __init__(self, message: str, line: int | None = None, path: Path = ()):

@@ -15,13 +15,12 @@ equality (its sign becomes a bound); the strategy (``hybridopt.complementarity``
 products c·λ in the cost or bounds them by σ. Cost: h Σ_n L(x_{n+1}, u_n, t_{n+1}) + Φ(x_N, T) + c_T T.
 
 Per-knot columns: row n holds the input and contact forces applied over the step from t_n to
-t_{n+1}; the last row repeats the last step's. A knot is in contact when φ(q_n) ≤ CONTACT_GAP.
+t_{n+1}; the last row repeats the last step's. A knot is in contact when φ(q_n) ≤
+``hybridopt.models.contact.CONTACT_GAP``.
 """
 
 from __future__ import annotations
 
-import math
-import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -29,13 +28,10 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
+from hybridopt.errors import GuessError
 from hybridopt.models import ContactModel, PathConstraint
-from hybridopt.solve.ipopt import SUCCESS_STATUSES
-from hybridopt.solve.solution import PhaseSolution, Solution
-from hybridopt.transcription.hybrid import _boundary_value, _midpoint
-
-#: a knot whose signed distance is at most this [m] counts as in contact in the schedule
-CONTACT_GAP = 1e-5
+from hybridopt.output.files import TableCSV
+from hybridopt.transcription.base import NLP, PhaseArrays, boundary_value, label_runs, midpoint
 
 
 @dataclass
@@ -73,6 +69,8 @@ class ContactTrajectory:
 
 class ContactTranscription:
     """The time-stepping NLP of a contact model (variables, bounds, constraints, cost) and its inverse."""
+
+    scheme_name = "backward-euler"
 
     def __init__(
         self,
@@ -235,20 +233,9 @@ class ContactTranscription:
         self.lbw, self.ubw = lbw, ubw
         self.n_constraints = self.g_base.numel()
 
-    def nlp(self, strategy: str) -> tuple[dict[str, ca.SX], np.ndarray, np.ndarray]:
-        """Return the NLP {x, p, f, g} and g's bounds for ``strategy``; p is the weight or σ.
-
-        penalty:    min f + ρ Σ c·λ          (p = ρ)
-        relaxation: min f  s.t.  c·λ ≤ σ      (p = σ)
-        """
-        p = ca.SX.sym("p")
-        if strategy == "penalty":
-            return ({"x": self.w, "p": p, "f": self.f + p * ca.sum1(self.products), "g": self.g_base},
-                    self.lbg_base, self.ubg_base)
-        n = self.products.numel()
-        return ({"x": self.w, "p": p, "f": self.f, "g": ca.vertcat(self.g_base, self.products - p)},
-                np.concatenate([self.lbg_base, np.full(n, -np.inf)]),
-                np.concatenate([self.ubg_base, np.zeros(n)]))
+    def nlp(self) -> NLP:
+        """Return the NLP without complementarity; a strategy adds ``products`` (c·λ) to it."""
+        return NLP(self.w, self.f, self.g_base, self.lbg_base, self.ubg_base)
 
     # -- guesses -----------------------------------------------------------------------------
     def linear_guess(self) -> np.ndarray:
@@ -258,13 +245,13 @@ class ContactTranscription:
         frac = np.arange(N + 1) / N
         X = np.zeros((self.nx, N + 1))
         for i, n in enumerate(m.state_names):
-            a, b = _boundary_value(self.initial.get(n)), _boundary_value(self.final.get(n))
+            a, b = boundary_value(self.initial.get(n)), boundary_value(self.final.get(n))
             if a is None and b is None:
-                a = b = _midpoint(self.state_bounds[n])
+                a = b = midpoint(self.state_bounds[n])
             a = b if a is None else a
             b = a if b is None else b
             X[i] = a + (b - a) * frac
-        u_mid = np.array([_midpoint(self.input_bounds[n]) for n in m.input_names])
+        u_mid = np.array([midpoint(self.input_bounds[n]) for n in m.input_names])
         U = np.tile(u_mid[:, None], (1, N))
         return self.guess_from(X, U, T)
 
@@ -299,12 +286,8 @@ class ContactTranscription:
         d = self.duration
         return 0.5 * (d[0] + d[1]) if isinstance(d, tuple) else float(d)
 
-    def guess_from_csv(self, path: Path) -> np.ndarray:
-        """Return the start point interpolated (on normalized time) from a solution CSV."""
-        from hybridopt.output.files import read_csv
-        from hybridopt.solve.guess import GuessError
-
-        table = read_csv(path)
+    def guess_from_table(self, table: TableCSV, path: Path) -> np.ndarray:
+        """Return the start point interpolated (on normalized time) from a solution table."""
         m = self.model
         missing = [n for n in ["t", *m.state_names, *m.input_names] if n not in table.columns]
         if missing:
@@ -387,163 +370,50 @@ class ContactTranscription:
     def labels(self, tr: ContactTrajectory) -> list[str]:
         """Return each knot's contact label: the model's name for its active contact set."""
         phi = np.asarray(self.phi_fn.map(self.N + 1)(tr.X[:self.nq, :])).reshape(self.nc, -1)
-        table = getattr(self.model, "mode_labels", None) or {}
-        out = []
-        for k in range(phi.shape[1]):
-            active = tuple(c for i, c in enumerate(self.contacts) if phi[i, k] <= CONTACT_GAP)
-            out.append(table.get(active, "+".join(active) if active else "free"))
-        return out
+        return self.model.contact_labels(phi)
+
+    # -- the pipeline's view ---------------------------------------------------------------
+    @classmethod
+    def from_problem(cls, problem) -> ContactTranscription:
+        """Return the time-stepping NLP of a contact-implicit ``problem``."""
+        return cls(problem.model, problem.horizon, initial=problem.initial, final=problem.final,
+                   periodic=problem.periodic, state_bounds=problem.state_bounds,
+                   input_bounds=problem.input_bounds, constraints=problem.constraints,
+                   running=problem.running, terminal=problem.terminal, T_symbol=problem.T_symbol,
+                   time_weight=problem.time_weight)
+
+    def size_lines(self) -> list[str]:
+        return [f"NLP       {self.n_variables} variables, {self.n_constraints} constraints, "
+                f"{self.products.numel()} complementarity pairs"]
+
+    def summary_fields(self, traj: ContactTrajectory) -> dict[str, Any]:
+        return {"phases": [{"phase": 0, "mode": "contact-implicit", "t0": 0.0,
+                            "duration": traj.duration, "knots": self.N}],
+                "total_duration": traj.duration,
+                "contact_schedule": contact_schedule(traj.t, self.labels(traj))}
+
+    def phase_arrays(self, traj: ContactTrajectory) -> list[PhaseArrays]:
+        """Return the one phase, with per-knot labels and contact-force columns."""
+        m = self.model
+        hold = lambda A: np.hstack([A, A[:, -1:]])  # noqa: E731 - last knot repeats the last step
+        U = hold(traj.U) if self.nu else np.zeros((0, self.N + 1))
+        extra = {}
+        for i, c in enumerate(self.contacts):
+            extra[f"{c}.normal"] = hold(traj.LN)[i]
+            if c in self.friction:
+                extra[f"{c}.tangent"] = hold(traj.LT)[self.friction.index(c)]
+        return [PhaseArrays(
+            index=0, mode="contact-implicit", t=traj.t,
+            states={n: traj.X[i] for i, n in enumerate(m.state_names)},
+            inputs={n: U[i] for i, n in enumerate(m.input_names)},
+            duration=traj.duration, points_t=traj.t, points_X=traj.X, points_U=U,
+            modes=self.labels(traj), extra=extra)]
 
 
-def schedule(t: np.ndarray, labels: list[str]) -> list[dict[str, Any]]:
+def contact_schedule(t: np.ndarray, labels: list[str]) -> list[dict[str, Any]]:
     """Return runs of equal labels as intervals {mode, t0, t1, knots: [first, last]}.
 
     A run spans from its first knot's time to the next run's first knot (the last run to t_N).
     """
-    out: list[dict[str, Any]] = []
-    start = 0
-    for k in range(1, len(labels) + 1):
-        if k == len(labels) or labels[k] != labels[start]:
-            end_t = t[k] if k < len(labels) else t[-1]
-            out.append({"mode": labels[start], "t0": float(t[start]), "t1": float(end_t),
-                        "knots": [start, k - 1]})
-            start = k
-    return out
-
-
-def sequence_yaml(intervals: list[dict[str, Any]], slack: float = 0.5, min_knots: int = 3,
-                  knots_per_second: float | None = None) -> str:
-    """Return a hybrid ``sequence:`` YAML snippet from a contact schedule.
-
-    Each interval becomes a phase with its mode and a free duration in [(1−slack) d, (1+slack) d];
-    intervals shorter than zero length are dropped. Knots are the interval's knot count (at least
-    ``min_knots``), or ``knots_per_second`` × d when given.
-    """
-    lines = ["sequence:"]
-    for iv in intervals:
-        d = iv["t1"] - iv["t0"]
-        if d <= 0:
-            continue
-        n = iv["knots"][1] - iv["knots"][0] + 1
-        if knots_per_second:
-            n = math.ceil(knots_per_second * d)
-        lo, hi = (1 - slack) * d, (1 + slack) * d
-        lines.append(f"  - {{mode: {iv['mode']}, knots: {max(min_knots, n)}, "
-                     f"duration: [{lo:.4g}, {hi:.4g}]}}   # found {d:.4g} s")
-    return "\n".join(lines) + "\n"
-
-
-def transcription_of(problem) -> ContactTranscription:
-    """Return the time-stepping NLP of a contact-implicit ``problem``."""
-    return ContactTranscription(
-        problem.model, problem.horizon, initial=problem.initial, final=problem.final,
-        periodic=problem.periodic, state_bounds=problem.state_bounds,
-        input_bounds=problem.input_bounds, constraints=problem.constraints,
-        running=problem.running, terminal=problem.terminal, T_symbol=problem.T_symbol,
-        time_weight=problem.time_weight)
-
-
-def describe_contact(problem) -> list[str]:
-    """Return ``hybridopt check``'s lines on the complementarity strategy and the NLP's size."""
-    from hybridopt.solve.complementarity import settings
-
-    cfg = settings(problem.complementarity or {})
-    if cfg["strategy"] == "penalty":
-        how = (f"penalty, weight {cfg['weight']:g} x{cfg['weight_factor']:g} up to "
-               f"{cfg['max_stages']} stages" + (", then relaxation if it stalls"
-                                                if cfg.get("fallback", True) else ""))
-    else:
-        how = f"relaxation, sigma {cfg['start']:g} -> {cfg['end']:g} by x{cfg['factor']:g}"
-    tr = transcription_of(problem)
-    return [f"strategy  {how}; complementarity tol {cfg['tol']:g}",
-            f"NLP       {tr.n_variables} variables, {tr.n_constraints} constraints, "
-            f"{tr.products.numel()} complementarity pairs"]
-
-
-def solve_contact_implicit(problem, verbose: bool = False) -> Solution:
-    """Build the time-stepping NLP of ``problem``, run its complementarity strategy, unpack."""
-    from hybridopt.solve.complementarity import run_strategy
-
-    start = time.perf_counter()
-    tr = transcription_of(problem)
-    w0 = tr.linear_guess() if problem.guess == "linear" else tr.guess_from_csv(Path(problem.guess))
-    build = time.perf_counter() - start
-    options = dict(problem.complementarity or {})
-    outcome = run_strategy(tr, w0, options, problem.solver, verbose=verbose)
-    traj = tr.unpack(outcome.w)
-    residuals = tr.residuals(traj)
-    labels = tr.labels(traj)
-    tol = outcome.tol
-    success = outcome.success and residuals["max_complementarity"] <= tol
-    status = outcome.status
-    if status in SUCCESS_STATUSES and not success:
-        status = (f"complementarity residual {residuals['max_complementarity']:.3g} above tol {tol:g}"
-                  f" after {len(outcome.stages)} stage(s)")
-    summary = {
-        "problem": problem.name,
-        "method": problem.method,
-        "scheme": "backward-euler",
-        "status": status,
-        "success": success,
-        "objective": outcome.objective,
-        "iterations": outcome.iterations,
-        "build_seconds": round(build + outcome.build_seconds, 4),
-        "solve_seconds": round(outcome.solve_seconds, 4),
-        "variables": tr.n_variables,
-        "constraints": tr.n_constraints,
-        "phases": [{"phase": 0, "mode": "contact-implicit", "t0": 0.0, "duration": traj.duration,
-                    "knots": tr.N}],
-        "total_duration": traj.duration,
-        "residuals": residuals,
-        "complementarity": {"strategy": outcome.strategy, "tol": tol,
-                            "residual": residuals["max_complementarity"],
-                            "stages": [s.as_dict() for s in outcome.stages]},
-        "contact_schedule": schedule(traj.t, labels),
-    }
-    return solution_from(problem, tr, traj, labels, summary)
-
-
-def solution_from(problem, tr: ContactTranscription, traj: ContactTrajectory, labels: list[str],
-                  summary: dict[str, Any]) -> Solution:
-    """Return the one-phase Solution with per-knot labels and contact-force columns."""
-    m = problem.model
-    hold = lambda A: np.hstack([A, A[:, -1:]])  # noqa: E731 - last knot repeats the last step
-    U = hold(traj.U) if tr.nu else np.zeros((0, tr.N + 1))
-    extra = {}
-    for i, c in enumerate(tr.contacts):
-        extra[f"{c}.normal"] = hold(traj.LN)[i]
-        if c in tr.friction:
-            extra[f"{c}.tangent"] = hold(traj.LT)[tr.friction.index(c)]
-    phase = PhaseSolution(
-        index=0, mode="contact-implicit", t=traj.t,
-        states={n: traj.X[i] for i, n in enumerate(m.state_names)},
-        inputs={n: U[i] for i, n in enumerate(m.input_names)},
-        duration=traj.duration, points_t=traj.t, points_X=traj.X, points_U=U,
-        modes=labels, extra=extra)
-    return Solution(problem.name, list(m.state_names), list(m.input_names), [phase], summary,
-                    scheme="backward-euler", problem=problem)
-
-
-def schedule_from(path: str | Path) -> list[dict[str, Any]]:
-    """Return the contact schedule of a ``summary.json``, or of a contact-implicit file solved now."""
-    import json
-
-    path = Path(path)
-    if path.suffix == ".json":
-        try:
-            data = json.loads(path.read_text())
-        except (OSError, ValueError) as exc:
-            raise ValueError(f"{path}: cannot read a summary.json ({exc})") from None
-        if not isinstance(data, dict) or "contact_schedule" not in data:
-            raise ValueError(f"{path}: no 'contact_schedule' (not a contact-implicit summary)")
-        return data["contact_schedule"]
-    from hybridopt.spec.problem_file import load_problem
-
-    problem = load_problem(path)
-    if problem.method != "contact-implicit":
-        raise ValueError(f"{path}: method is {problem.method!r}; a schedule comes from "
-                         "method 'contact-implicit'")
-    solution = problem.solve(verbose=False)
-    if not solution.success:
-        raise RuntimeError(f"{path}: the solve did not converge ({solution.summary['status']})")
-    return solution.summary["contact_schedule"]
+    return [{"mode": label, "t0": float(t[a]), "t1": float(t[b + 1] if b + 1 < len(labels) else t[-1]),
+             "knots": [a, b]} for label, a, b in label_runs(labels)]

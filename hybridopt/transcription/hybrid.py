@@ -17,13 +17,20 @@ reduction and its inverse cannot disagree about the layout.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
 
 import casadi as ca
 import numpy as np
 
+from hybridopt.errors import GuessError
 from hybridopt.models import HybridModel, PathConstraint
+from hybridopt.output.files import TableCSV
+from hybridopt.transcription.base import NLP, PhaseArrays
+from hybridopt.transcription.base import boundary_value as _boundary_value
+from hybridopt.transcription.base import midpoint as _midpoint
+from hybridopt.transcription.residuals import measure_hybrid
 from hybridopt.transcription.schemes import Scheme, point_blocks
 
 
@@ -81,6 +88,20 @@ class Layout:
 
 class HybridTranscription:
     """The NLP of a mode sequence (variables, bounds, constraints, cost) and its inverse."""
+
+    @classmethod
+    def from_problem(cls, problem) -> HybridTranscription:
+        """Return the multi-phase collocation NLP of a hybrid ``problem``."""
+        return cls(problem.model, problem.phases, problem.scheme,
+                   initial=problem.initial, final=problem.final, periodic=problem.periodic,
+                   state_bounds=problem.state_bounds, input_bounds=problem.input_bounds,
+                   constraints=problem.constraints, running=problem.running,
+                   terminal=problem.terminal, T_symbol=problem.T_symbol,
+                   time_weight=problem.time_weight)
+
+    @property
+    def scheme_name(self) -> str:
+        return self.scheme.name
 
     def __init__(
         self,
@@ -199,9 +220,7 @@ class HybridTranscription:
             for k, d in enumerate(scheme.defects(h, point_blocks(X, s, N), point_blocks(F, s, N))):
                 add(f"phase {ph.index} ({ph.mode}) defects[{k}]", d, 0.0, 0.0)
 
-            if scheme.name == "radau" and self.nu:
-                # Radau collocates at τ_1 … τ_d only, so nothing uses the phase's very first
-                # input; tie it to the first collocation point's instead of leaving it free
+            if scheme.first_input_free and self.nu:
                 add(f"phase {ph.index} ({ph.mode}) first input", U[:, 0] - U[:, 1], 0.0, 0.0)
 
             # guards at every knot
@@ -322,24 +341,78 @@ class HybridTranscription:
             t0 += T
         return out
 
+    def guess_from_table(self, table: TableCSV, path: Path) -> np.ndarray:
+        """Return the NLP start point interpolated from a solution table.
 
-def _boundary_value(b: tuple[float, float] | None) -> float | None:
-    if b is None:
-        return None
-    lo, hi = b
-    if lo == hi:
-        return lo
-    if math.isfinite(lo) and math.isfinite(hi):
-        return 0.5 * (lo + hi)
-    if math.isfinite(lo):
-        return lo
-    if math.isfinite(hi):
-        return hi
-    return None
+        With as many phases in the table as in the problem, each phase is interpolated on its
+        own normalized time (so a change of knot count or scheme keeps the switches aligned) and
+        its duration is taken over; otherwise the whole table is interpolated on time since the start.
+        """
+        model = self.model
+        needed = ["phase", "t", *model.state_names, *model.input_names]
+        missing = [n for n in needed if n not in table.columns]
+        if missing:
+            raise GuessError(f"{path}: guess CSV lacks column(s) {', '.join(missing)}")
+        if len(table) == 0:
+            raise GuessError(f"{path}: guess CSV has no rows")
+        phase = table.columns["phase"].astype(int)
+        t = table.columns["t"]
+        values = np.array([table.columns[n] for n in model.state_names + model.input_names])
+        ids = list(dict.fromkeys(phase.tolist()))
+        trajs = []
+        if len(ids) == len(self.phases):
+            for ph, pid in zip(self.phases, ids):
+                rows = phase == pid
+                tp = t[rows]
+                dur = float(tp[-1] - tp[0]) if len(tp) > 1 else ph.duration_guess()
+                lo, hi = ph.duration_bounds()
+                dur = min(max(dur, lo), hi)
+                frac_src = (tp - tp[0]) / (tp[-1] - tp[0]) if len(tp) > 1 else np.zeros(1)
+                V = np.array([np.interp(self.fractions(ph), frac_src, v[rows]) for v in values])
+                trajs.append(self._trajectory(ph, V, dur))
+        else:
+            total_src = float(t[-1] - t[0])
+            guesses = [ph.duration_guess() for ph in self.phases]
+            scale = total_src / sum(guesses) if sum(guesses) > 0 else 1.0
+            t0 = 0.0
+            for ph, g in zip(self.phases, guesses):
+                lo, hi = ph.duration_bounds()
+                dur = min(max(g * scale, lo), hi)
+                tp = t0 + dur * self.fractions(ph)
+                V = np.array([np.interp(tp, t - t[0], v) for v in values])
+                trajs.append(self._trajectory(ph, V, dur))
+                t0 += dur
+        return self.pack(trajs)
 
+    def _trajectory(self, ph: PhaseSpec, V: np.ndarray, duration: float) -> PhaseTrajectory:
+        return PhaseTrajectory(ph.index, ph.mode, duration * self.fractions(ph), V[:self.nx],
+                               V[self.nx:], duration, self.scheme.stride)
 
-def _midpoint(b: tuple[float, float]) -> float:
-    lo, hi = b
-    if math.isfinite(lo) and math.isfinite(hi):
-        return 0.5 * (lo + hi)
-    return 0.0 if not (math.isfinite(lo) or math.isfinite(hi)) else min(max(0.0, lo), hi)
+    # -- the pipeline's view -----------------------------------------------------------------
+    def nlp(self) -> NLP:
+        return NLP(self.w, self.f, self.g, self.lbg, self.ubg)
+
+    def residuals(self, trajs: list[PhaseTrajectory]) -> dict[str, float]:
+        return measure_hybrid(self.model, self.scheme, trajs, self.constraints, self.initial,
+                              self.final, self.periodic).as_dict()
+
+    def size_lines(self) -> list[str]:
+        return [f"NLP       {self.n_variables} variables, {self.n_constraints} constraints"]
+
+    def summary_fields(self, trajs: list[PhaseTrajectory]) -> dict[str, Any]:
+        return {"phases": [{"phase": t.index, "mode": t.mode, "t0": float(t.t[0]),
+                            "duration": t.duration, "knots": (len(t.t) - 1) // t.stride}
+                           for t in trajs],
+                "total_duration": float(sum(t.duration for t in trajs))}
+
+    def phase_arrays(self, trajs: list[PhaseTrajectory]) -> list[PhaseArrays]:
+        names_x, names_u = self.model.state_names, self.model.input_names
+        out = []
+        for t in trajs:
+            k = t.knot_slice
+            out.append(PhaseArrays(
+                index=t.index, mode=t.mode, t=t.t[k],
+                states={n: t.X[i, k] for i, n in enumerate(names_x)},
+                inputs={n: t.U[i, k] for i, n in enumerate(names_u)},
+                duration=t.duration, points_t=t.t, points_X=t.X, points_U=t.U, stride=t.stride))
+        return out

@@ -26,6 +26,7 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
+#: the schemes a problem file may name
 SCHEMES = ("trapezoidal", "hermite-simpson", "radau")
 
 
@@ -36,7 +37,7 @@ class Scheme:
     name: str
     tau: np.ndarray
     weights: np.ndarray
-    order: int
+    order: int  # of the state error at the knots (the tests check it)
     degree: int = 0
     _coeffs: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)), repr=False)
 
@@ -44,6 +45,28 @@ class Scheme:
     def stride(self) -> int:
         """Points per interval beyond the first (the knot at τ = 0 is shared with the last)."""
         return len(self.tau) - 1
+
+    @property
+    def first_input_free(self) -> bool:
+        """True when no defect uses the input at τ = 0 (Radau collocates at τ_1 … τ_d only).
+
+        The transcription then ties a phase's very first input to the next point's instead of
+        leaving it free.
+        """
+        return self.name == "radau"
+
+    def input_points(self, k: int) -> np.ndarray:
+        """Return the indices of the points of interval k whose inputs a replay interpolates.
+
+        The interpolant is the polynomial through those inputs (linear for trapezoidal,
+        quadratic for Hermite–Simpson, degree d − 1 through the collocation points for Radau).
+        """
+        s = self.stride
+        first = 1 if self.first_input_free and s > 1 else 0
+        return np.arange(k * s + first, (k + 1) * s + 1)
+
+    def describe(self) -> str:
+        return f"{self.name} (degree {self.degree})" if self.name == "radau" else self.name
 
     def defects(self, h, X: Sequence, F: Sequence) -> list:
         """Return the defect blocks for one interval's (or N intervals') point blocks."""
@@ -107,3 +130,13 @@ def make_scheme(name: str, degree: int = 3) -> Scheme:
         tau, B, C = _lagrange_radau(degree)
         return Scheme(name, tau, B, order=2 * degree - 1, degree=degree, _coeffs=C)
     raise ValueError(f"unknown scheme {name!r}; choose one of {', '.join(SCHEMES)}")
+
+
+def scheme_of_points(name: str, stride: int) -> Scheme:
+    """Return the scheme ``name`` that puts ``stride`` points in an interval (a stored result's).
+
+    A plan of knots only (``name`` "knots" or a stride of 1) is read as trapezoidal.
+    """
+    if name not in SCHEMES or stride <= 1:
+        return make_scheme("trapezoidal")
+    return make_scheme(name, degree=stride)

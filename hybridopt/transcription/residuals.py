@@ -8,13 +8,16 @@ and guards at every switch, and the boundary conditions.
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass
+from typing import TYPE_CHECKING
 
 import casadi as ca
 import numpy as np
 
 from hybridopt.models import HybridModel, PathConstraint
-from hybridopt.transcription.hybrid import PhaseTrajectory
 from hybridopt.transcription.schemes import Scheme, point_blocks
+
+if TYPE_CHECKING:  # hybrid.py imports this module; a type only
+    from hybridopt.transcription.hybrid import PhaseTrajectory
 
 
 @dataclass

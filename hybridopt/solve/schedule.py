@@ -1,0 +1,60 @@
+"""Contact schedules: read one from a contact-implicit solve, write it as a hybrid ``sequence:``.
+
+The schedule a contact-implicit solution finds (``contact_schedule`` in its summary.json) seeds a
+hybrid problem file with the same mode sequence: ``hybridopt schedule FILE``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+from hybridopt.errors import InputError, SolverFailure
+from hybridopt.spec.problem_file import load_problem
+
+
+def sequence_yaml(intervals: list[dict[str, Any]], slack: float = 0.5, min_knots: int = 3,
+                  knots_per_second: float | None = None) -> str:
+    """Return a hybrid ``sequence:`` YAML snippet from a contact schedule.
+
+    Each interval becomes a phase with its mode and a free duration in [(1−slack) d, (1+slack) d];
+    intervals shorter than zero length are dropped. Knots are the interval's knot count (at least
+    ``min_knots``), or ``knots_per_second`` × d when given.
+    """
+    lines = ["sequence:"]
+    for iv in intervals:
+        d = iv["t1"] - iv["t0"]
+        if d <= 0:
+            continue
+        n = iv["knots"][1] - iv["knots"][0] + 1
+        if knots_per_second:
+            n = math.ceil(knots_per_second * d)
+        lo, hi = (1 - slack) * d, (1 + slack) * d
+        lines.append(f"  - {{mode: {iv['mode']}, knots: {max(min_knots, n)}, "
+                     f"duration: [{lo:.4g}, {hi:.4g}]}}   # found {d:.4g} s")
+    return "\n".join(lines) + "\n"
+
+
+
+
+def schedule_from(path: str | Path) -> list[dict[str, Any]]:
+    """Return the contact schedule of a ``summary.json``, or of a contact-implicit file solved now."""
+    path = Path(path)
+    if path.suffix == ".json":
+        try:
+            data = json.loads(path.read_text())
+        except (OSError, ValueError) as exc:
+            raise InputError(f"{path}: cannot read a summary.json ({exc})") from None
+        if not isinstance(data, dict) or "contact_schedule" not in data:
+            raise InputError(f"{path}: no 'contact_schedule' (not a contact-implicit summary)")
+        return data["contact_schedule"]
+    problem = load_problem(path)
+    if problem.method != "contact-implicit":
+        raise InputError(f"{path}: method is {problem.method!r}; a schedule comes from "
+                         "method 'contact-implicit'")
+    solution = problem.solve(verbose=False)
+    if not solution.success:
+        raise SolverFailure(f"{path}: the solve did not converge ({solution.summary['status']})")
+    return solution.summary["contact_schedule"]

@@ -1,0 +1,80 @@
+"""How an NLP is solved: the record of a solve (stages, outcome) and the one-shot direct solve.
+
+A strategy takes a transcription and a start point and returns an :class:`Outcome`. The hybrid
+NLP is solved directly (one Ipopt run); contact-implicit NLPs by a complementarity homotopy
+(``hybridopt.solve.complementarity``), whose stages share this record.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+import numpy as np
+
+from hybridopt.solve.ipopt import build_solver, ipopt_options, solve_nlp
+from hybridopt.transcription.base import Transcription
+
+#: Ipopt options for a start from an earlier solution (the file's ``solver`` overrides them): the
+#: point is near a solution, so start the barrier low and let variables sit near their bounds,
+#: or Ipopt first pushes them away
+WARM_START_IPOPT = {"mu_init": 1e-5, "bound_push": 1e-6, "bound_frac": 1e-6}
+
+
+@dataclass
+class Stage:
+    """One solve of a homotopy: its parameter (ρ or σ), Ipopt's count and the residual after."""
+
+    stage: int
+    strategy: str
+    parameter: str
+    value: float
+    iterations: int
+    status: str
+    residual: float
+    seconds: float
+
+    def as_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+
+@dataclass
+class Outcome:
+    """The last point a strategy reached and the record of how."""
+
+    strategy: str
+    w: np.ndarray
+    objective: float
+    status: str
+    success: bool
+    iterations: int
+    build_seconds: float
+    solve_seconds: float
+    tol: float | None = None
+    stages: list[Stage] = field(default_factory=list)
+
+
+@dataclass(frozen=True)
+class Direct:
+    """One Ipopt solve of the transcription's NLP (the hybrid method)."""
+
+    warm: bool = False  # the start point is an earlier solution
+
+    name = "direct"
+
+    def describe(self) -> str:
+        return "one Ipopt solve" + (" from a warm start" if self.warm else "")
+
+    def run(self, tr: Transcription, w0: np.ndarray, solver_options: dict[str, Any] | None,
+            verbose: bool = False) -> Outcome:
+        start = time.perf_counter()
+        options = dict(solver_options or {})
+        if self.warm:
+            options = {**WARM_START_IPOPT, **options}
+        nlp = tr.nlp()
+        solver = build_solver(nlp, ipopt_options(options, verbose))
+        build = time.perf_counter() - start
+        res = solve_nlp(solver, w0, tr.lbw, tr.ubw, nlp.lbg, nlp.ubg)
+        return Outcome(self.name, res.w, res.objective, res.status, res.success, res.iterations,
+                       build, res.solve_seconds)
