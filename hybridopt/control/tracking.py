@@ -15,6 +15,7 @@ from the same perturbed start show what the feedback buys.
 from __future__ import annotations
 
 import io as _io
+import json
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -415,8 +416,6 @@ def write_outputs(result: TrackingResult, out_dir: str | Path, summary: dict[str
     if summary is None:
         summary = {}
         try:
-            import json
-
             summary = json.loads((out / "summary.json").read_text())
         except (OSError, ValueError):
             summary = {}

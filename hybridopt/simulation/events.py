@@ -35,6 +35,7 @@ import casadi as ca
 import numpy as np
 
 from hybridopt.models import HybridModel
+from hybridopt.output.files import write_csv
 
 # Dormand–Prince 5(4) tableau
 _DP_C = (0.0, 1 / 5, 3 / 10, 4 / 5, 8 / 9, 1.0)
@@ -152,8 +153,6 @@ class Trajectory:
 
     def to_csv(self, path: str | Path) -> Path:
         """Write ``t, mode, states..., inputs..., extra...`` one row per sample, atomically."""
-        from hybridopt.output.files import write_csv
-
         names = list(self.extra)
         rows = ([float(self.t[i]), self.modes[i], *map(float, self.x[i]), *map(float, self.u[i]),
                  *(float(self.extra[n][i]) for n in names)] for i in range(len(self.t)))

@@ -26,6 +26,7 @@ import numpy as np
 
 from hybridopt.errors import InputError
 from hybridopt.models import ContactModel, HybridModel
+from hybridopt.output.files import read_csv
 from hybridopt.simulation.events import (
     ConstantInput,
     Event,
@@ -128,8 +129,6 @@ class Plan:
     @classmethod
     def from_files(cls, path: str | Path, model: HybridModel | ContactModel) -> Plan:
         """Read a results directory, or a ``solution.csv`` and the files beside it, for ``model``."""
-        from hybridopt.output.files import read_csv
-
         path = Path(path)
         directory = path if path.is_dir() else path.parent
         csv_path = path if path.is_file() else directory / "solution.csv"

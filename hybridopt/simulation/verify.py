@@ -32,6 +32,7 @@ import numpy as np
 from hybridopt.models import ContactModel, HybridModel
 from hybridopt.simulation.events import SimOptions, Trajectory, simulate_hybrid
 from hybridopt.simulation.plans import Plan, PlanError
+from hybridopt.simulation.time_stepping import QPOptions, TimeStepper
 
 
 @dataclass
@@ -189,8 +190,6 @@ def verify_contact(model: ContactModel, t: np.ndarray, X: np.ndarray, U: np.ndar
     knots, the contact schedule (φ ≤ ``models.contact.CONTACT_GAP`` at a knot) and, where the
     plan has them, the normal forces ``<contact>.normal`` are compared with the plan's.
     """
-    from hybridopt.simulation.time_stepping import QPOptions, TimeStepper
-
     opt = options or VerifyOptions()
     t = np.asarray(t, dtype=float)
     N = len(t) - 1

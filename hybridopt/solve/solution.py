@@ -101,6 +101,7 @@ class Solution:
             if rows:
                 written.append(files.write_csv(out / "collocation.csv", header, rows))
         if plot:
+            # matplotlib loads only when a figure is written (it is most of the import time)
             from hybridopt.output.plots import plot_solution
 
             written.append(plot_solution(self, out / "solution.png"))

@@ -18,6 +18,7 @@ from typing import Any
 
 import casadi as ca
 
+import hybridopt.problems as pkg
 from hybridopt.models import ContactModel, HybridModel, ModelError, PathConstraint
 from hybridopt.solve.complementarity import DEFAULT_STRATEGY, STRATEGIES, option_names
 from hybridopt.solve.ipopt import refused_options
@@ -86,8 +87,6 @@ def _read(path: Path, report: Report) -> Document | None:
 
 
 def _builtin_names() -> list[str]:
-    import hybridopt.problems as pkg
-
     return sorted(m.name for m in pkgutil.iter_modules(pkg.__path__) if not m.name.startswith("_"))
 
 
