@@ -72,12 +72,6 @@ def T(cas: bool = False) -> Any:
     return ca.DM(T_NP) if cas else T_NP.copy()
 
 
-def hat(w: Any) -> Any:
-    """Return the skew matrix ŵ with ŵ x = w × x."""
-    w = _vec(w)
-    return _mat([[0, -w[2], w[1]], [w[2], 0, -w[0]], [-w[1], w[0], 0]], _is_cas(w))
-
-
 def L(q: Any) -> Any:
     """Return the left Hamilton product matrix: q ∗ p = L(q) p."""
     q = _vec(q)
@@ -119,14 +113,6 @@ def attitude_jacobian(q: Any) -> Any:
 def kinematics(q: Any, omega: Any) -> Any:
     """Return q̇ = ½ L(q) H ω for a body-frame angular velocity ω."""
     return 0.5 * (attitude_jacobian(q) @ _vec(omega))
-
-
-def normalize(q: Any) -> Any:
-    """Return q / |q|."""
-    q = _vec(q)
-    if _is_cas(q):
-        return q / ca.norm_2(q)
-    return q / np.linalg.norm(q)
 
 
 def canonical(q: Any) -> Any:

@@ -15,7 +15,6 @@ from the same perturbed start show what the feedback buys.
 from __future__ import annotations
 
 import io as _io
-import json
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -414,11 +413,10 @@ def write_outputs(result: TrackingResult, out_dir: str | Path, summary: dict[str
     """
     out = Path(out_dir)
     if summary is None:
-        summary = {}
         try:
-            summary = json.loads((out / "summary.json").read_text())
-        except (OSError, ValueError):
-            summary = {}
+            summary = files.read_summary(out / "summary.json")
+        except InputError:
+            summary = {}  # an unreadable earlier summary is replaced
     summary = dict(summary)
     summary["tracking"] = result.summary()
     return [write_csv(result, out / "tracking.csv"), write_plot(result, out / "tracking.png"),

@@ -222,8 +222,8 @@ class HybridModel(_Symbols):
             self._functions[key] = fn.map(n)
         return self._functions[key]
 
-    def constraints_for(self, mode: str) -> list[PathConstraint]:
-        """Return the model's path constraints that apply in ``mode``."""
-        return [c for c in self.constraints if c.modes is None or mode in c.modes]
+    def constraints_for(self, mode: str, also: Sequence[PathConstraint] = ()) -> list[PathConstraint]:
+        """Return the path constraints that apply in ``mode``: the model's, then those of ``also``."""
+        return [c for c in [*self.constraints, *also] if c.modes is None or mode in c.modes]
 
 

@@ -8,6 +8,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import casadi as ca
+import numpy as np
 
 from hybridopt.errors import ModelError
 from hybridopt.models.drawing import Drawing
@@ -119,8 +120,10 @@ class _Symbols:
     def p(self) -> ca.SX:
         return _column(self._param_syms)
 
-    def param_symbol(self, name: str) -> ca.SX:
-        return self._param_syms[self.param_names.index(name)]
+    def path_function(self, cons: Sequence[PathConstraint]) -> tuple[ca.Function, np.ndarray, np.ndarray]:
+        """Return c(x, u, t) stacking the expressions of ``cons``, and their lower and upper bounds."""
+        fn = ca.Function("c", [self.x, self.u, self.t], [ca.vertcat(*[c.expr for c in cons])])
+        return fn, np.array([c.lo for c in cons]), np.array([c.hi for c in cons])
 
     def resolved_params(self, overrides: Mapping[str, Number] | None = None) -> dict[str, float]:
         """Return the defaults merged with ``overrides``; an unknown name is a ModelError."""

@@ -76,6 +76,26 @@ def _cell(v: Any) -> Any:
     return v
 
 
+def read_summary(path: str | Path, missing_ok: bool = True) -> dict[str, Any]:
+    """Return the mapping in a ``summary.json`` ({} when absent and ``missing_ok``).
+
+    A file that is not JSON, or not a mapping, is an InputError naming it.
+    """
+    path = Path(path)
+    if not path.is_file():
+        if missing_ok:
+            return {}
+        raise InputError(f"{path}: no such file (expected the summary.json of a solve)")
+    try:
+        data = json.loads(path.read_text())
+    except (OSError, ValueError) as exc:
+        raise InputError(f"{path}: not a readable summary.json ({exc})") from None
+    if not isinstance(data, dict):
+        raise InputError(f"{path}: expected a summary.json holding a mapping, found a "
+                         f"{'list' if isinstance(data, list) else 'value'}")
+    return data
+
+
 def write_csv(path: str | Path, header: Sequence[str], rows: Iterable[Sequence[Any]]) -> Path:
     """Write a CSV with full float precision (``repr``), atomically."""
     buf = _io.StringIO()

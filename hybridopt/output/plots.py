@@ -13,6 +13,7 @@ import numpy as np  # noqa: E402
 from matplotlib.patches import Patch  # noqa: E402
 
 from hybridopt.output import files  # noqa: E402
+from hybridopt.transcription.base import label_runs  # noqa: E402
 
 _MODE_COLORS = ["#dbe9f6", "#fde3c8", "#dcefd9", "#efd9ef", "#f6f3c8", "#e0e0e0"]
 
@@ -29,12 +30,8 @@ def _mode_colors(solution) -> dict[str, str]:
 def _shade(ax, solution, colors) -> None:
     for ph in solution.phases:
         if ph.modes:  # one label per knot (contact-implicit): shade runs of equal labels
-            start = 0
-            for k in range(1, len(ph.t) + 1):
-                if k == len(ph.t) or ph.modes[k] != ph.modes[start]:
-                    ax.axvspan(ph.t[start], ph.t[min(k, len(ph.t) - 1)], color=colors[ph.modes[start]],
-                               lw=0)
-                    start = k
+            for label, a, b in label_runs(ph.modes):
+                ax.axvspan(ph.t[a], ph.t[min(b + 1, len(ph.t) - 1)], color=colors[label], lw=0)
         else:
             ax.axvspan(ph.t[0], ph.t[-1], color=colors[ph.mode], lw=0)
 

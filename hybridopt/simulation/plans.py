@@ -16,7 +16,6 @@ step for a ``ContactModel``). This module adds what both need from a solve:
 
 from __future__ import annotations
 
-import json
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -26,7 +25,7 @@ import numpy as np
 
 from hybridopt.errors import InputError
 from hybridopt.models import ContactModel, HybridModel
-from hybridopt.output.files import read_csv
+from hybridopt.output.files import read_csv, read_summary
 from hybridopt.simulation.events import (
     ConstantInput,
     Event,
@@ -132,12 +131,7 @@ class Plan:
         path = Path(path)
         directory = path if path.is_dir() else path.parent
         csv_path = path if path.is_file() else directory / "solution.csv"
-        summary: dict[str, Any] = {}
-        if (directory / "summary.json").is_file():
-            try:
-                summary = json.loads((directory / "summary.json").read_text())
-            except ValueError as exc:
-                raise PlanError(f"{directory / 'summary.json'}: not valid JSON ({exc})") from None
+        summary = read_summary(directory / "summary.json")
         colloc = directory / "collocation.csv"
         use_points = colloc.is_file() and csv_path.name == "solution.csv"
         source = colloc if use_points else csv_path

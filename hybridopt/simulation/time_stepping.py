@@ -244,7 +244,7 @@ def simulate_time_stepping(
         imp_n[k], imp_t[k] = res.impulse_normal, res.impulse_tangent
         active = [c for c, lam in zip(stepper.contact_names, res.impulse_normal)
                   if lam > stepper.opt.contact_tol]
-        mode = "+".join(active) if active else "free"
+        mode = model.contact_label(active)
         if k > 0 and mode != prev:
             events.append(Event(t, None, prev, mode, "contact"))
         modes.append(mode)

@@ -33,6 +33,7 @@ from hybridopt.models import ContactModel, HybridModel
 from hybridopt.simulation.events import SimOptions, Trajectory, simulate_hybrid
 from hybridopt.simulation.plans import Plan, PlanError
 from hybridopt.simulation.time_stepping import QPOptions, TimeStepper
+from hybridopt.transcription.base import label_runs
 
 
 @dataclass
@@ -259,11 +260,7 @@ def verify_contact(model: ContactModel, t: np.ndarray, X: np.ndarray, U: np.ndar
 
 def _runs(labels: list[str]) -> list[str]:
     """Collapse per-knot labels into the sequence of runs."""
-    out: list[str] = []
-    for lab in labels:
-        if not out or out[-1] != lab:
-            out.append(lab)
-    return out
+    return [label for label, _, _ in label_runs(labels)]
 
 
 def attach_verification(solution: Any, options: VerifyOptions | None = None) -> dict[str, Any]:

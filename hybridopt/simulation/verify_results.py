@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import Any
 
@@ -23,12 +22,7 @@ def verify_directory(directory: str | Path, problem_file: str | Path | None = No
     if not directory.is_dir():
         raise PlanError(f"{directory}: not a directory (expected the output directory of a solve)")
     summary_path = directory / "summary.json"
-    summary: dict[str, Any] = {}
-    if summary_path.is_file():
-        try:
-            summary = json.loads(summary_path.read_text())
-        except ValueError as exc:
-            raise PlanError(f"{summary_path}: not valid JSON ({exc})") from None
+    summary = files.read_summary(summary_path)
     if problem_file is None:
         problem_file = summary.get("source")
         if not problem_file:

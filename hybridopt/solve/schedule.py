@@ -6,12 +6,12 @@ hybrid problem file with the same mode sequence: ``hybridopt schedule FILE``.
 
 from __future__ import annotations
 
-import json
 import math
 from pathlib import Path
 from typing import Any
 
 from hybridopt.errors import InputError, SolverFailure
+from hybridopt.output.files import read_summary
 from hybridopt.spec.problem_file import load_problem
 
 
@@ -43,11 +43,8 @@ def schedule_from(path: str | Path) -> list[dict[str, Any]]:
     """Return the contact schedule of a ``summary.json``, or of a contact-implicit file solved now."""
     path = Path(path)
     if path.suffix == ".json":
-        try:
-            data = json.loads(path.read_text())
-        except (OSError, ValueError) as exc:
-            raise InputError(f"{path}: cannot read a summary.json ({exc})") from None
-        if not isinstance(data, dict) or "contact_schedule" not in data:
+        data = read_summary(path, missing_ok=False)
+        if "contact_schedule" not in data:
             raise InputError(f"{path}: no 'contact_schedule' (not a contact-implicit summary)")
         return data["contact_schedule"]
     problem = load_problem(path)

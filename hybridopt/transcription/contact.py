@@ -202,15 +202,13 @@ class ContactTranscription:
         tk = h * ca.DM(np.arange(N + 1)).T
         cons = list(m.constraints) + list(self.constraints)
         if cons:
-            cf = ca.Function("c", [m.x, m.u, m.t], [ca.vertcat(*[c.expr for c in cons])])
+            cf, lo, hi = m.path_function(cons)
             Uk = ca.horzcat(U, U[:, -1]) if self.nu else ca.SX(0, N + 1)
-            add(cf.map(N + 1)(X, Uk, tk), np.tile([c.lo for c in cons], N + 1),
-                np.tile([c.hi for c in cons], N + 1))
+            add(cf.map(N + 1)(X, Uk, tk), np.tile(lo, N + 1), np.tile(hi, N + 1))
         if self.periodic:
             idx = [m.state_names.index(n) for n in self.periodic]
             off = np.array(list(self.periodic.values()))
             add(X[idx, -1] - X[idx, 0], off, off)
-        self.n_dynamics = sum(e.numel() for e in g)
 
         cost = ca.SX(0)
         if self.running is not None:
@@ -347,11 +345,10 @@ class ContactTranscription:
         cons = list(m.constraints) + list(self.constraints)
         Uk = np.hstack([tr.U, tr.U[:, -1:]]) if self.nu else np.zeros((0, N + 1))
         if cons:
-            cf = ca.Function("c", [m.x, m.u, m.t], [ca.vertcat(*[c.expr for c in cons])])
+            cf, lo, hi = m.path_function(cons)
             vals = np.asarray(cf.map(N + 1)(X, Uk, tr.t[None, :])).reshape(len(cons), N + 1)
-            lo = np.array([c.lo for c in cons])[:, None]
-            hi = np.array([c.hi for c in cons])[:, None]
-            path = max(path, float(np.max(np.maximum(lo - vals, vals - hi), initial=0.0)))
+            path = max(path, float(np.max(np.maximum(lo[:, None] - vals, vals - hi[:, None]),
+                                          initial=0.0)))
         xlo = np.array([self.state_bounds[n][0] for n in m.state_names])[:, None]
         xhi = np.array([self.state_bounds[n][1] for n in m.state_names])[:, None]
         path = max(path, float(np.max(np.maximum(xlo - X, X - xhi), initial=0.0)))

@@ -188,7 +188,6 @@ class HybridTranscription:
         Xs, Us, Ts = [], [], []
         t0 = ca.SX(0)
         cost = ca.SX(0)
-        self._t0_expr = []
         running_fn = None
         if self.running is not None:
             running_fn = ca.Function("L", [model.x, model.u, model.t], [self.running])
@@ -208,7 +207,6 @@ class HybridTranscription:
             Xs.append(X)
             Us.append(U)
             Ts.append(T)
-            self._t0_expr.append(t0)
             h = T / ph.knots
             N = ph.knots
             needs_t = running_fn is not None or bool(self.constraints) or bool(model.constraints)
@@ -234,14 +232,10 @@ class HybridTranscription:
                     add(f"phase {ph.index} ({ph.mode}) guard {gname} >= 0", phi, 0.0, np.inf)
 
             # path constraints of the model and the file that apply in this mode
-            cons = model.constraints_for(ph.mode) + [
-                c for c in self.constraints if c.modes is None or ph.mode in c.modes
-            ]
+            cons = model.constraints_for(ph.mode, self.constraints)
             if cons:
-                cf = ca.Function("c", [model.x, model.u, model.t], [ca.vertcat(*[c.expr for c in cons])])
+                cf, lo, hi = model.path_function(cons)
                 vals = cf.map(N + 1)(knots, U[:, ::s], tpts[:, ::s])
-                lo = np.array([c.lo for c in cons])
-                hi = np.array([c.hi for c in cons])
                 add(f"phase {ph.index} ({ph.mode}) path", vals, np.tile(lo, N + 1), np.tile(hi, N + 1))
 
             if running_fn is not None:

@@ -72,13 +72,11 @@ def measure_hybrid(
             phi = _numeric(model.mapped(model.guard_function(g), N + 1), knots).ravel()
             v = np.max(np.abs(phi)) if g in contact else max(0.0, -np.min(phi))
             res.max_guard_violation = max(res.max_guard_violation, float(v))
-        cons = model.constraints_for(tr.mode) + [c for c in constraints
-                                                 if c.modes is None or tr.mode in c.modes]
+        cons = model.constraints_for(tr.mode, constraints)
         if cons:
-            cf = ca.Function("c", [model.x, model.u, model.t], [ca.vertcat(*[c.expr for c in cons])])
+            cf, lo, hi = model.path_function(cons)
             vals = _numeric(cf.map(N + 1), knots, tr.U[:, ::s], tr.t[None, ::s])
-            lo = np.array([c.lo for c in cons])[:, None]
-            hi = np.array([c.hi for c in cons])[:, None]
+            lo, hi = lo[:, None], hi[:, None]
             res.max_path_violation = max(res.max_path_violation,
                                          _excess(vals, np.broadcast_to(lo, vals.shape),
                                                  np.broadcast_to(hi, vals.shape)))
