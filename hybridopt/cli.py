@@ -71,24 +71,15 @@ def cmd_check(args: argparse.Namespace) -> int:
 
 
 def cmd_solve(args: argparse.Namespace) -> int:
-    from hybridopt.output.files import OutputDir
-    from hybridopt.solve.solution import output_files
+    from hybridopt.solve.run import run
 
-    problem = _load(args)
-    out = problem.output
-    if args.animate:
-        out.animate = True
-    planned = output_files(csv=out.csv, plot=out.plot, animate=out.animate)
-    OutputDir(out.dir, force=args.force).check(planned)  # refuse before spending solve time
-    if not args.quiet:
-        print(problem.describe())
-        print()
-    solution = problem.solve(verbose=not args.quiet)
-    files = solution.write(out.dir, csv=out.csv, plot=out.plot, animate=out.animate, force=args.force)
+    done = run(args.file, out=getattr(args, "out", None), force=args.force, animate=args.animate,
+               verbose=not args.quiet, report=None if args.quiet else print)
+    solution = done.solution
     print()
-    print(f"{problem.name}: {'converged' if solution.success else 'NOT CONVERGED'}")
+    print(f"{done.problem.name}: {'converged' if solution.success else 'NOT CONVERGED'}")
     print(_summary_table(solution.summary))
-    print("wrote " + ", ".join(str(f) for f in files))
+    print("wrote " + ", ".join(str(f) for f in done.files))
     if not solution.success:
         print(f"error: the solver did not converge: {solution.summary.get('status')}", file=sys.stderr)
         return EXIT_SOLVER

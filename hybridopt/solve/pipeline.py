@@ -22,10 +22,12 @@ if TYPE_CHECKING:  # the Problem imports this module; a type only
     from hybridopt.solve.problem import Problem
 
 
-def solve(problem: Problem, verbose: bool = False, verify: bool = True) -> Solution:
-    """Build the problem's NLP, run its strategy, unpack, measure (and replay, ``verify``)."""
+def solve(problem: Problem, verbose: bool = False, verify: bool = True,
+          tr: Transcription | None = None) -> Solution:
+    """Build the problem's NLP (or take ``tr``, built already), run its strategy, unpack,
+    measure (and replay, ``verify``)."""
     start = time.perf_counter()
-    tr = problem.transcribe()
+    tr = tr or problem.transcribe()
     w0 = initial_point(tr, problem.guess, problem.source)
     build = time.perf_counter() - start
     outcome = problem.strategy().run(tr, w0, problem.solver, verbose=verbose)

@@ -69,9 +69,10 @@ class Problem:
             return self.complementarity
         return Direct(warm=self.guess != "linear")
 
-    def solve(self, verbose: bool = False, verify: bool = True) -> Solution:
+    def solve(self, verbose: bool = False, verify: bool = True,
+              tr: Transcription | None = None) -> Solution:
         """Build the NLP, run Ipopt, unpack and measure the answer (and replay it, ``verify``)."""
-        return pipeline.solve(self, verbose=verbose, verify=verify)
+        return pipeline.solve(self, verbose=verbose, verify=verify, tr=tr)
 
     # -- reporting ---------------------------------------------------------------------------
     def describe(self, tr: Transcription | None = None) -> str:
