@@ -284,19 +284,19 @@ def simulate_hybrid(
     t0: float = 0.0,
 ) -> Trajectory:
     """Simulate a bound model from ``(t0, x0)`` in ``mode`` for ``duration`` seconds."""
-    opt = options or SimOptions()
     if mode not in model.modes:
         raise ValueError(f"unknown mode {mode!r}; the model's modes are: {', '.join(model.modes)}")
     if duration <= 0:
         raise ValueError(f"duration must be positive, found {duration}")
-    inputs = inputs or ZeroInput(model.nu)
-    integrators: dict[str, _ModeIntegrator] = {}
+    x = np.asarray(x0, dtype=float).ravel().copy()
+    if x.size != model.nx:
+        raise ValueError(f"initial state has {x.size} entries, the model has {model.nx} states")
+    return _HybridRun(model, x, mode, t0, duration, inputs or ZeroInput(model.nu), schedule,
+                      options or SimOptions()).run()
 
-    def integ(m: str) -> _ModeIntegrator:
-        if m not in integrators:
-            integrators[m] = _ModeIntegrator(model, m, opt.method)
-        return integrators[m]
 
+def _output_times(opt: SimOptions, t0: float, duration: float) -> np.ndarray:
+    """Return the times a trajectory records (besides events), ending exactly at t0 + duration."""
     t_end = t0 + duration
     if opt.output_times is not None:
         out_times = np.unique(np.asarray(opt.output_times, dtype=float))
@@ -308,180 +308,228 @@ def simulate_hybrid(
     if out_times.size == 0 or out_times[-1] < t_end - 1e-12:
         out_times = np.append(out_times, t_end)
     out_times[-1] = min(out_times[-1], t_end)
-    bps = np.asarray(getattr(inputs, "breakpoints", np.zeros(0)), dtype=float)
-    stops = np.unique(np.concatenate([out_times, bps[(bps > t0) & (bps < t_end)]]))
-    out_set = set(out_times.tolist())
-    pending = list(schedule)
+    return out_times
 
-    x = np.asarray(x0, dtype=float).ravel().copy()
-    if x.size != model.nx:
-        raise ValueError(f"initial state has {x.size} entries, the model has {model.nx} states")
-    t = t0
-    phase = 0
-    rows_t: list[float] = []
-    rows_p: list[int] = []
-    rows_m: list[str] = []
-    rows_x: list[np.ndarray] = []
-    rows_u: list[np.ndarray] = []
-    events: list[Event] = []
-    last_fire: dict[tuple[str, str, str], float] = {}
-    held: dict[str, ca.Function] = {}
-    surface: dict[str, float] = {}  # guards just fired, with the level (≤ 0) they fired at
-    settled: float | None = None
-    stopped: str | None = None
 
-    def u_at(tt: float) -> np.ndarray:
-        return np.asarray(inputs(tt, phase, mode), dtype=float).ravel()
+class _HybridRun:
+    """The state of one event-based simulation: integrate, detect guards, jump, record.
 
-    def record(tt: float, xx: np.ndarray) -> None:
-        rows_t.append(tt)
-        rows_p.append(phase)
-        rows_m.append(mode)
-        rows_x.append(xx.copy())
-        rows_u.append(u_at(tt))
+    Steps never cross an output time, an input breakpoint or a scheduled switch. A guard
+    crossing inside a step is located by root finding on the step's own interpolant (the step
+    from the same start with a shorter length); a transition that fires again within
+    ``zeno_interval`` settles onto the guard surface (held by projection) until the free motion
+    leaves it.
+    """
 
-    def stage_inputs(tt: float, h: float, c: Sequence[float]) -> np.ndarray:
-        if model.nu == 0:
-            return np.zeros((0, len(c)))
-        return np.column_stack([u_at(tt + ci * h) for ci in c])
+    def __init__(self, model: HybridModel, x: np.ndarray, mode: str, t0: float, duration: float,
+                 inputs: InputSignal, schedule: Sequence[ScheduledSwitch], opt: SimOptions):
+        self.model, self.opt, self.inputs = model, opt, inputs
+        self.x, self.mode, self.t, self.phase = x, mode, t0, 0
+        self.t_end = t0 + duration
+        out_times = _output_times(opt, t0, duration)
+        bps = np.asarray(getattr(inputs, "breakpoints", np.zeros(0)), dtype=float)
+        self.stops = np.unique(np.concatenate([out_times, bps[(bps > t0) & (bps < self.t_end)]]))
+        self.out_set = set(out_times.tolist())
+        self.pending = list(schedule)
+        self.integrators: dict[str, _ModeIntegrator] = {}
+        self.rows: tuple[list, ...] = ([], [], [], [], [])  # t, phase, mode, x, u
+        self.events: list[Event] = []
+        self.last_fire: dict[tuple[str, str, str], float] = {}
+        self.held: dict[str, ca.Function] = {}
+        self.surface: dict[str, float] = {}  # guards just fired, with the level (≤ 0) they fired at
+        self.settled: float | None = None
+        self.stopped: str | None = None
 
-    def do_step(it: _ModeIntegrator, tt: float, xx: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
-        xn, err = it.step(xx, stage_inputs(tt, h, it.c), h)
+    # -- pieces ------------------------------------------------------------------------------
+    def integ(self, m: str) -> _ModeIntegrator:
+        if m not in self.integrators:
+            self.integrators[m] = _ModeIntegrator(self.model, m, self.opt.method)
+        return self.integrators[m]
+
+    def u_at(self, tt: float) -> np.ndarray:
+        return np.asarray(self.inputs(tt, self.phase, self.mode), dtype=float).ravel()
+
+    def record(self, tt: float, xx: np.ndarray) -> None:
+        for col, v in zip(self.rows, (tt, self.phase, self.mode, xx.copy(), self.u_at(tt))):
+            col.append(v)
+
+    def do_step(self, it: _ModeIntegrator, tt: float, xx: np.ndarray,
+                h: float) -> tuple[np.ndarray, np.ndarray]:
+        """One step of the mode's integrator, inputs sampled at its stages."""
+        if self.model.nu == 0:
+            U = np.zeros((0, len(it.c)))
+        else:
+            U = np.column_stack([self.u_at(tt + ci * h) for ci in it.c])
+        xn, err = it.step(xx, U, h)
         return np.array(xn).ravel(), np.array(err).ravel()
 
-    def switch(tt: float, x_minus: np.ndarray, target: str, guard: str | None, kind: str) -> np.ndarray:
-        nonlocal mode, phase
-        source = mode
-        record(tt, x_minus)
-        x_plus = np.array(model.jump_function(source, target)(x_minus)).ravel()
+    def switch(self, tt: float, x_minus: np.ndarray, target: str, guard: str | None, kind: str) -> np.ndarray:
+        """Record x⁻, jump to ``target`` (x⁺ = g(x⁻)), record x⁺; return x⁺."""
+        source = self.mode
+        self.record(tt, x_minus)
+        x_plus = np.array(self.model.jump_function(source, target)(x_minus)).ravel()
         if target != source:
-            held.clear()
-        mode = target
-        phase += 1
-        events.append(Event(tt, guard, source, target, kind))
-        record(tt, x_plus)
+            self.held.clear()
+        self.mode = target
+        self.phase += 1
+        self.events.append(Event(tt, guard, source, target, kind))
+        self.record(tt, x_plus)
         return x_plus
 
-    record(t, x)
-    h_try = opt.step
-    i_stop = 0
-    while t < t_end - 1e-14:
-        if len(events) >= opt.max_events:
-            stopped = f"more than {opt.max_events} events by t = {t:.6g}"
-            break
-        it = integ(mode)
-        # scheduled (unguarded) switch pending from this mode?
-        t_sched = math.inf
-        if pending and pending[0].source == mode:
-            if pending[0].target not in it.unguarded:
-                raise ValueError(
-                    f"scheduled switch {pending[0].source}->{pending[0].target} is not an unguarded "
-                    "transition of the model")
-            if pending[0].t <= t + 1e-14:
-                sw = pending.pop(0)
-                x = switch(t, x, sw.target, None, "scheduled")
-                continue
-            t_sched = pending[0].t
-        while i_stop < len(stops) and stops[i_stop] <= t + 1e-14:
-            i_stop += 1
-        t_next_stop = stops[i_stop] if i_stop < len(stops) else t_end
-        t_limit = min(t_next_stop, t_sched, t_end)
-        h = min(opt.step if opt.method == "rk4" else h_try, t_limit - t)
-        x_new, err = do_step(it, t, x, h)
-        if opt.method == "rk45":
-            scale = opt.atol + opt.rtol * np.maximum(np.abs(x), np.abs(x_new))
-            e = float(np.max(np.abs(err) / scale)) if err.size else 0.0
+    def scheduled_limit(self, it: _ModeIntegrator) -> float | None:
+        """Return the next scheduled switch time from this mode (inf: none); None when one fired."""
+        pending = self.pending
+        if not (pending and pending[0].source == self.mode):
+            return math.inf
+        if pending[0].target not in it.unguarded:
+            raise ValueError(f"scheduled switch {pending[0].source}->{pending[0].target} is not an "
+                             "unguarded transition of the model")
+        if pending[0].t <= self.t + 1e-14:
+            sw = pending.pop(0)
+            self.x = self.switch(self.t, self.x, sw.target, None, "scheduled")
+            return None
+        return pending[0].t
+
+    def accept(self, h: float, h_try: float, t_limit: float, x_new: np.ndarray,
+               err: np.ndarray) -> tuple[bool, float]:
+        """RK45 step control: return (accepted, next trial step); sets ``stopped`` on failure."""
+        opt = self.opt
+        if opt.method != "rk45":
             if not np.all(np.isfinite(x_new)):
-                e = math.inf
-            factor = 5.0 if e == 0 else min(5.0, max(0.2, 0.9 * e ** (-0.2)))
-            if e > 1.0:
-                h_try = h * min(factor, 0.5)
-                if h_try < 1e-14:
-                    stopped = f"step size underflow at t = {t:.6g}"
-                    break
-                continue
-            if h >= min(h_try, t_limit - t) * (1 - 1e-12):
-                h_try = min(h * factor, opt.max_step)
-        elif not np.all(np.isfinite(x_new)):
-            stopped = f"non-finite state at t = {t + h:.6g}"
-            break
-        # held (settled) guards: project back, or release when the free motion leaves the surface
-        for g in list(held):
-            phi_free = float(model.guard_function(g)(x_new))
-            if phi_free > opt.guard_tol:
-                del held[g]
-                events.append(Event(t + h, g, mode, mode, "release"))
+                self.stopped = f"non-finite state at t = {self.t + h:.6g}"
+                return False, h_try
+            return True, h_try
+        scale = opt.atol + opt.rtol * np.maximum(np.abs(self.x), np.abs(x_new))
+        e = float(np.max(np.abs(err) / scale)) if err.size else 0.0
+        if not np.all(np.isfinite(x_new)):
+            e = math.inf
+        factor = 5.0 if e == 0 else min(5.0, max(0.2, 0.9 * e ** (-0.2)))
+        if e > 1.0:
+            h_try = h * min(factor, 0.5)
+            if h_try < 1e-14:
+                self.stopped = f"step size underflow at t = {self.t:.6g}"
+            return False, h_try
+        if h >= min(h_try, t_limit - self.t) * (1 - 1e-12):
+            h_try = min(h * factor, opt.max_step)
+        return True, h_try
+
+    def hold_or_release(self, x_new: np.ndarray, t_new: float) -> np.ndarray:
+        """Project held (settled) guards back, or release them when the free motion leaves."""
+        for g in list(self.held):
+            phi_free = float(self.model.guard_function(g)(x_new))
+            if phi_free > self.opt.guard_tol:
+                del self.held[g]
+                self.events.append(Event(t_new, g, self.mode, self.mode, "release"))
             else:
-                x_new = _project(held[g], x_new, u_at(t + h))
-        # guard crossings
+                x_new = _project(self.held[g], x_new, self.u_at(t_new))
+        return x_new
+
+    def first_crossing(self, it: _ModeIntegrator, h: float, x_new: np.ndarray) -> tuple[float, str] | None:
+        """Return (time into the step, guard) of the earliest guard crossing, or None."""
+        if not it.guard_names:
+            return None
+        opt, t, x = self.opt, self.t, self.x
+        g_old = np.array(it.phi(x)).ravel()
+        g_new = np.array(it.phi(x_new)).ravel()
         best: tuple[float, str] | None = None
-        if it.guard_names:
-            g_old = np.array(it.phi(x)).ravel()
-            g_new = np.array(it.phi(x_new)).ravel()
-            for k, g in enumerate(it.guard_names):
-                ref = surface.get(g, 0.0)
-                if g_new[k] > 0:
-                    surface.pop(g, None)
-                if g in held or g_new[k] >= 0 or g_old[k] < ref - opt.guard_tol:
-                    continue
+        for k, g in enumerate(it.guard_names):
+            ref = self.surface.get(g, 0.0)
+            if g_new[k] > 0:
+                self.surface.pop(g, None)
+            if g in self.held or g_new[k] >= 0 or g_old[k] < ref - opt.guard_tol:
+                continue
 
-                def fun(tau: float, k: int = k, it: _ModeIntegrator = it, t0: float = t,
-                        x0: np.ndarray = x) -> float:
-                    return float(np.array(it.phi(do_step(it, t0, x0, tau)[0])).ravel()[k])
+            def fun(tau: float, k: int = k) -> float:
+                return float(np.array(it.phi(self.do_step(it, t, x, tau)[0])).ravel()[k])
 
-                if g_old[k] > 0:
-                    tau = _find_root(fun, 0.0, h, g_old[k], g_new[k], opt.event_tol)
-                else:
-                    # starting on the surface: a lift-off and return inside the step (found by
-                    # sampling), else penetration, which counts once it exceeds guard_tol
-                    found = _return_crossing(fun, h, g_new[k], opt.event_tol)
-                    level = ref - opt.guard_tol
-                    if found is not None:
-                        tau = found
-                    elif g_new[k] < level:
-                        tau = _find_root(lambda s, f=fun, c=level: f(s) - c, 0.0, h,
-                                         g_old[k] - level, g_new[k] - level, opt.event_tol)
-                    else:
-                        continue
-                if best is None or tau < best[0]:
-                    best = (tau, g)
-        if best is not None:
-            tau, g = best
-            x_e, _ = do_step(it, t, x, tau) if tau > 0 else (x, None)
-            t_e = t + tau
-            surface[g] = min(0.0, float(model.guard_function(g)(x_e)))
-            targets = it.watched[g]
-            target = targets[0]
-            key = (mode, target, g)
-            if key in last_fire and t_e - last_fire[key] < opt.zeno_interval:
-                hold = _hold_function(model, target, g)
-                source = mode
-                record(t_e, x_e)
-                mode = target
-                x = _project(hold, np.array(model.jump_function(source, target)(x_e)).ravel(), u_at(t_e))
-                held[g] = hold
-                events.append(Event(t_e, g, source, target, "settle"))
-                if settled is None:
-                    settled = t_e
-                record(t_e, x)
+            if g_old[k] > 0:
+                tau = _find_root(fun, 0.0, h, g_old[k], g_new[k], opt.event_tol)
             else:
-                last_fire[key] = t_e
-                x = switch(t_e, x_e, target, g, "guard")
-            t = t_e
-            continue
-        t = t + h if t + h < t_limit - 1e-14 else t_limit
-        x = x_new
-        if t in out_set or abs(t - t_end) < 1e-14:
-            record(t, x)
-    return Trajectory(
-        state_names=list(model.state_names),
-        input_names=list(model.input_names),
-        t=np.array(rows_t),
-        modes=rows_m,
-        phases=np.array(rows_p, dtype=int),
-        x=np.array(rows_x).reshape(len(rows_t), model.nx),
-        u=np.array(rows_u).reshape(len(rows_t), model.nu),
-        events=events,
-        settled=settled,
-        stopped=stopped,
-    )
+                # starting on the surface: a lift-off and return inside the step (found by
+                # sampling), else penetration, which counts once it exceeds guard_tol
+                found = _return_crossing(fun, h, g_new[k], opt.event_tol)
+                level = ref - opt.guard_tol
+                if found is not None:
+                    tau = found
+                elif g_new[k] < level:
+                    tau = _find_root(lambda s, f=fun, c=level: f(s) - c, 0.0, h,
+                                     g_old[k] - level, g_new[k] - level, opt.event_tol)
+                else:
+                    continue
+            if best is None or tau < best[0]:
+                best = (tau, g)
+        return best
+
+    def fire(self, it: _ModeIntegrator, tau: float, g: str) -> None:
+        """Take the transition on guard ``g`` crossed ``tau`` into the step (or settle onto it)."""
+        model = self.model
+        x_e, _ = self.do_step(it, self.t, self.x, tau) if tau > 0 else (self.x, None)
+        t_e = self.t + tau
+        self.surface[g] = min(0.0, float(model.guard_function(g)(x_e)))
+        target = it.watched[g][0]
+        key = (self.mode, target, g)
+        if key in self.last_fire and t_e - self.last_fire[key] < self.opt.zeno_interval:
+            hold = _hold_function(model, target, g)
+            source = self.mode
+            self.record(t_e, x_e)
+            self.mode = target
+            self.x = _project(hold, np.array(model.jump_function(source, target)(x_e)).ravel(),
+                              self.u_at(t_e))
+            self.held[g] = hold
+            self.events.append(Event(t_e, g, source, target, "settle"))
+            if self.settled is None:
+                self.settled = t_e
+            self.record(t_e, self.x)
+        else:
+            self.last_fire[key] = t_e
+            self.x = self.switch(t_e, x_e, target, g, "guard")
+        self.t = t_e
+
+    # -- the loop ----------------------------------------------------------------------------
+    def run(self) -> Trajectory:
+        opt = self.opt
+        self.record(self.t, self.x)
+        h_try = opt.step
+        i_stop = 0
+        while self.t < self.t_end - 1e-14:
+            if len(self.events) >= opt.max_events:
+                self.stopped = f"more than {opt.max_events} events by t = {self.t:.6g}"
+                break
+            it = self.integ(self.mode)
+            t_sched = self.scheduled_limit(it)
+            if t_sched is None:
+                continue
+            while i_stop < len(self.stops) and self.stops[i_stop] <= self.t + 1e-14:
+                i_stop += 1
+            t_next_stop = self.stops[i_stop] if i_stop < len(self.stops) else self.t_end
+            t_limit = min(t_next_stop, t_sched, self.t_end)
+            h = min(opt.step if opt.method == "rk4" else h_try, t_limit - self.t)
+            x_new, err = self.do_step(it, self.t, self.x, h)
+            accepted, h_try = self.accept(h, h_try, t_limit, x_new, err)
+            if self.stopped is not None:
+                break
+            if not accepted:
+                continue
+            x_new = self.hold_or_release(x_new, self.t + h)
+            best = self.first_crossing(it, h, x_new)
+            if best is not None:
+                self.fire(it, *best)
+                continue
+            self.t = self.t + h if self.t + h < t_limit - 1e-14 else t_limit
+            self.x = x_new
+            if self.t in self.out_set or abs(self.t - self.t_end) < 1e-14:
+                self.record(self.t, self.x)
+        rows_t, rows_p, rows_m, rows_x, rows_u = self.rows
+        model = self.model
+        return Trajectory(
+            state_names=list(model.state_names),
+            input_names=list(model.input_names),
+            t=np.array(rows_t),
+            modes=rows_m,
+            phases=np.array(rows_p, dtype=int),
+            x=np.array(rows_x).reshape(len(rows_t), model.nx),
+            u=np.array(rows_u).reshape(len(rows_t), model.nu),
+            events=self.events,
+            settled=self.settled,
+            stopped=self.stopped,
+        )

@@ -336,21 +336,21 @@ def simulate_problem(
     is_contact = isinstance(model, ContactModel)
     method = method or ("time-stepping" if is_contact else "events")
     if method not in ("events", "time-stepping"):
-        raise PlanError(f"--method must be 'events' or 'time-stepping', found {method!r}")
+        raise PlanError(f"simulation method: expected 'events' or 'time-stepping', found {method!r}")
     if method == "events" and is_contact:
-        raise PlanError(f"model {model.name} is a contact model; simulate it with --method time-stepping")
+        raise PlanError(f"model {model.name} is a contact model; it is simulated by time stepping, not events")
     if method == "time-stepping" and not is_contact:
-        raise PlanError(f"model {model.name} is a hybrid model (modes, guards); --method time-stepping "
+        raise PlanError(f"model {model.name} is a hybrid model (modes, guards); time stepping "
                          "needs a contact model (coordinates, mass, contacts)")
     overrides = dict(initial or {})
     unknown = [n for n in overrides if n not in model.state_names]
     if unknown:
-        raise PlanError(f"--initial names unknown state(s) {', '.join(unknown)}; the states are: "
+        raise PlanError(f"initial values name unknown state(s) {', '.join(unknown)}; the states are: "
                          f"{', '.join(model.state_names)}")
     notes: list[str] = []
     plan = None
     if inputs_path is not None and constant_inputs:
-        raise PlanError("give either --inputs (a solution) or --input NAME=VALUE (constants), not both")
+        raise PlanError("give either a solution's inputs or constant inputs, not both")
     if inputs_path is not None:
         plan = Plan.from_files(inputs_path, model)
         x0 = plan.x0
@@ -367,7 +367,7 @@ def simulate_problem(
         if constant_inputs:
             bad = [n for n in constant_inputs if n not in model.input_names]
             if bad:
-                raise PlanError(f"--input names unknown input(s) {', '.join(bad)}; the inputs are: "
+                raise PlanError(f"constant inputs name unknown input(s) {', '.join(bad)}; the inputs are: "
                                  f"{', '.join(model.input_names) or '(none)'}")
             values = np.array([float(constant_inputs.get(n, 0.0)) for n in model.input_names])
             signal = ConstantInput(values)
@@ -376,7 +376,7 @@ def simulate_problem(
         else:
             signal = ZeroInput(model.nu)
             if model.nu:
-                notes.append("no --inputs: inputs held at zero")
+                notes.append("no inputs given: inputs held at zero")
         start_mode = problem.phases[0].mode if not is_contact else "contact"
     if not T > 0:
         raise PlanError(f"duration must be positive, found {T}")
