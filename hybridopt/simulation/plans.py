@@ -338,7 +338,8 @@ def simulate_problem(
     if method not in ("events", "time-stepping"):
         raise PlanError(f"simulation method: expected 'events' or 'time-stepping', found {method!r}")
     if method == "events" and is_contact:
-        raise PlanError(f"model {model.name} is a contact model; it is simulated by time stepping, not events")
+        raise PlanError(f"model {model.name} is a contact model; it is simulated by time stepping, "
+                        "not events")
     if method == "time-stepping" and not is_contact:
         raise PlanError(f"model {model.name} is a hybrid model (modes, guards); time stepping "
                          "needs a contact model (coordinates, mass, contacts)")

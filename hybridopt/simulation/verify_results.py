@@ -26,7 +26,8 @@ def verify_directory(directory: str | Path, problem_file: str | Path | None = No
     if problem_file is None:
         problem_file = summary.get("source")
         if not problem_file:
-            raise PlanError(f"{directory}: summary.json does not name the problem file; name the problem file (hybridopt verify DIR --problem FILE)")
+            raise PlanError(f"{directory}: summary.json does not name the problem file; "
+                            "give it (hybridopt verify DIR --problem FILE)")
         if not Path(problem_file).is_file():
             raise PlanError(f"{directory}: the problem file {problem_file} named by summary.json is gone; "
                             "name the problem file (hybridopt verify DIR --problem FILE)")
