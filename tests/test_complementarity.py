@@ -6,6 +6,7 @@ import math
 from pathlib import Path
 
 import pytest
+from conftest import converged
 
 import hybridopt
 from hybridopt.cli import main
@@ -22,6 +23,7 @@ def slide_file(tmp_path: Path, complementarity: str) -> Path:
     return path
 
 
+@pytest.mark.unit
 def test_default_schedules():
     pen = settings({})
     assert pen["strategy"] == "penalty" and _schedule(pen)[:3] == [100.0, 1000.0, 10000.0]
@@ -32,9 +34,10 @@ def test_default_schedules():
                                "factor": 0.5}))[-1] == pytest.approx(1e-3)
 
 
+@pytest.mark.solve
 def test_relaxation_homotopy_reaches_the_same_answer_warm_started(tmp_path):
     sol = hybridopt.load(slide_file(tmp_path, "{strategy: relaxation}")).solve()
-    assert sol.success
+    converged(sol)
     assert sol.phases[0].states["x"][-1] == pytest.approx(STOP, abs=1e-6)
     info = sol.summary["complementarity"]
     stages = info["stages"]
@@ -46,6 +49,7 @@ def test_relaxation_homotopy_reaches_the_same_answer_warm_started(tmp_path):
     assert sol.summary["iterations"] == sum(s["iterations"] for s in stages)
 
 
+@pytest.mark.solve
 def test_penalty_weight_grows_until_it_stalls_and_failure_is_loud(tmp_path, capsys):
     path = slide_file(tmp_path, "{weight: 1, weight_factor: 10, max_stages: 3, tol: 1.0e-30, "
                                 "fallback: false}")
@@ -54,9 +58,11 @@ def test_penalty_weight_grows_until_it_stalls_and_failure_is_loud(tmp_path, caps
     assert values in ([1.0, 10.0], [1.0, 10.0, 100.0])  # stops early once a larger ρ stops helping
     assert not sol.success and "above tol" in sol.summary["status"]
     assert main(["solve", str(path), "--out", str(tmp_path / "out"), "--quiet"]) == 1
-    assert "did not converge" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "the solver did not converge: complementarity residual" in err and "above tol 1e-30" in err
 
 
+@pytest.mark.solve
 def test_stalled_penalty_falls_back_to_relaxation(tmp_path):
     # from the linear guess the penalty ends in a local minimum with a bounce it cannot remove
     path = tmp_path / "drop.yaml"
@@ -67,7 +73,8 @@ def test_stalled_penalty_falls_back_to_relaxation(tmp_path):
     assert not pure.solve(verify=False).success
     sol = hybridopt.load(path).solve(verify=False)
     info = sol.summary["complementarity"]
-    assert sol.success and info["strategy"] == "penalty, then relaxation"
+    converged(sol)
+    assert info["strategy"] == "penalty, then relaxation"
     assert {s["strategy"] for s in info["stages"]} == {"penalty", "relaxation"}
     assert info["residual"] <= 1e-7
     ph = sol.phases[0]
@@ -75,6 +82,7 @@ def test_stalled_penalty_falls_back_to_relaxation(tmp_path):
     assert ph.states["y"][-1] == pytest.approx(0.0, abs=1e-7)
 
 
+@pytest.mark.solve
 def test_relaxation_stopped_early_fails_loudly(tmp_path):
     sol = hybridopt.load(slide_file(tmp_path, "{strategy: relaxation, end: 1.0e-3, tol: 1.0e-9}")).solve()
     assert not sol.success

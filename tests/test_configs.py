@@ -6,8 +6,11 @@ import json
 from pathlib import Path
 
 import pytest
+from conftest import converged
 
 import hybridopt
+
+pytestmark = pytest.mark.solve
 
 CONFIGS = sorted((Path(__file__).parent.parent / "configs").glob("*.yaml"))
 
@@ -15,9 +18,8 @@ CONFIGS = sorted((Path(__file__).parent.parent / "configs").glob("*.yaml"))
 @pytest.mark.parametrize("path", CONFIGS, ids=[p.stem for p in CONFIGS])
 def test_shipped_config_solves(path, tmp_path):
     problem = hybridopt.load(path, out=str(tmp_path))
-    solution = problem.solve()
+    solution = converged(problem.solve())
     s = solution.summary
-    assert solution.success, s["status"]
     r = s["residuals"]
     assert r["max_defect"] < 1e-6
     assert r["max_guard_violation"] < 1e-6
@@ -36,8 +38,7 @@ ROOT = Path(__file__).parent.parent
 def test_optimum_and_iterations_as_recorded(name, tmp_path):
     """The shipped configs and known-answer files give the objectives and Ipopt iteration counts
     recorded before the wave-2 restructuring (tests/data/recorded_optima.json)."""
-    s = hybridopt.load(ROOT / name, out=str(tmp_path)).solve(verify=False).summary
-    assert s["success"], s["status"]
+    s = converged(hybridopt.load(ROOT / name, out=str(tmp_path)).solve(verify=False)).summary
     want = RECORDED[name]
     assert s["objective"] == pytest.approx(want["objective"], rel=1e-9, abs=1e-12)
     assert s["iterations"] == want["iterations"]

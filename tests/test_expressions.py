@@ -9,6 +9,8 @@ import pytest
 
 from hybridopt.spec.expressions import ExpressionError, parse_constraint, parse_expression
 
+pytestmark = pytest.mark.unit
+
 x, y = ca.SX.sym("x"), ca.SX.sym("y")
 NAMES = {"x": x, "y": y, "k": 2.0}
 

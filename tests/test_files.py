@@ -2,10 +2,14 @@
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 
 from hybridopt.output.files import OutputDir, OutputError, read_csv, write_csv, write_json
+
+pytestmark = pytest.mark.unit
 
 
 def test_csv_round_trip_keeps_full_precision(tmp_path):
@@ -25,13 +29,19 @@ def test_no_temporary_files_left(tmp_path):
 def test_foreign_files_are_not_overwritten(tmp_path):
     (tmp_path / "solution.csv").write_text("mine")
     guard = OutputDir(tmp_path)
-    with pytest.raises(OutputError, match="did not write"):
+    with pytest.raises(OutputError, match="would overwrite solution.csv, which hybridopt did not write"):
         guard.check(["solution.csv"])
-    OutputDir(tmp_path, force=True).check(["solution.csv"])
+    assert OutputDir(tmp_path, force=True).check(["solution.csv"]) is None  # --force: allowed
+    assert (tmp_path / "solution.csv").read_text() == "mine"  # checking never touches the file
 
 
 def test_own_files_may_be_rewritten(tmp_path):
     guard = OutputDir(tmp_path)
     path = write_csv(tmp_path / "solution.csv", ["t"], [[0.0]])
     guard.record([path])
-    guard.check(["solution.csv"])
+    manifest = json.loads((tmp_path / ".hybridopt.json").read_text())
+    assert manifest["files"] == ["solution.csv"]
+    assert guard.check(["solution.csv"]) is None  # recorded: may be rewritten
+    (tmp_path / "notes.txt").write_text("mine")  # ... while a file beside it that it did not write
+    with pytest.raises(OutputError, match="would overwrite notes.txt"):
+        guard.check(["solution.csv", "notes.txt"])

@@ -2,31 +2,32 @@
 
 from __future__ import annotations
 
-from conftest import DATA, write_variant
+import pytest
+from conftest import DATA, converged, write_variant
 
 import hybridopt
+
+pytestmark = pytest.mark.solve
 
 
 def test_csv_round_trip_onto_more_knots_keeps_the_answer(tmp_path):
     src = write_variant(DATA / "wall_bounce.yaml", tmp_path, "hermite-simpson")
-    cold = hybridopt.load(src).solve()
-    assert cold.success
+    cold = converged(hybridopt.load(src).solve())
     cold.to_csv(tmp_path / "solution.csv")
     warm_file = write_variant(DATA / "wall_bounce.yaml", tmp_path, "hermite-simpson", knots=30,
                               guess={"csv": str(tmp_path / "solution.csv")})
-    warm = hybridopt.load(warm_file).solve()
-    assert warm.success
+    warm = converged(hybridopt.load(warm_file).solve())
     assert abs(warm.summary["objective"] - 7.8) < 1e-7
     assert warm.summary["iterations"] <= cold.summary["iterations"]
 
 
 def test_csv_round_trip_resolves_in_very_few_iterations(tmp_path):
     src = write_variant(DATA / "brachistochrone.yaml", tmp_path, "hermite-simpson")
-    cold = hybridopt.load(src).solve()
+    cold = converged(hybridopt.load(src).solve())
     cold.to_csv(tmp_path / "b.csv")
     warm = hybridopt.load(write_variant(DATA / "brachistochrone.yaml", tmp_path, "hermite-simpson",
                                         guess={"csv": str(tmp_path / "b.csv")})).solve()
-    assert warm.success
+    converged(warm)
     assert abs(warm.phases[0].duration - cold.phases[0].duration) < 1e-6
     assert cold.summary["iterations"] > 30
     assert warm.summary["iterations"] <= 10

@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import converged
 
 import hybridopt
 
@@ -93,16 +94,12 @@ def interval_errors(solution, scheme: str, g: float = G):
 
 @pytest.fixture(scope="module")
 def solution():
-    sol = hybridopt.load(CONFIG).solve()
-    assert sol.success, sol.summary["status"]
-    return sol
+    return converged(hybridopt.load(CONFIG).solve())
 
 
 @pytest.fixture(scope="module")
 def track():
-    sol = hybridopt.load(CONFIG.parent / "hopper_track.yaml").solve()
-    assert sol.success, sol.summary["status"]
-    return sol
+    return converged(hybridopt.load(CONFIG.parent / "hopper_track.yaml").solve())
 
 
 @pytest.fixture(params=["hopper", "hopper_track"])
@@ -110,6 +107,7 @@ def any_solution(request, solution, track):
     return solution if request.param == "hopper" else track
 
 
+@pytest.mark.solve
 def test_converges_from_the_default_guess_to_three_hops_forward(solution):
     modes = [p.mode for p in solution.phases]
     assert modes.count("flight") >= 3
@@ -121,6 +119,7 @@ def test_converges_from_the_default_guess_to_three_hops_forward(solution):
     assert solution.summary["iterations"] < 145  # the hand-written script's count on this NLP
 
 
+@pytest.mark.solve
 def test_foot_planted_through_stance(any_solution):
     solution = any_solution
     stances = [p for p in solution.phases if p.mode == "stance"]
@@ -131,6 +130,7 @@ def test_foot_planted_through_stance(any_solution):
         assert np.ptp(ph.states["xf"]) < FEAS  # and it does not slide
 
 
+@pytest.mark.solve
 def test_foot_above_ground_in_flight_and_really_lifts(any_solution):
     solution = any_solution
     for ph in (p for p in solution.phases if p.mode == "flight"):
@@ -139,6 +139,7 @@ def test_foot_above_ground_in_flight_and_really_lifts(any_solution):
         assert ph.duration > 0.1
 
 
+@pytest.mark.solve
 def test_impact_stops_the_foot_and_positions_are_continuous(any_solution):
     solution = any_solution
     phases = solution.phases
@@ -155,6 +156,7 @@ def test_impact_stops_the_foot_and_positions_are_continuous(any_solution):
     assert impacts == sum(1 for p in phases[1:] if p.mode == "stance") >= 3  # every landing
 
 
+@pytest.mark.solve
 def test_leg_length_within_bounds(any_solution):
     solution = any_solution
     for ph in solution.phases:
@@ -162,6 +164,7 @@ def test_leg_length_within_bounds(any_solution):
         assert np.all(length >= LMIN - FEAS) and np.all(length <= LMAX + FEAS)
 
 
+@pytest.mark.solve
 def test_ground_reaction_inside_the_friction_cone(any_solution):
     solution = any_solution
     for ph in (p for p in solution.phases if p.mode == "stance"):
@@ -177,6 +180,7 @@ def test_ground_reaction_inside_the_friction_cone(any_solution):
         assert np.max(rz) > 10.0  # the ground really carries the hopper in stance
 
 
+@pytest.mark.solve
 def test_every_interval_matches_an_independent_integration(solution):
     assert solution.scheme == "trapezoidal"
     worst = 0.0
@@ -186,6 +190,7 @@ def test_every_interval_matches_an_independent_integration(solution):
     assert worst > 1e-3  # the bound is of the right size, not vacuous
 
 
+@pytest.mark.solve
 def test_integration_check_catches_wrong_physics(solution):
     """The same check with gravity 9.0 instead of 9.81 must fail (the test can fail)."""
     bad = sum(int(np.any(err > tol)) for _, _, err, tol in
@@ -193,6 +198,7 @@ def test_integration_check_catches_wrong_physics(solution):
     assert bad > 10
 
 
+@pytest.mark.solve
 def test_outputs_show_the_gait(solution, tmp_path):
     """solution.png and a real-time animation.gif (25 frames a second over the whole motion)."""
     from PIL import Image
@@ -211,12 +217,13 @@ def test_outputs_show_the_gait(solution, tmp_path):
     assert "body" not in _contact_points(solution, solution.problem.model.drawing)
 
 
+@pytest.mark.solve
 def test_ball_animates_with_its_impacts_marked(tmp_path):
     from PIL import Image
 
     from hybridopt.output.plots import _contact_points
 
-    ball = hybridopt.load(CONFIG.parent / "ball.yaml").solve(verify=False)
+    ball = converged(hybridopt.load(CONFIG.parent / "ball.yaml").solve(verify=False))
     ball.write(tmp_path, csv=False, plot=False, animate=True)
     assert Image.open(tmp_path / "animation.gif").n_frames >= int(ball.t_final * 25)
     xs, _ = _contact_points(ball, ball.problem.model.drawing)["ball"]
@@ -224,6 +231,7 @@ def test_ball_animates_with_its_impacts_marked(tmp_path):
     assert np.allclose(xs, impacts)  # one mark per bounce, where the ball meets the ground
 
 
+@pytest.mark.solve
 def test_track_follows_the_fixed_schedule_and_the_reference(track):
     """hopper_track.yaml: switches every 0.5 s over 4.4 s, the body near its reference path, and
     an open-loop replay of the inputs through the event-based simulator stays on the plan."""
@@ -239,6 +247,7 @@ def test_track_follows_the_fixed_schedule_and_the_reference(track):
     assert track.summary["verification"]["ok"], track.summary["verification"]["message"]
 
 
+@pytest.mark.unit
 def test_bench_baseline_is_the_same_nlp():
     """scripts/bench_hopper.py's hand-written CasADi NLP equals hybridopt's, row for row:
     same bounds, start point, and the same cost and constraint values at points near it."""

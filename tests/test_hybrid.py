@@ -6,6 +6,9 @@ import math
 
 import numpy as np
 import pytest
+from conftest import converged
+
+pytestmark = pytest.mark.solve
 
 SCHEMES = ["trapezoidal", "hermite-simpson"]
 
@@ -14,7 +17,7 @@ SCHEMES = ["trapezoidal", "hermite-simpson"]
 def test_min_effort_block_move_costs_12(solve_variant, scheme, tol):
     # 20 intervals: trapezoidal's O(h²) error is 0.117; Hermite–Simpson is exact on cubics
     sol = solve_variant("block_move", scheme)
-    assert sol.success
+    converged(sol)
     assert abs(sol.summary["objective"] - 12.0) < tol
     u = sol.phases[0].inputs["u"]
     t = sol.phases[0].t
@@ -25,7 +28,7 @@ def test_min_effort_block_move_costs_12(solve_variant, scheme, tol):
 def test_brachistochrone_time_matches_dymos(solve_variant, scheme, tol):
     # dymos' documented optimum for (0,10) -> (10,5), g = 9.80665: T = 1.8016
     sol = solve_variant("brachistochrone", scheme)
-    assert sol.success
+    converged(sol)
     assert abs(sol.phases[0].duration - 1.8016) < tol
     assert abs(sol.summary["objective"] - sol.phases[0].duration) < 1e-9
 
@@ -33,7 +36,7 @@ def test_brachistochrone_time_matches_dymos(solve_variant, scheme, tol):
 @pytest.mark.parametrize("scheme,tol", [("trapezoidal", 0.03), ("hermite-simpson", 1e-3)])
 def test_bryson_denham_costs_4(solve_variant, scheme, tol):
     sol = solve_variant("bryson_denham", scheme)
-    assert sol.success
+    converged(sol)
     assert abs(sol.summary["objective"] - 4.0) < tol
     x = sol.phases[0].states["x"]
     assert x.max() <= 1 / 9 + 1e-7
@@ -49,7 +52,7 @@ def test_two_phase_wall_bounce_closed_form(solve_variant, scheme, tol):
     w_star = 1.5 * (1 + e) / (1 + e * e)
     j_star = 24 - 9 * (1 + e) ** 2 / (1 + e * e)
     sol = solve_variant("wall_bounce", scheme)
-    assert sol.success
+    converged(sol)
     assert abs(sol.summary["objective"] - j_star) < tol
     first, second = sol.phases
     assert abs(first.states["x"][-1] - 1.0) < 1e-8  # guard 1 - x = 0 at the switch
@@ -62,7 +65,7 @@ def test_two_phase_wall_bounce_closed_form(solve_variant, scheme, tol):
 def test_free_durations_find_closed_form_event_times(solve_variant, scheme):
     g, e, h = 9.81, 0.8, 1.0
     sol = solve_variant("drop_bounce", scheme)
-    assert sol.success
+    converged(sol)
     t1 = math.sqrt(2 * h / g)
     assert abs(sol.phases[0].duration - t1) < 1e-8
     assert abs(sol.phases[1].duration - e * t1) < 1e-8
@@ -71,11 +74,11 @@ def test_free_durations_find_closed_form_event_times(solve_variant, scheme):
 
 def test_radau_solves_block_move_exactly(solve_variant):
     sol = solve_variant("block_move", "radau")
-    assert sol.success and abs(sol.summary["objective"] - 12.0) < 1e-8
+    assert abs(converged(sol).summary["objective"] - 12.0) < 1e-8
 
 
 def test_residuals_are_measured_on_the_solution(solve_variant):
-    sol = solve_variant("wall_bounce", "hermite-simpson")
+    sol = converged(solve_variant("wall_bounce", "hermite-simpson"))
     r = sol.summary["residuals"]
     assert r["max_defect"] < 1e-8 and r["max_jump_violation"] < 1e-8
     assert r["max_guard_violation"] < 1e-8 and r["max_boundary_violation"] < 1e-8
@@ -83,7 +86,7 @@ def test_residuals_are_measured_on_the_solution(solve_variant):
 
 def test_radau_first_input_is_tied_not_free(solve_variant):
     # with Radau nothing but the tie sees u at the phase's first knot; it must equal u(τ_1)
-    sol = solve_variant("block_move", "radau")
+    sol = converged(solve_variant("block_move", "radau"))
     ph = sol.phases[0]
     assert abs(ph.points_U[0, 0] - ph.points_U[0, 1]) < 1e-9
     assert abs(ph.inputs["u"][0] - 6.0) < 0.5  # u = 6 - 12 t near t = 0

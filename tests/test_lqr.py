@@ -9,6 +9,8 @@ import pytest
 from hybridopt.control import lqr
 from hybridopt.control import quaternion as qt
 
+pytestmark = pytest.mark.unit
+
 ROOT = Path(__file__).resolve().parents[1]
 
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import yaml
+from conftest import converged
 
 import hybridopt
 from hybridopt.models import HybridModel, ModelError
@@ -24,6 +25,7 @@ def _ball_files(tmp_path, params=None):
     return hybridopt.load(a), hybridopt.load(b)
 
 
+@pytest.mark.solve
 @pytest.mark.parametrize("params", [None, {"e": 0.5, "g": 3.7}])
 def test_inline_and_python_models_are_the_same(tmp_path, params):
     a, b = _ball_files(tmp_path, params)
@@ -40,10 +42,11 @@ def test_inline_and_python_models_are_the_same(tmp_path, params):
         assert np.allclose(ja, mb.jump_function("flight", "flight")(x).full())
     e = (params or {}).get("e", 0.8)
     assert float(ma.jump_function("flight", "flight")([0, 0, 1, -2])[3]) == pytest.approx(2 * e)
-    sa, sb = a.solve(verify=False), b.solve(verify=False)
+    sa, sb = converged(a.solve(verify=False)), converged(b.solve(verify=False))
     assert sa.summary["objective"] == pytest.approx(sb.summary["objective"], rel=1e-12)
 
 
+@pytest.mark.unit
 def test_declaration_errors():
     m = HybridModel()
     x = m.state("x")
@@ -63,6 +66,7 @@ def test_declaration_errors():
         m.bind({"k": 1})
 
 
+@pytest.mark.unit
 def test_unnamed_states_carry_over_through_jumps():
     m = HybridModel()
     x, v = m.state("x"), m.state("v")

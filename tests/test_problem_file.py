@@ -10,6 +10,8 @@ import pytest
 
 from hybridopt.cli import main
 
+pytestmark = pytest.mark.unit
+
 GOOD = """\
 name: block
 model:
@@ -26,45 +28,72 @@ final: {x: 1, v: 0}
 cost: {running: "u^2"}
 """
 
-# (case id, file text, text the message must contain, optional line the message names)
+INLINE_MODEL = GOOD[GOOD.index("model:\n"):GOOD.index("sequence:")]
+
+
+def with_model(ref: str) -> str:
+    """GOOD with its inline model replaced by a reference to a model module."""
+    return GOOD.replace(INLINE_MODEL, f"model: {ref}\n")
+
+
+# (case id, file text, field path, the words of the cause, line the message names or None):
+# the file's only error message must be "error: FILE: FIELD (line N): ..." with the cause in it
 CASES = [
-    ("unknown top-level key", GOOD + "colour: red\n", "colour", 14),
-    ("wrong type", GOOD.replace("knots: 10", "knots: ten"), "sequence[0].knots", 10),
-    ("unknown mode", GOOD.replace("{mode: move,", "{mode: jump,"), "sequence[0].mode", 10),
+    ("unknown top-level key", GOOD + "colour: red\n", "colour", "unknown key 'colour'; allowed keys", 14),
+    ("wrong type", GOOD.replace("knots: 10", "knots: ten"), "sequence[0].knots",
+     "expected a whole number from 1 to 10000, found text 'ten'", 10),
+    ("unknown mode", GOOD.replace("{mode: move,", "{mode: jump,"), "sequence[0].mode",
+     "unknown mode 'jump'; the model's modes are: move", 10),
     ("undeclared transition",
      GOOD.replace("modes:\n    move:", "modes:\n    fly:\n      dynamics: {x: v, v: u}\n    move:")
-     .replace("initial:", "  - {mode: fly, duration: 1.0}\ninitial:"), "no such transition", 13),
-    ("non-positive duration", GOOD.replace("duration: 1.0", "duration: -1"), "sequence[0].duration", 10),
-    ("unknown name in expression", GOOD.replace('"u^2"', '"u^2 + w"'), "cost.running", 13),
+     .replace("initial:", "  - {mode: fly, duration: 1.0}\ninitial:"), "sequence[1]",
+     "switches move->fly, but the model declares no such transition", 13),
+    ("non-positive duration", GOOD.replace("duration: 1.0", "duration: -1"), "sequence[0].duration",
+     "expected a positive number, found number -1", 10),
+    ("unknown name in expression", GOOD.replace('"u^2"', '"u^2 + w"'), "cost.running",
+     "unknown name 'w'; known names are: k, t, u, v, x", 13),
     ("python code in expression", GOOD.replace('"u^2"', '"__import__(\'os\').system(\'touch PWNED\')"'),
-     "cost.running", 13),
-    ("attribute access", GOOD.replace('"u^2"', '"u.real"'), "attribute access", 13),
+     "cost.running", "only calls of the built-in functions are allowed", 13),
+    ("attribute access", GOOD.replace('"u^2"', '"u.real"'), "cost.running",
+     "attribute access is not allowed", 13),
     ("python yaml tag", GOOD.replace("name: block", "name: !!python/object/apply:os.system ['touch PWNED']"),
-     "tag", 1),
-    ("yaml syntax error", GOOD.replace("initial: {x: 0, v: 0}", "initial: {x: 0, v: 0"), "syntax", None),
-    ("missing dynamics entry", GOOD.replace("{x: v, v: u}", "{x: v}"), "model.modes.move.dynamics", 8),
-    ("reversed bounds", GOOD.replace("[-10, 10]", "[10, -10]"), "model.inputs.u", 4),
-    ("missing model file", GOOD.replace("model:\n", "model: nowhere/model.py\nxmodel:\n"), "model", None),
-    ("empty file", "", "empty file", None),
-    ("top level not a mapping", "- just\n- a list\n", "top level", 1),
-    ("absurd knot count", GOOD.replace("knots: 10", "knots: 1000000000000"), "sequence[0].knots", 10),
-    ("unknown parameter override", GOOD + "params: {kk: 2}\n", "params.kk", 14),
-    ("unknown state in initial", GOOD.replace("initial: {x: 0, v: 0}", "initial: {y: 0}"),
-     "initial.y", 11),
-    ("unknown built-in model", GOOD.replace("model:\n", "model: no_such_model\nxmodel:\n"),
-     "unknown built-in model", None),
-    ("bad scheme", GOOD + "transcription: {scheme: euler}\n", "transcription.scheme", 14),
+     "name", "YAML tag 'tag:yaml.org,2002:python/object/apply:os.system' is not allowed", 1),
+    ("yaml syntax error", GOOD.replace("initial: {x: 0, v: 0}", "initial: {x: 0, v: 0"), "(file)",
+     "YAML syntax error: did not find expected ',' or '}'", None),
+    ("missing dynamics entry", GOOD.replace("{x: v, v: u}", "{x: v}"), "model.modes.move.dynamics",
+     "missing dynamics entry for state 'v'", 8),
+    ("reversed bounds", GOOD.replace("[-10, 10]", "[10, -10]"), "model.inputs.u",
+     "expected lo <= hi, found reversed bounds [10.0, -10.0]", 4),
+    ("missing model file", with_model("nowhere/model.py"), "model",
+     "expected a Python model file, found no file at DIR/nowhere/model.py", 2),
+    ("empty file", "", "(top level)", "expected a mapping of problem fields, found an empty file", None),
+    ("top level not a mapping", "- just\n- a list\n", "(top level)",
+     "expected a mapping of problem fields at the top level, found the list ['just', 'a list']", 1),
+    ("absurd knot count", GOOD.replace("knots: 10", "knots: 1000000000000"), "sequence[0].knots",
+     "expected a whole number from 1 to 10000, found number 1000000000000", 10),
+    ("unknown parameter override", GOOD + "params: {kk: 2}\n", "params.kk",
+     "unknown parameter 'kk'; the model's parameters are: k", 14),
+    ("unknown state in initial", GOOD.replace("initial: {x: 0, v: 0}", "initial: {y: 0}"), "initial.y",
+     "unknown state 'y'; states are: x, v", 11),
+    ("unknown built-in model", with_model("no_such_model"), "model",
+     "unknown built-in model 'no_such_model'; built-in models are: ball, brick, hopper", 2),
+    ("bad scheme", GOOD + "transcription: {scheme: euler}\n", "transcription.scheme",
+     "expected one of trapezoidal, hermite-simpson, radau, found text 'euler'", 14),
     ("sequence item not a mapping", GOOD.replace("  - {mode: move, knots: 10, duration: 1.0}", "  - 3"),
-     "sequence[0]", 10),
-    ("unknown solver option", GOOD + "solver: {max_itr: 5}\n", "solver.max_itr", 14),
-    ("duplicate key", GOOD + "name: again\n", "twice", 14),
-    ("guess csv missing", GOOD + "guess: {csv: nope.csv}\n", "guess.csv", 14),
-    ("strict inequality constraint", GOOD + "constraints: ['x < 2']\n", "constraints[0]", 14),
+     "sequence[0]", "expected a phase {mode, knots, duration} or {repeat, phases}, found number 3", 10),
+    ("unknown solver option", GOOD + "solver: {max_itr: 5}\n", "solver.max_itr",
+     "Ipopt does not accept max_itr = 5: ", 14),
+    ("duplicate key", GOOD + "name: again\n", "name", "key 'name' appears twice", 14),
+    ("guess csv missing", GOOD + "guess: {csv: nope.csv}\n", "guess.csv",
+     "expected an existing CSV file, found no file at nope.csv", 14),
+    ("strict inequality constraint", GOOD + "constraints: ['x < 2']\n", "constraints[0]",
+     "strict < and > are not constraints; use <= or >=", 14),
 ]
 
 
-@pytest.mark.parametrize("case,text,needle,line", CASES, ids=[c[0] for c in CASES])
-def test_malformed_file_exits_2_naming_the_field(tmp_path, capsys, monkeypatch, case, text, needle, line):
+@pytest.mark.parametrize("case,text,field,cause,line", CASES, ids=[c[0] for c in CASES])
+def test_malformed_file_exits_2_naming_the_field(tmp_path, capsys, monkeypatch, case, text, field, cause,
+                                                 line):
     monkeypatch.chdir(tmp_path)
     path = tmp_path / "bad.yaml"
     path.write_text(text)
@@ -72,10 +101,11 @@ def test_malformed_file_exits_2_naming_the_field(tmp_path, capsys, monkeypatch, 
     err = capsys.readouterr().err
     assert code == 2, err
     assert "Traceback" not in err
-    assert needle in err, err
-    assert str(path) in err
-    if line is not None:
-        assert f"(line {line})" in err, err
+    messages = [m for m in err.splitlines() if m.startswith("error: ")]
+    assert len(messages) == 1, err  # one problem, one message: no follow-on errors
+    where = f"error: {path}: {field}" + (f" (line {line}): " if line is not None else "")
+    assert messages[0].startswith(where), err
+    assert cause.replace("DIR", str(tmp_path)) in messages[0], err
     assert not (tmp_path / "PWNED").exists()
 
 
@@ -85,8 +115,11 @@ def test_several_errors_are_reported_together(tmp_path, capsys):
     path.write_text(text)
     assert main(["check", str(path)]) == 2
     err = capsys.readouterr().err
-    assert "sequence[0].knots" in err and "colour" in err
-    assert err.count("error:") >= 2
+    assert f"{path}: sequence[0].knots (line 10): expected a whole number from 1 to 10000, found number -1" \
+        in err
+    assert f"{path}: cost.running (line 13): unknown name 'q'" in err
+    assert f"{path}: colour (line 14): unknown key 'colour'" in err
+    assert err.count("error:") == 3
 
 
 def test_good_file_checks(tmp_path, capsys):
@@ -103,14 +136,17 @@ def test_real_process_exit_code_and_no_traceback(tmp_path):
     proc = subprocess.run([sys.executable, "-m", "hybridopt.cli", "solve", str(path)],
                           capture_output=True, text=True, cwd=tmp_path)
     assert proc.returncode == 2
-    assert "Traceback" not in proc.stderr and "sequence[0].knots" in proc.stderr
+    assert "Traceback" not in proc.stderr
+    assert f"{path}: sequence[0].knots (line 10): expected a whole number from 1 to 10000, found text 'ten'" \
+        in proc.stderr
     assert not Path(tmp_path / "results").exists()
 
 
 def test_a_failing_python_model_is_a_file_error(tmp_path, capsys):
     (tmp_path / "broken.py").write_text("def build():\n    raise RuntimeError('no such thing')\n")
     path = tmp_path / "p.yaml"
-    path.write_text(GOOD.replace("model:\n", "model: broken.py\nxmodel:\n"))
+    path.write_text(with_model("broken.py"))
     assert main(["check", str(path)]) == 2
     err = capsys.readouterr().err
-    assert "model" in err and "RuntimeError: no such thing" in err and "Traceback" not in err
+    assert f"{path}: model (line 2): build() of model 'broken.py' raised RuntimeError: no such thing" in err
+    assert err.count("error:") == 1 and "Traceback" not in err

@@ -6,6 +6,8 @@ import pytest
 
 from hybridopt.control import quaternion as qt
 
+pytestmark = pytest.mark.unit
+
 RNG = np.random.default_rng(7)
 
 

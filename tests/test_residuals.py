@@ -4,16 +4,19 @@ from __future__ import annotations
 
 import copy
 
-from conftest import DATA, write_variant
+import pytest
+from conftest import DATA, converged, write_variant
 
 import hybridopt
 from hybridopt.solve.residuals import measure_hybrid
+
+pytestmark = pytest.mark.solve
 
 
 def _solved(tmp_path):
     problem = hybridopt.load(write_variant(DATA / "wall_bounce.yaml", tmp_path, "hermite-simpson"))
     tr = problem.transcribe()
-    sol = problem.solve(verify=False)
+    sol = converged(problem.solve(verify=False))
     trajs = tr.unpack(tr.pack([_as_traj(p, tr) for p in sol.phases]))
     return problem, trajs
 
@@ -56,8 +59,7 @@ def test_periodic_offset(tmp_path):
     # a free-end block push made periodic in v with x advancing by 0.5: min ∫u² gives u = 0, v = 0.5
     problem = hybridopt.load(write_variant(DATA / "block_move.yaml", tmp_path, "hermite-simpson",
                                            final={}, initial={"x": 0}, periodic={"x": 0.5, "v": 0}))
-    sol = problem.solve(verify=False)
-    assert sol.success
+    sol = converged(problem.solve(verify=False))
     assert abs(sol.summary["objective"]) < 1e-9
     assert abs(sol.phases[0].states["x"][-1] - 0.5) < 1e-9
     assert abs(sol.phases[0].states["v"][0] - 0.5) < 1e-9

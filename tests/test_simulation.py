@@ -52,6 +52,7 @@ def settle_time() -> float:
     return t1 + 2 * v1 * E / (G * (1 - E))
 
 
+@pytest.mark.unit
 @pytest.mark.parametrize("method", ["rk45", "rk4"])
 def test_ball_impact_times(method):
     tr = simulate_hybrid(ball().bind(), [H0, 0.0], "flight", 3.0,
@@ -65,6 +66,7 @@ def test_ball_impact_times(method):
     assert np.allclose(post, [E**k * v1 for k in range(1, 6)], atol=1e-8)
 
 
+@pytest.mark.unit
 def test_ball_apex_heights():
     tr = simulate_hybrid(ball_two_modes().bind(), [H0, 0.0], "falling", 3.0)
     apex = [tr.x[i, 0] for i in range(len(tr.t) - 1)
@@ -74,6 +76,7 @@ def test_ball_apex_heights():
     assert tr.mode_sequence[:4] == ["falling", "rising", "falling", "rising"]
 
 
+@pytest.mark.unit
 def test_ball_settles_in_finite_time():
     zeno = 1e-3
     tr = simulate_hybrid(ball().bind(), [H0, 0.0], "flight", 6.0, options=SimOptions(zeno_interval=zeno))
@@ -93,6 +96,7 @@ def test_ball_settles_in_finite_time():
     assert abs(fine.settled - t_inf) < abs(tr.settled - t_inf)
 
 
+@pytest.mark.unit
 def test_ball_released_from_rest_on_ground_settles_at_once():
     # from the surface an impact counts once penetration exceeds guard_tol (1e-9 m): at
     # t = sqrt(2 guard_tol / g) = 1.4e-5 s, then a few micro-bounces shorter than zeno_interval
@@ -115,6 +119,7 @@ def scheduled_model() -> HybridModel:
     return m
 
 
+@pytest.mark.unit
 def test_unguarded_transition_fires_only_when_scheduled():
     b = scheduled_model().bind()
     t_hit = math.sqrt(2 * 0.5 / 9.81)
@@ -154,6 +159,7 @@ def backward_euler_stop_distance(v0: float, mu: float, h: float) -> float:
     return h * (n * v0 - a * n * (n + 1) / 2)
 
 
+@pytest.mark.unit
 @pytest.mark.parametrize("solver", ["qpoases", "osqp"])
 def test_brick_sliding_stop_distance(solver):
     v0, mu, h = 3.0, 0.5, 0.01
@@ -171,6 +177,7 @@ def test_brick_sliding_stop_distance(solver):
     assert np.allclose(imp_t, -mu * 2.0 * G * h, atol=1e-9)
 
 
+@pytest.mark.unit
 def test_brick_drop_impulse_at_rest_and_contact_event():
     h = 0.01
     tr = simulate_time_stepping(brick().bind(), [0.0, 0.5], [0.0, 0.0], 0.6, options=QPOptions(h=h))
@@ -207,6 +214,7 @@ def kkt_residuals(model: ContactModel, stepper: TimeStepper, q, v, u, res) -> di
     }
 
 
+@pytest.mark.unit
 @pytest.mark.parametrize("state", [
     ([0.0, 0.003], [1.5, -0.8]),   # lands within the step while sliding: contact and slip
     ([0.0, 0.0], [0.02, 0.0]),     # sticks: friction below the cone
@@ -225,6 +233,7 @@ def test_qp_step_satisfies_contact_implicit_step_conditions(state):
         assert abs(res.impulse_tangent[0]) == pytest.approx(0.5 * res.impulse_normal[0], rel=1e-10)
 
 
+@pytest.mark.solve
 def test_qp_step_matches_complementarity_nlp_step():
     """Same step by Ipopt on the contact-implicit NLP (relaxed λ φ ≤ ε): same v⁺ and λ."""
     model = brick(None).bind()
@@ -241,7 +250,7 @@ def test_qp_step_matches_complementarity_nlp_step():
                         "ipopt.sb": "yes"})
     sol = solver(x0=ca.DM([0.7, 0, 1.0]), lbg=[0, 0, 0, 0], ubg=[0, 0, np.inf, 1e-12],
                  lbx=[-np.inf, -np.inf, 0], ubx=[np.inf] * 3)
-    assert solver.stats()["success"]
+    assert solver.stats()["success"], solver.stats()["return_status"]
     wv = np.array(sol["x"]).ravel()
     assert np.allclose(wv[:2], res.v, atol=1e-6)
     assert wv[2] == pytest.approx(res.impulse_normal[0], rel=1e-6)

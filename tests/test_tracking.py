@@ -1,6 +1,7 @@
 """`hybridopt track`: TVLQR tracking of the quadrotor maneuver, hover LQR, the `tracking:` section."""
 
 import json
+import re
 from pathlib import Path
 
 import casadi as ca
@@ -36,12 +37,13 @@ def tracked(tmp_path_factory):
     return code, out
 
 
+@pytest.mark.solve
 def test_tvlqr_tracks_the_maneuver_and_open_loop_drifts(tracked):
     """From 10 cm and 10° off: final < 2 cm and < 1°; the same inputs open loop end metres away."""
     code, out = tracked
-    assert code == 0
     summary = json.loads((out / "summary.json").read_text())
-    assert summary["success"] and summary["status"] == "Solve_Succeeded"
+    assert code == 0 and summary["success"], f"exit {code}, status {summary['status']!r}"
+    assert summary["status"] == "Solve_Succeeded"
     tr = summary["tracking"]
     assert tr["controller"] == "tvlqr"
     assert tr["initial_position_error"] == pytest.approx(0.10, abs=1e-12)
@@ -56,6 +58,7 @@ def test_tvlqr_tracks_the_maneuver_and_open_loop_drifts(tracked):
     assert tr["saturation_time"] == 0.0
 
 
+@pytest.mark.solve
 def test_tracking_outputs(tracked):
     _, out = tracked
     table = files.read_csv(out / "tracking.csv")
@@ -76,6 +79,7 @@ def test_tracking_outputs(tracked):
     assert (out / "solution.csv").exists()
 
 
+@pytest.mark.solve
 def test_tracking_a_saved_solution_csv(tracked, tmp_path):
     """--solution: the knots of solution.csv as the reference, no solve."""
     _, out = tracked
@@ -88,6 +92,7 @@ def test_tracking_a_saved_solution_csv(tracked, tmp_path):
     assert not (dest / "solution.csv").exists()
 
 
+@pytest.mark.unit
 def test_hover_from_the_command_line(tmp_path):
     """reference: hover, 30° roll, 20° pitch, 0.5 m off: < 1 cm and < 0.5° after 5 s."""
     path = write_config(tmp_path, {
@@ -109,6 +114,7 @@ def test_hover_from_the_command_line(tmp_path):
     assert not (out / "solution.csv").exists()  # hover needs no solve
 
 
+@pytest.mark.unit
 def test_input_noise_and_saturation(tmp_path):
     """Noise leaves a small bounded error; tight rotor bounds are hit and their time reported."""
     base = {"reference": "hover", "hover": {"z": 1}, "perturb": {"attitude": {"roll": 30}},
@@ -130,33 +136,43 @@ def test_input_noise_and_saturation(tmp_path):
     assert s["final_position_error"] < 0.05  # still recovers, slower
 
 
+@pytest.mark.unit
 def test_bad_tracking_sections_are_errors_naming_the_field(tmp_path, capsys):
     path = write_config(tmp_path, {"reference": "hover", "gain": 3, "Q": {"qw": 1},
                                    "perturb": {"attitude": {"spin": 2}}, "R": 0})
     with pytest.raises(ConfigError) as err:
         hybridopt.load(path)
     text = "\n".join(err.value.messages)
-    assert "tracking.gain" in text and "unknown key 'gain'" in text
-    assert "tracking.Q.qw" in text and "group name" in text
-    assert "tracking.perturb.attitude.spin" in text
-    assert "tracking.R" in text and "positive" in text
+    line = r" \(line \d+\): "  # the lines of a dumped copy of configs/quadrotor.yaml
+    assert re.search("tracking.gain" + line + "unknown key 'gain'; allowed keys here are: Q, Qf, R", text)
+    assert re.search("tracking.Q.qw" + line + "unknown name 'qw' for a weight", text) and "group name" in text
+    assert re.search("tracking.perturb.attitude.spin" + line + "unknown key 'spin'; allowed keys here are: "
+                     "pitch, roll, yaw", text)
+    assert re.search("tracking.R" + line + re.escape("expected a positive number (R must be positive "
+                                                     "definite), found number 0"), text)
+    assert len(err.value.messages) == 4
     assert main(["track", str(path), "--out", str(tmp_path / "o")]) == 2
-    assert "tracking.gain" in capsys.readouterr().err
+    assert re.search(re.escape(f"error: {path}: tracking.gain") + line + "unknown key 'gain'",
+                     capsys.readouterr().err)
     assert not (tmp_path / "o").exists()
 
 
+@pytest.mark.unit
 def test_missing_section_and_tilted_hover_are_refused(tmp_path, capsys):
     data = yaml.safe_load(QUAD.read_text())
     del data["tracking"]
     path = tmp_path / "plain.yaml"
     path.write_text(yaml.safe_dump(data))
     assert main(["track", str(path), "--out", str(tmp_path / "o")]) == 2
-    assert "needs a `tracking:`" in capsys.readouterr().err
+    assert f"{path}: tracking: missing section; `hybridopt track` needs a `tracking:` mapping" \
+        in capsys.readouterr().err
     tilted = write_config(tmp_path, {"reference": "hover", "hover": {"attitude": {"roll": 20}}})
     assert main(["track", str(tilted), "--out", str(tmp_path / "o2")]) == 2
-    assert "no equilibrium" in capsys.readouterr().err
+    assert f"{tilted}: tracking.hover: the hover state is no equilibrium: the best input leaves |ẋ| = " \
+        in capsys.readouterr().err
 
 
+@pytest.mark.unit
 def test_reference_interpolation_is_exact_for_cubics():
     """Hermite through points with slopes f reproduces x(t) = t³ - t exactly; u is linear."""
     x, u = ca.SX.sym("x", 2), ca.SX.sym("u")
@@ -170,10 +186,13 @@ def test_reference_interpolation_is_exact_for_cubics():
     assert np.allclose(U[:, 0], 2 * ts, atol=1e-13)
 
 
+@pytest.mark.unit
 def test_tracking_without_the_quaternion_layout_is_refused_in_words(tmp_path, capsys):
     """`quaternions: {}` treats qw..qz as 4 plain states: the naive LQR, refused (exit 2)."""
     path = write_config(tmp_path, {"reference": "hover", "hover": {"z": 1, "qw": 1}, "quaternions": {}})
     assert main(["track", str(path), "--out", str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err
-    assert "no stabilizing LQR gain" in err and "12 of its 13" in err and "quaternion" in err
+    assert f"{path}: tracking: no stabilizing LQR gain: the linearization (A, B) reaches only 12 of its 13 " \
+        "state directions" in err
+    assert "The uncontrollable directions involve qw" in err and "marks the quaternion" in err
     assert "Traceback" not in err

@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import converged
 
 import hybridopt
 from hybridopt.cli import main
@@ -18,23 +19,16 @@ from hybridopt.simulation.verify import attach_verification, verify_solution
 ROOT = Path(__file__).resolve().parents[1]
 BALL = ROOT / "configs" / "ball.yaml"
 HOPPER = ROOT / "configs" / "hopper.yaml"
-HAVE_HOPPER = HOPPER.is_file() and (ROOT / "problems" / "hopper.py").is_file()
 
 
 @pytest.fixture(scope="module")
 def ball_solution():
-    sol = hybridopt.load(BALL).solve()
-    assert sol.success
-    return sol
+    return converged(hybridopt.load(BALL).solve())
 
 
 @pytest.fixture(scope="module")
 def hopper_solution():
-    if not HAVE_HOPPER:
-        pytest.skip("configs/hopper.yaml or problems/hopper.py not there yet")
-    sol = hybridopt.load(HOPPER).solve()
-    assert sol.success
-    return sol
+    return converged(hybridopt.load(HOPPER).solve())
 
 
 # -- input interpolation -----------------------------------------------------------------------
@@ -46,6 +40,7 @@ def _plan(scheme: str, stride: int, u_of_t) -> Plan:
                 [PlannedPhase(0, "m", t, np.zeros((1, t.size)), u_of_t(t)[None, :], stride)])
 
 
+@pytest.mark.unit
 def test_inputs_follow_the_scheme():
     ts = np.linspace(0, 1, 97)
     quad = lambda t: 3 * t**2 - 2 * t + 0.5  # noqa: E731
@@ -69,6 +64,7 @@ def test_inputs_follow_the_scheme():
 # -- verification of solved problems ---------------------------------------------------------
 
 
+@pytest.mark.solve
 def test_ball_solution_verifies(ball_solution):
     block = ball_solution.summary["verification"]
     assert block["ok"], block["message"]
@@ -78,6 +74,7 @@ def test_ball_solution_verifies(ball_solution):
     assert block["max_state_deviation"] < 1e-6
 
 
+@pytest.mark.solve
 def test_corrupted_ball_solution_fails(ball_solution):
     sol = _copy(ball_solution)
     vz = sol.state_names.index("vz")
@@ -92,7 +89,7 @@ def test_corrupted_ball_solution_fails(ball_solution):
     assert all(s["error"] > 1e-2 for s in block["switches"])
 
 
-@pytest.mark.skipif(not HAVE_HOPPER, reason="hopper model not there yet")
+@pytest.mark.solve
 def test_hopper_solution_verifies(hopper_solution):
     block = hopper_solution.summary["verification"]
     assert block["sequence_matches"], block["message"]
@@ -108,7 +105,7 @@ def test_hopper_solution_verifies(hopper_solution):
     assert block["ok"], block["message"]
 
 
-@pytest.mark.skipif(not HAVE_HOPPER, reason="hopper model not there yet")
+@pytest.mark.solve
 def test_corrupted_hopper_solution_fails(hopper_solution):
     good = hopper_solution.summary["verification"]["max_state_deviation"]
     sol = _copy(hopper_solution)
@@ -121,6 +118,7 @@ def test_corrupted_hopper_solution_fails(hopper_solution):
     assert "diverges" in block["message"]
 
 
+@pytest.mark.solve
 def test_verification_never_breaks_a_solve(ball_solution):
     sol = _copy(ball_solution)
     sol.phases[1].mode = "nonexistent"  # the plan is now inconsistent with the model
@@ -144,9 +142,10 @@ def _copy(sol):
 # -- the commands ------------------------------------------------------------------------------
 
 
+@pytest.mark.solve
 def test_cli_verify_directory(tmp_path, capsys):
     out = tmp_path / "ball"
-    assert main(["solve", str(BALL), "--out", str(out), "--quiet"]) == 0
+    assert main(["solve", str(BALL), "--out", str(out), "--quiet"]) == 0, capsys.readouterr().err
     assert main(["verify", str(out)]) == 0
     assert "verification ok" in capsys.readouterr().out
     summary = json.loads((out / "summary.json").read_text())
@@ -166,6 +165,7 @@ def test_cli_verify_directory(tmp_path, capsys):
     assert json.loads((bad / "summary.json").read_text())["verification"]["ok"] is False
 
 
+@pytest.mark.unit
 def test_cli_simulate_ball_drop(tmp_path, capsys):
     out = tmp_path / "sim"
     assert main(["simulate", str(BALL), "--duration", "6", "--out", str(out)]) == 0
@@ -186,6 +186,7 @@ def test_cli_simulate_ball_drop(tmp_path, capsys):
     assert "settled at t = " in capsys.readouterr().out
 
 
+@pytest.mark.solve
 def test_cli_simulate_with_solution_inputs(tmp_path, ball_solution):
     ball_solution.write(tmp_path / "res", plot=False)
     out = tmp_path / "sim"
@@ -198,9 +199,8 @@ def test_cli_simulate_with_solution_inputs(tmp_path, ball_solution):
     assert summary["t_end"] == pytest.approx(ball_solution.t_final)
 
 
+@pytest.mark.unit
 def test_cli_simulate_brick_time_stepping(tmp_path):
-    if not (ROOT / "problems" / "brick.py").is_file():
-        pytest.skip("problems/brick.py not there yet")
     cfg = tmp_path / "brick.yaml"
     cfg.write_text("name: brick_slide\nmodel: brick\nmethod: contact-implicit\n"
                    "horizon: {knots: 100, duration: 1.0}\ninitial: {x: 0, y: 0, vx: 3, vy: 0}\n")
@@ -223,14 +223,18 @@ def test_cli_simulate_brick_time_stepping(tmp_path):
     assert float(last["x"]) == pytest.approx(h * (n * v0 + a * h * n * (n + 1) / 2), abs=1e-9)
 
 
+@pytest.mark.unit
 @pytest.mark.parametrize("argv, text", [
-    (["simulate", str(BALL), "--initial", "nope=1"], "unknown state"),
-    (["simulate", str(BALL), "--initial", "z"], "NAME=NUMBER"),
-    (["simulate", str(BALL), "--method", "time-stepping"], "contact model"),
-    (["simulate", str(BALL), "--duration", "-1"], "positive"),
-    (["simulate", str(BALL), "--inputs", "/nonexistent/solution.csv"], "no such file"),
-    (["simulate", str(BALL), "--input", "u=1"], "unknown input"),
-    (["verify", "/nonexistent/dir"], "not a directory"),
+    (["simulate", str(BALL), "--initial", "nope=1"],
+     "--initial names unknown state(s) nope; the states are: x, z, vx, vz"),
+    (["simulate", str(BALL), "--initial", "z"], "--initial 'z': expected NAME=NUMBER"),
+    (["simulate", str(BALL), "--method", "time-stepping"],
+     "model ball is a hybrid model (modes, guards); --method time-stepping needs a contact model"),
+    (["simulate", str(BALL), "--duration", "-1"], "--duration must be positive, found -1.0"),
+    (["simulate", str(BALL), "--inputs", "/nonexistent/solution.csv"],
+     "/nonexistent/solution.csv: no such file (expected a results directory or a solution CSV)"),
+    (["simulate", str(BALL), "--input", "u=1"], "--input names unknown input(s) u; the inputs are: (none)"),
+    (["verify", "/nonexistent/dir"], "/nonexistent/dir: not a directory"),
 ])
 def test_cli_bad_input_exits_2(argv, text, tmp_path, capsys):
     argv = [*argv, "--out", str(tmp_path / "o")] if argv[0] == "simulate" else argv
@@ -243,15 +247,10 @@ def test_cli_bad_input_exits_2(argv, text, tmp_path, capsys):
 
 
 def _contact_solution(name: str):
-    path = ROOT / "configs" / f"{name}.yaml"
-    if not path.is_file():
-        pytest.skip(f"configs/{name}.yaml not there yet")
-    sol = hybridopt.load(path).solve()
-    if not sol.success:
-        pytest.skip(f"{name} did not converge: {sol.summary.get('status')}")
-    return sol
+    return converged(hybridopt.load(ROOT / "configs" / f"{name}.yaml").solve())
 
 
+@pytest.mark.solve
 def test_contact_implicit_brick_drop_replays_exactly():
     sol = _contact_solution("brick_drop")
     block = sol.summary["verification"]
@@ -262,6 +261,7 @@ def test_contact_implicit_brick_drop_replays_exactly():
     assert block["max_normal_force_deviation"]["ground.normal"] < 1e-6
 
 
+@pytest.mark.solve
 def test_contact_implicit_corrupted_inputs_fail():
     sol = _contact_solution("brick_push")
     assert sol.summary["verification"]["ok"], sol.summary["verification"]["message"]
@@ -272,7 +272,7 @@ def test_contact_implicit_corrupted_inputs_fail():
     assert block["max_state_deviation"] > 0.02
 
 
-@pytest.mark.skipif(not HAVE_HOPPER, reason="hopper model not there yet")
+@pytest.mark.solve
 def test_replay_deviation_converges_at_the_scheme_order(tmp_path):
     """Hermite–Simpson is 4th order: the replay deviation falls ~16x when the knots double —
     only if the inputs are replayed quadratically through the midpoints (linear: ~4x, far larger)."""
@@ -285,8 +285,7 @@ def test_replay_deviation_converges_at_the_scheme_order(tmp_path):
         cfg = tmp_path / f"hop{knots}.yaml"
         cfg.write_text(text.replace("knots: 20", f"knots: {knots}"))
         problem = hybridopt.load(cfg)
-        sol = problem.solve(verify=False)
-        assert sol.success
+        sol = converged(problem.solve(verify=False))
         plan = Plan.from_solution(sol)
         assert plan.scheme == "hermite-simpson" and plan.phases[0].stride == 2
         devs.append(verify_plan(problem.model, plan)["max_state_deviation"])

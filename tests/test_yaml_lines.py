@@ -6,6 +6,8 @@ import pytest
 
 from hybridopt.spec.yaml_lines import YAMLProblem, format_path, load_text
 
+pytestmark = pytest.mark.unit
+
 
 def test_lines_of_nested_fields():
     doc = load_text("a: 1\nb:\n  - {c: 2}\n  - d: 3\n")

@@ -26,6 +26,7 @@ from hybridopt.control import quaternion as qt
 from hybridopt.control.lqr import (
     Linearization,
     LQRController,
+    LQRError,
     StateLayout,
     TVLQRController,
     equilibrium_input,
@@ -234,6 +235,7 @@ def _simulate(step: ca.Function, policy, x0: np.ndarray, dt: float, n: int, lo: 
 def run_tracking(problem: Any, spec: TrackingSpec, reference: Reference | None = None) -> TrackingResult:
     """Design the controller for ``spec`` and simulate closed and open loop from the perturbed start."""
     model = problem.model
+    where = f"{problem.source}: " if getattr(problem, "source", None) else ""
     if len(model.modes) != 1 and reference is None and spec.reference == "trajectory":
         raise TrackingError("tracking a trajectory needs its reference")
     mode = problem.phases[0].mode if getattr(problem, "phases", None) else next(iter(model.modes))
@@ -248,11 +250,15 @@ def run_tracking(problem: Any, spec: TrackingSpec, reference: Reference | None =
         ubar = equilibrium_input(f, xbar, u_guess)
         residual = float(np.abs(np.array(f(xbar, ubar))).max())
         if residual > 1e-6:
-            raise TrackingError(f"the hover state is no equilibrium: the best input leaves |ẋ| = "
-                                f"{residual:.3g} (a tilted or moving hover point cannot be held)")
+            raise TrackingError(f"{where}tracking.hover: the hover state is no equilibrium: the best "
+                                f"input leaves |ẋ| = {residual:.3g} (a tilted or moving hover point "
+                                "cannot be held)")
         dt = spec.dt
         lin = Linearization.of(f, layout, dt)
-        ctrl: LQRController | TVLQRController = lqr_about(lin, xbar, ubar, spec.Q, _R(spec, model))
+        try:
+            ctrl: LQRController | TVLQRController = lqr_about(lin, xbar, ubar, spec.Q, _R(spec, model))
+        except LQRError as exc:
+            raise LQRError(f"{where}tracking: {exc}") from None
         duration = spec.duration or HOVER_DURATION
         ref_T = 0.0
         Xs = np.tile(xbar, (1, 1))
@@ -273,7 +279,10 @@ def run_tracking(problem: Any, spec: TrackingSpec, reference: Reference | None =
         if np.abs(np.array(f(Xs[-1], uend))).max() > 1e-6:
             uend = Us[-1]  # the trajectory does not end at rest: hold its last input
         Q, Qf = spec.Q, spec.Qf
-        ctrl = tvlqr_about(lin, Xs, Us[:-1], Q, _R(spec, model), Qf, uend=uend)
+        try:
+            ctrl = tvlqr_about(lin, Xs, Us[:-1], Q, _R(spec, model), Qf, uend=uend)
+        except LQRError as exc:
+            raise LQRError(f"{where}tracking: {exc}") from None
         Us = np.vstack([Us[:-1], uend])
         duration = spec.duration or ref_T + HOLD_AFTER
         controller = "tvlqr"

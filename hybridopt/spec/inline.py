@@ -27,9 +27,9 @@ def _declare(report: Report, path: Path, value: Any, declare) -> None:
     """Declare names from a list, or a mapping name -> [lo, hi] / null."""
     if isinstance(value, dict):
         for name, b in value.items():
+            # bad bounds are reported here; the name is still declared (unbounded), so that its
+            # uses are not reported again as unknown names
             bounds = check_bounds(report, path + (name,), b)
-            if bounds is None:
-                continue
             try:
                 declare(name, bounds)
             except ModelError as exc:
