@@ -83,7 +83,7 @@ def pytest_collection_modifyitems(config, items):
             "(module-level `pytestmark = pytest.mark.unit` or a decorator):\n  " + "\n  ".join(bad))
 
 
-class _Ipopt:
+class _IpoptWatch:
     """Watch ``casadi.nlpsol``: cap max_iter (HYBRIDOPT_TEST_MAX_ITER), record solves per test."""
 
     def __init__(self, real):
@@ -127,18 +127,21 @@ def _unit_message(item: pytest.Item, calls: list[str]) -> str:
             "mark it solve, or test the piece without the solve")
 
 
+_WATCH = pytest.StashKey[_IpoptWatch]()
+_PATCH = pytest.StashKey[pytest.MonkeyPatch]()
+
+
 def pytest_configure(config):
-    if not isinstance(ca.nlpsol, _Ipopt):
-        config.stash[_WATCH] = ca.nlpsol = _Ipopt(ca.nlpsol)
+    # for the whole session, not per test: a module-scoped fixture solves outside any test's
+    # function-scoped monkeypatch, and its solve must still be seen (and capped)
+    patch = config.stash[_PATCH] = pytest.MonkeyPatch()
+    watch = config.stash[_WATCH] = _IpoptWatch(ca.nlpsol)
+    patch.setattr(ca, "nlpsol", watch)
 
 
 def pytest_unconfigure(config):
-    watch = config.stash.get(_WATCH, None)
-    if watch is not None and ca.nlpsol is watch:
-        ca.nlpsol = watch.real
-
-
-_WATCH = pytest.StashKey[_Ipopt]()
+    if _PATCH in config.stash:
+        config.stash[_PATCH].undo()
 
 
 def _watched(item: pytest.Item):
