@@ -194,7 +194,8 @@ def test_bad_contact_files_exit_2_naming_the_field(case, tmp_path, capsys):
 def test_schedule_command_writes_a_sequence(tmp_path, capsys):
     out = tmp_path / "drop"
     path = brick_file(tmp_path, "{x: 0, y: 0.5, vx: 0, vy: 0}", 50, 1.0)
-    assert main(["solve", str(path), "--out", str(out), "--quiet"]) == 0, capsys.readouterr().err
+    code, (_, err) = main(["solve", str(path), "--out", str(out), "--quiet"]), capsys.readouterr()
+    assert code == 0, err
     assert main(["schedule", str(out / "summary.json")]) == 0
     seq = yaml.safe_load(capsys.readouterr().out)["sequence"]
     assert [p["mode"] for p in seq] == ["free", "contact"]
