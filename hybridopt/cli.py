@@ -130,7 +130,7 @@ def _parse_assignments(items: list[str] | None, what: str) -> dict[str, float]:
 
 def cmd_simulate(args: argparse.Namespace) -> int:
     from hybridopt.output.files import OutputDir, write_json
-    from hybridopt.simulation.plans import SimOptions, format_run, simulate_problem
+    from hybridopt.simulation.plans import PlanError, SimOptions, format_run, simulate_problem
 
     problem = _load(args)
     out = Path(problem.output.dir) if args.out else Path(problem.output.dir) / "simulation"
@@ -145,9 +145,14 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         from hybridopt.simulation.time_stepping import QPOptions
 
         qp = QPOptions(h=args.step)
-    run = simulate_problem(problem, args.inputs, args.duration, args.method,
-                           _parse_assignments(args.initial, "--initial"), options, qp,
-                           _parse_assignments(args.input, "--input"))
+    try:
+        run = simulate_problem(problem, args.inputs, args.duration, args.method,
+                               _parse_assignments(args.initial, "--initial"), options, qp,
+                               _parse_assignments(args.input, "--input"))
+    except PlanError as exc:
+        if exc.argument is None:
+            raise
+        raise PlanError(f"--{exc.argument}: {exc}") from None
     files = [run.trajectory.to_csv(out / "simulation.csv"),
              write_json(out / "summary.json", {"problem": problem.name, **run.summary()})]
     OutputDir(out).record(files)

@@ -32,6 +32,7 @@ def test_default_schedules():
     assert Relaxation(start=1.0, end=1e-3, factor=0.5).schedule()[-1] == pytest.approx(1e-3)
 
 
+@pytest.mark.unit
 def test_an_option_of_another_strategy_is_refused(tmp_path, capsys):
     """max_stages belongs to the penalty; under relaxation it would not be what runs (exit 2)."""
     assert main(["check", str(slide_file(tmp_path, "{strategy: relaxation, max_stages: 2}"))]) == 2
@@ -40,6 +41,7 @@ def test_an_option_of_another_strategy_is_refused(tmp_path, capsys):
     assert "'max_stages' is an option of strategy 'penalty', not of 'relaxation'" in err
 
 
+@pytest.mark.unit
 def test_check_prints_the_schedule_that_runs(tmp_path, capsys):
     assert main(["check", str(slide_file(tmp_path, "{strategy: relaxation, start: 0.01, end: 1e-4}"))]) == 0
     out = capsys.readouterr().out

@@ -12,6 +12,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 import hybridopt
 
 PACKAGE = Path(hybridopt.__file__).parent
@@ -108,21 +110,26 @@ def _cycle(graph: dict[str, set[str]]) -> list[str] | None:
     return None
 
 
+@pytest.mark.unit
 def test_the_graph_sees_imports():
     g = _graph()
     assert "hybridopt.solve.pipeline" in g["hybridopt.solve.problem"]
     assert "hybridopt.spec.problem_file" in g["hybridopt.cli"]  # a function-level import counts
 
 
+@pytest.mark.unit
 def test_no_import_circle():
     cycle = _cycle(_graph())
     assert cycle is None, "import circle: " + " -> ".join(cycle)
 
 
+@pytest.mark.unit
 def test_the_cycle_finder_finds_a_circle():
     assert _cycle({"a.x": {"a.y"}, "a.y": {"a.z"}, "a.z": {"a.x"}}) == ["a.x", "a.y", "a.z", "a.x"]
 
 
+# a subprocess per module: too slow for the unit tier's budget, though it runs no Ipopt
+@pytest.mark.solve
 def test_every_module_imports_alone_in_a_fresh_interpreter():
     mods = [m for m in _modules() if m != "hybridopt.__main__"]
     procs = {m: subprocess.Popen([sys.executable, "-c", f"import {m}"], stdout=subprocess.PIPE,

@@ -226,14 +226,14 @@ def test_cli_simulate_brick_time_stepping(tmp_path):
 @pytest.mark.unit
 @pytest.mark.parametrize("argv, text", [
     (["simulate", str(BALL), "--initial", "nope=1"],
-     "--initial names unknown state(s) nope; the states are: x, z, vx, vz"),
+     "--initial: unknown state(s) nope; the states are: x, z, vx, vz"),
     (["simulate", str(BALL), "--initial", "z"], "--initial 'z': expected NAME=NUMBER"),
     (["simulate", str(BALL), "--method", "time-stepping"],
-     "model ball is a hybrid model (modes, guards); --method time-stepping needs a contact model"),
+     "--method: model ball is a hybrid model (modes, guards); time stepping needs a contact model"),
     (["simulate", str(BALL), "--duration", "-1"], "--duration must be positive, found -1.0"),
     (["simulate", str(BALL), "--inputs", "/nonexistent/solution.csv"],
      "/nonexistent/solution.csv: no such file (expected a results directory or a solution CSV)"),
-    (["simulate", str(BALL), "--input", "u=1"], "--input names unknown input(s) u; the inputs are: (none)"),
+    (["simulate", str(BALL), "--input", "u=1"], "--input: unknown input(s) u; the inputs are: (none)"),
     (["verify", "/nonexistent/dir"], "/nonexistent/dir: not a directory"),
 ])
 def test_cli_bad_input_exits_2(argv, text, tmp_path, capsys):

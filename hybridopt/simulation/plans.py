@@ -47,7 +47,15 @@ __all__ = [
 
 
 class PlanError(InputError):
-    """A results file that cannot be read as a plan (missing columns, unknown names)."""
+    """A plan or simulation request that cannot be carried out (missing columns, unknown names).
+
+    ``argument`` names the simulation argument at fault (``initial``, ``inputs``, ``method``,
+    ``duration``), so a front end can say which of its own options it was.
+    """
+
+    def __init__(self, message: str, argument: str | None = None):
+        super().__init__(message)
+        self.argument = argument
 
 
 @dataclass
@@ -336,22 +344,22 @@ def simulate_problem(
     is_contact = isinstance(model, ContactModel)
     method = method or ("time-stepping" if is_contact else "events")
     if method not in ("events", "time-stepping"):
-        raise PlanError(f"simulation method: expected 'events' or 'time-stepping', found {method!r}")
+        raise PlanError(f"expected 'events' or 'time-stepping', found {method!r}", "method")
     if method == "events" and is_contact:
         raise PlanError(f"model {model.name} is a contact model; it is simulated by time stepping, "
-                        "not events")
+                        "not events", "method")
     if method == "time-stepping" and not is_contact:
         raise PlanError(f"model {model.name} is a hybrid model (modes, guards); time stepping "
-                         "needs a contact model (coordinates, mass, contacts)")
+                        "needs a contact model (coordinates, mass, contacts)", "method")
     overrides = dict(initial or {})
     unknown = [n for n in overrides if n not in model.state_names]
     if unknown:
-        raise PlanError(f"initial values name unknown state(s) {', '.join(unknown)}; the states are: "
-                         f"{', '.join(model.state_names)}")
+        raise PlanError(f"unknown state(s) {', '.join(unknown)}; the states are: "
+                        f"{', '.join(model.state_names)}", "initial")
     notes: list[str] = []
     plan = None
     if inputs_path is not None and constant_inputs:
-        raise PlanError("give either a solution's inputs or constant inputs, not both")
+        raise PlanError("give either a solution's inputs or constant inputs, not both", "inputs")
     if inputs_path is not None:
         plan = Plan.from_files(inputs_path, model)
         x0 = plan.x0
@@ -368,8 +376,8 @@ def simulate_problem(
         if constant_inputs:
             bad = [n for n in constant_inputs if n not in model.input_names]
             if bad:
-                raise PlanError(f"constant inputs name unknown input(s) {', '.join(bad)}; the inputs are: "
-                                 f"{', '.join(model.input_names) or '(none)'}")
+                raise PlanError(f"unknown input(s) {', '.join(bad)}; the inputs are: "
+                                f"{', '.join(model.input_names) or '(none)'}", "input")
             values = np.array([float(constant_inputs.get(n, 0.0)) for n in model.input_names])
             signal = ConstantInput(values)
             notes.append("constant inputs: " + ", ".join(f"{n} = {v:g}" for n, v in

@@ -89,6 +89,7 @@ class ContactTranscription:
         time_weight: float,
     ):
         self.model = model
+        self.horizon = dict(horizon)
         self.N = int(horizon["knots"])
         self.duration = horizon["duration"]
         self.initial, self.final, self.periodic = initial, final, periodic
@@ -279,6 +280,32 @@ class ContactTranscription:
         if lay.T is not None:
             w[lay.T] = T
         return np.clip(w, self.lbw, self.ubw)
+
+    def with_knots(self, knots: int) -> ContactTranscription:
+        """Return the same problem's NLP on ``knots`` steps (a coarser or finer horizon)."""
+        return ContactTranscription(
+            self.model, {**self.horizon, "knots": knots}, initial=self.initial, final=self.final,
+            periodic=self.periodic, state_bounds=self.state_bounds, input_bounds=self.input_bounds,
+            constraints=self.constraints, running=self.running, terminal=self.terminal,
+            T_symbol=self.T_symbol, time_weight=self.time_weight)
+
+    def guess_from_trajectory(self, traj: ContactTrajectory) -> np.ndarray:
+        """Return the start point interpolated (on normalized time) from another horizon's answer.
+
+        States at the knots, and the per-step inputs and forces at the step midpoints.
+        """
+        src_k = np.linspace(0.0, 1.0, traj.X.shape[1])
+        n_src = traj.U.shape[1] if traj.U.size else traj.LN.shape[1]
+        src_s = (np.arange(n_src) + 0.5) / n_src
+        knots = np.linspace(0.0, 1.0, self.N + 1)
+        steps = (np.arange(self.N) + 0.5) / self.N
+
+        def interp(A: np.ndarray, at: np.ndarray, src: np.ndarray) -> np.ndarray:
+            return np.array([np.interp(at, src, row) for row in A]).reshape(A.shape[0], len(at))
+
+        return self.guess_from(interp(traj.X, knots, src_k), interp(traj.U, steps, src_s),
+                               traj.duration, interp(traj.LN, steps, src_s),
+                               interp(traj.LT, steps, src_s))
 
     def duration_guess(self) -> float:
         d = self.duration
