@@ -6,11 +6,12 @@ import math
 from pathlib import Path
 
 import pytest
-from conftest import converged
+import yaml
+from conftest import ROOT, converged
 
 import hybridopt
 from hybridopt.cli import main
-from hybridopt.solve.complementarity import STRATEGIES, Penalty, Relaxation
+from hybridopt.solve.complementarity import STRATEGIES, Penalty, Relaxation, horizon_levels
 
 SLIDE = ("model: brick\nmethod: contact-implicit\nhorizon: {knots: 50, duration: 1.0}\n"
          "initial: {x: 0, y: 0, vx: 2, vy: 0}\nbounds: {inputs: {fx: [0, 0]}}\n")
@@ -103,3 +104,38 @@ def test_relaxation_stopped_early_fails_loudly(tmp_path):
     assert not sol.success
     assert sol.summary["complementarity"]["residual"] > 1e-9
     assert math.isclose(sol.summary["complementarity"]["stages"][-1]["value"], 1e-3)
+
+
+@pytest.mark.unit
+def test_horizon_levels():
+    assert horizon_levels(400, 25) == [25, 50, 100, 200, 400]
+    assert horizon_levels(50, 25) == [25, 50]
+    assert horizon_levels(50, None) == [50]  # the continuation starts itself from 100 knots
+    assert horizon_levels(150, None) == [37, 75, 150]
+    assert horizon_levels(400, False) == [400]
+
+
+HOPPER_CI = ROOT / "configs" / "hopper_contact_implicit.yaml"
+
+
+def _hopper_ci(tmp_path: Path, knots: int, coarse) -> Path:
+    data = yaml.safe_load(HOPPER_CI.read_text())
+    data["horizon"] = {**data["horizon"], "knots": knots, "coarse": coarse}
+    path = tmp_path / f"hopper_ci_{knots}_{coarse}.yaml"
+    path.write_text(yaml.safe_dump(data))
+    return path
+
+
+@pytest.mark.solve
+def test_coarse_to_fine_keeps_the_coarse_minimum_at_fewer_iterations(tmp_path):
+    """The contact-implicit hopper at 100 knots: a cold penalty solve wanders to a worse local
+    minimum (objective 2.646 after 416 iterations on this machine's Ipopt; 2.99 at 50 knots), while
+    coarse to fine from 25 knots stays at the 25-knot minimum (2.700) and refines it (2.685)."""
+    coarse = converged(hybridopt.load(_hopper_ci(tmp_path, 25, False)).solve(verify=False)).summary
+    fine = converged(hybridopt.load(_hopper_ci(tmp_path, 100, 25)).solve(verify=False)).summary
+    knots = [s["knots"] for s in fine["complementarity"]["stages"]]
+    assert knots[0] == 25 and knots[-1] == 100 and 50 in knots
+    assert fine["complementarity"]["strategy"].endswith("coarse to fine")
+    assert fine["objective"] == pytest.approx(coarse["objective"], rel=0.02)
+    assert fine["iterations"] < 4 * coarse["iterations"]
+    assert fine["residuals"]["max_complementarity"] <= 1e-7

@@ -183,6 +183,89 @@ class Penalty(_Homotopy):
         return second
 
 
+#: the coarsest horizon of the coarse-to-fine continuation when the file says nothing
+#: (``horizon.coarse: N`` sets it, ``false`` turns the continuation off) ...
+DEFAULT_COARSE_KNOTS = 25
+#: ... which then runs from this many knots on: below it a cold solve is as good (the brick
+#: drop at 50 knots: 80 iterations cold, 224 from 25 knots, where the penalty stalls)
+AUTO_FROM_KNOTS = 100
+
+
+def horizon_levels(knots: int, coarse: int | bool | None) -> list[int]:
+    """Return the horizons of the coarse-to-fine continuation, ending at ``knots``.
+
+    Each is half the next (rounded down) and at least ``coarse``: 400 knots from 25 give
+    25, 50, 100, 200, 400. ``None`` (the file says nothing) means 25 from 100 knots on, else
+    no continuation; ``False`` none.
+    """
+    levels = [knots]
+    if coarse is None:
+        coarse = DEFAULT_COARSE_KNOTS if knots >= AUTO_FROM_KNOTS else False
+    if coarse is False:
+        return levels
+    while levels[0] // 2 >= int(coarse):
+        levels.insert(0, levels[0] // 2)
+    return levels
+
+
+@dataclass(frozen=True)
+class CoarseToFine:
+    """Solve on a coarse horizon, interpolate onto one twice as fine, solve again, up to the file's.
+
+    On a fine grid from a cold start the penalty homotopy wanders (the contact-implicit hopper:
+    872 iterations at 50 knots, 2541 at 200, objective 2.99 and 3.27 against 2.70 at 25); started
+    from the coarser answer each level is a short correction near the same local minimum (from 25
+    knots: 179 iterations in all at 50, 452 at 200, 918 at 400, objectives 2.690, 2.677, 2.731).
+    Every level runs the file's strategy; the stages of all levels are reported, with their
+    knots. The first level starts from the linear guess (a file's CSV guess skips the continuation).
+    """
+
+    inner: Penalty | Relaxation
+    levels: tuple[int, ...]
+
+    @property
+    def name(self) -> str:
+        return self.inner.name
+
+    @property
+    def tol(self) -> float:
+        return self.inner.tol
+
+    def describe(self) -> str:
+        return (f"{self.inner.describe()}; coarse to fine over {' -> '.join(map(str, self.levels))} "
+                "knots")
+
+    def run(self, tr, w0: np.ndarray, solver_options: dict[str, Any] | None,
+            verbose: bool = False) -> Outcome:
+        stages: list[Stage] = []
+        total = build = seconds = 0.0
+        out = previous = None
+        for k, n in enumerate(self.levels):
+            level = tr if n == tr.N else tr.with_knots(n)
+            if k == 0:
+                w = level.linear_guess()
+            else:
+                w = level.guess_from_trajectory(previous.unpack(out.w))
+                # no bound push or barrier start of its own: from the interpolated answer the
+                # adaptive barrier does best (hopper, 100 knots: 27 iterations, 303 with
+                # bound_push = bound_frac = 1e-6)
+            if verbose:
+                print(f"coarse to fine: {n} knots")
+            out = self.inner.run(level, w, solver_options, verbose)
+            for s in out.stages:
+                s.knots = n
+                s.stage = len(stages) + 1
+                stages.append(s)
+            total += out.iterations
+            build += out.build_seconds
+            seconds += out.solve_seconds
+            previous = level
+        out.stages, out.iterations = stages, int(total)
+        out.build_seconds, out.solve_seconds = build, seconds
+        out.strategy = f"{out.strategy}, coarse to fine"
+        return out
+
+
 #: complementarity strategies by the name a problem file gives them
 STRATEGIES: dict[str, type[_Homotopy]] = {"penalty": Penalty, "relaxation": Relaxation}
 DEFAULT_STRATEGY = "penalty"

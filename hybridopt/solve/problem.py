@@ -11,6 +11,7 @@ import casadi as ca
 
 from hybridopt.models import ContactModel, HybridModel, PathConstraint
 from hybridopt.solve import pipeline
+from hybridopt.solve.complementarity import CoarseToFine, horizon_levels
 from hybridopt.solve.solution import Solution
 from hybridopt.solve.strategies import Direct
 from hybridopt.transcription.base import Transcription
@@ -65,9 +66,12 @@ class Problem:
 
     def strategy(self):
         """Return how the NLP is solved: the complementarity strategy, or one direct solve."""
-        if self.complementarity is not None:
-            return self.complementarity
-        return Direct(warm=self.guess != "linear")
+        if self.complementarity is None:
+            return Direct(warm=self.guess != "linear")
+        levels = horizon_levels(self.horizon["knots"], self.horizon.get("coarse"))
+        if len(levels) > 1 and self.guess == "linear":
+            return CoarseToFine(self.complementarity, tuple(levels))
+        return self.complementarity
 
     def solve(self, verbose: bool = False, verify: bool = True,
               tr: Transcription | None = None) -> Solution:
@@ -89,8 +93,8 @@ class Problem:
                          f"contacts {', '.join(m.contacts)}")
             lines.append(f"horizon   {self.horizon.get('knots')} steps, duration "
                          f"{_fmt_duration(self.horizon.get('duration'))}")
-            lines.append(f"strategy  {self.complementarity.describe()}; complementarity tol "
-                         f"{self.complementarity.tol:g}")
+            strategy = self.strategy()
+            lines.append(f"strategy  {strategy.describe()}; complementarity tol {strategy.tol:g}")
         else:
             lines.append(f"model     {m.name}: states {', '.join(m.state_names)}; "
                          f"inputs {', '.join(m.input_names) or '(none)'}")

@@ -34,6 +34,7 @@ class Stage:
     status: str
     residual: float
     seconds: float
+    knots: int | None = None  # the horizon, in a coarse-to-fine continuation
 
     def as_dict(self) -> dict[str, Any]:
         return asdict(self)

@@ -399,11 +399,14 @@ def _horizon(report: Report, value: Any) -> dict:
     if value is None:
         report.error((), "method 'contact-implicit' needs a 'horizon' mapping {knots, duration}")
         return {}
-    if check_mapping(report, ("horizon",), value, {"knots", "duration"}) is None:
+    if check_mapping(report, ("horizon",), value, {"knots", "duration", "coarse"}) is None:
         return {}
     knots = check_int(report, ("horizon", "knots"), value.get("knots", DEFAULT_KNOTS), 1, MAX_KNOTS)
     duration = _duration(report, ("horizon", "duration"), value.get("duration"))
-    return {"knots": knots, "duration": duration}
+    coarse = value.get("coarse")
+    if coarse is not None and coarse is not False:
+        coarse = check_int(report, ("horizon", "coarse"), coarse, 2, MAX_KNOTS)
+    return {"knots": knots, "duration": duration, "coarse": coarse}
 
 
 def load_problem(path: str | Path, out_override: str | None = None) -> Problem:
