@@ -39,4 +39,4 @@ def test_a_guess_csv_of_another_problem_is_refused_with_the_field(tmp_path, caps
     src = write_variant(DATA / "block_move.yaml", tmp_path, guess={"csv": str(tmp_path / "junk.csv")})
     assert main(["solve", str(src), "--out", str(tmp_path / "o"), "--quiet"]) == 2
     err = capsys.readouterr().err
-    assert "guess.csv" in err and "lacks column(s) phase, t, x, v, u" in err
+    assert "guess.csv" in err and "lacks column(s) t, x, v, u" in err

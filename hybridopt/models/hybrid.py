@@ -21,11 +21,16 @@ from hybridopt.models.symbols import Bounds, ModelError, Number, PathConstraint,
 
 @dataclass
 class Mode:
-    """One continuous mode: ``x' = f(x, u)`` with the guards held at zero (its contact set)."""
+    """One continuous mode: ``x' = f(x, u)`` with the guards held at zero (its contact set).
+
+    ``domain`` names the guards kept φ ≥ 0 in the mode; None means the guards of the
+    transitions that leave it (see :meth:`HybridModel.domain_of`).
+    """
 
     name: str
     rhs: ca.SX
     contact: tuple[str, ...] = ()
+    domain: tuple[str, ...] | None = None
 
 
 @dataclass
@@ -55,6 +60,7 @@ class HybridModel(_Symbols):
         self.guards: dict[str, ca.SX] = {}
         self.transitions: dict[tuple[str, str], Transition] = {}
         self._functions: dict[tuple, ca.Function] = {}
+        self.defs: dict[str, ca.SX] = {}  # named intermediate expressions (inline ``defs:``)
 
     # -- declaration -------------------------------------------------------------------------
     def state(self, name: str, bounds: Sequence[Number | None] | None = None) -> ca.SX:
@@ -90,6 +96,7 @@ class HybridModel(_Symbols):
             table.update(self.param_values)
         else:
             table.update(zip(self.param_names, self._param_syms))
+        table.update(self.defs)
         table["t"] = self.t
         return table
 
@@ -107,8 +114,13 @@ class HybridModel(_Symbols):
         name: str,
         dynamics: Mapping[str, Any] | ca.SX | Sequence[Any],
         contact: Iterable[str] = (),
+        domain: Iterable[str] | None = None,
     ) -> None:
-        """Add a mode with ``x' = dynamics`` (a full vector, or a mapping state -> expression)."""
+        """Add a mode with ``x' = dynamics`` (a full vector, or a mapping state -> expression).
+
+        ``domain`` (guard names) replaces the default domain, the guards of the transitions
+        leaving the mode.
+        """
         if name in self.modes:
             raise ModelError(f"mode {name!r} declared twice")
         if isinstance(dynamics, Mapping):
@@ -129,10 +141,15 @@ class HybridModel(_Symbols):
         for c in contact:
             if c not in self.guards:
                 raise ModelError(f"mode {name!r}: contact guard {c!r} is not declared")
+        if domain is not None:
+            domain = tuple(domain)
+            for c in domain:
+                if c not in self.guards:
+                    raise ModelError(f"mode {name!r}: domain guard {c!r} is not declared")
         self._check_depends(
             rhs, allowed=set(self._state_syms) | set(self._input_syms) | set(self._param_syms),
             what=f"dynamics of mode {name!r}", allowed_text="states, inputs and parameters")
-        self.modes[name] = Mode(name, rhs, contact)
+        self.modes[name] = Mode(name, rhs, contact, domain)
 
     def add_transition(
         self,
@@ -158,6 +175,17 @@ class HybridModel(_Symbols):
                             what=f"jump map {source}->{target}", allowed_text="states and parameters")
         self.transitions[(source, target)] = Transition(source, target, guard, post)
 
+    def domain_of(self, mode: str) -> tuple[str, ...]:
+        """Return the guards kept φ ≥ 0 in ``mode``: its ``domain``, else the guards of the
+        transitions leaving it; guards of its contact set (held at zero) are left out."""
+        m = self.modes[mode]
+        if m.domain is not None:
+            names = m.domain
+        else:
+            names = tuple(dict.fromkeys(t.guard for (a, _), t in self.transitions.items()
+                                        if a == mode and t.guard is not None))
+        return tuple(g for g in names if g not in m.contact)
+
     def _check_depends(self, expr: ca.SX, allowed: set, what: str, allowed_text: str) -> None:
         allowed_ids = {s.element_hash() for s in allowed}
         bad = [s.name() for s in ca.symvar(expr) if s.element_hash() not in allowed_ids]
@@ -173,7 +201,8 @@ class HybridModel(_Symbols):
         out._functions = {}
         out.param_values = values
         sub = lambda e: self._substitute(e, values)  # noqa: E731
-        out.modes = {k: Mode(m.name, sub(m.rhs), m.contact) for k, m in self.modes.items()}
+        out.modes = {k: Mode(m.name, sub(m.rhs), m.contact, m.domain) for k, m in self.modes.items()}
+        out.defs = {k: sub(d) for k, d in self.defs.items()}
         out.guards = {k: sub(g) for k, g in self.guards.items()}
         out.transitions = {
             k: Transition(t.source, t.target, t.guard, sub(t.jump)) for k, t in self.transitions.items()

@@ -60,6 +60,7 @@ class _Symbols:
         self.param_defaults: dict[str, float] = {}
         self._param_syms: list[ca.SX] = []
         self.param_values: dict[str, float] | None = None
+        self.param_exprs: dict[str, ca.SX] = {}  # derived params: expressions of earlier params
         self.t = ca.SX.sym("t")
         self.constraints: list[PathConstraint] = []
         self.drawing: Drawing | None = None
@@ -82,9 +83,12 @@ class _Symbols:
         syms.append(s)
         return s
 
-    def param(self, name: str, default: Number) -> ca.SX:
-        """Declare a parameter with a default value; return its symbol."""
+    def param(self, name: str, default: Number, expr: ca.SX | None = None) -> ca.SX:
+        """Declare a parameter with a default value; return its symbol. With ``expr`` (an
+        expression of earlier parameters) it is derived: evaluated again when binding."""
         self._claim(name)
+        if expr is not None:
+            self.param_exprs[name] = _as_sx(expr)
         s = ca.SX.sym(name)
         self.param_names.append(name)
         self.param_defaults[name] = float(default)
@@ -106,6 +110,13 @@ class _Symbols:
                 known = ", ".join(self.param_names) or "(none)"
                 raise ModelError(f"unknown parameter {k!r}; the model's parameters are: {known}")
             values[k] = float(v)
+        # derived params, in order, from the values above (an override of one replaces it)
+        for k, expr in self.param_exprs.items():
+            if k in (overrides or {}):
+                continue
+            earlier = [n for n in self.param_names if n != k]
+            f = ca.Function("p", [_column([self.param_symbol(n) for n in earlier])], [expr])
+            values[k] = float(f(ca.DM([values[n] for n in earlier])))
         return values
 
     def _substitute(self, expr: ca.SX, values: Mapping[str, float]) -> ca.SX:

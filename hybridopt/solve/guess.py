@@ -1,4 +1,5 @@
-"""Warm starts: an earlier solution's CSV interpolated onto a new problem's points."""
+"""Guesses: an earlier solution's (or a simulation's) CSV interpolated onto a new problem's
+points, or a run of the event-based simulator through the file's mode sequence."""
 
 from __future__ import annotations
 
@@ -7,6 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from hybridopt.output.files import read_csv
+from hybridopt.simulation.events import ConstantInput, SimOptions, simulate_hybrid
 from hybridopt.transcription.hybrid import HybridTranscription, PhaseTrajectory
 
 
@@ -23,14 +25,20 @@ def guess_from_csv(tr: HybridTranscription, path: Path) -> np.ndarray:
     """
     table = read_csv(path)
     model = tr.model
-    needed = ["phase", "t", *model.state_names, *model.input_names]
+    needed = ["t", *model.state_names, *model.input_names]
     missing = [n for n in needed if n not in table.columns]
     if missing:
         raise GuessError(f"{path}: guess CSV lacks column(s) {', '.join(missing)}")
     if len(table) == 0:
         raise GuessError(f"{path}: guess CSV has no rows")
-    phase = table.columns["phase"].astype(int)
     t = table.columns["t"]
+    if "phase" in table.columns:
+        phase = table.columns["phase"].astype(int)
+    else:
+        # a `hybridopt simulate` CSV: a row before and one after every event share their time
+        phase = np.concatenate([[0], np.cumsum(np.diff(t) == 0)]).astype(int)
+    if not np.all(np.isfinite(t)) or np.any(np.diff(t) < 0):
+        raise GuessError(f"{path}: guess CSV column t is not finite and non-decreasing")
     names = model.state_names + model.input_names
     values = np.array([table.columns[n] for n in names])
     ids = list(dict.fromkeys(phase.tolist()))
@@ -65,3 +73,36 @@ def _trajectory(tr: HybridTranscription, ph, V: np.ndarray, duration: float) -> 
     nx = tr.nx
     return PhaseTrajectory(ph.index, ph.mode, duration * tr.fractions(ph), V[:nx], V[nx:],
                            duration, tr.scheme.stride)
+
+
+def guess_from_simulation(tr: HybridTranscription, x0: np.ndarray, inputs: np.ndarray) -> np.ndarray:
+    """Return the NLP start point from the event simulator run through the file's sequence.
+
+    Phase p runs its mode from the state the previous phase left (after the planned jump) with
+    constant ``inputs`` until its first guard event or the upper bound of its duration, whichever
+    comes first; the duration is clipped into its bounds and the stretch is spread over its points.
+    """
+    model = tr.model
+    x = np.asarray(x0, float).ravel()
+    signal = ConstantInput(np.asarray(inputs, float))
+    trajs = []
+    for p, ph in enumerate(tr.phases):
+        lo, hi = ph.duration_bounds()
+        run = simulate_hybrid(model, x, ph.mode, hi, inputs=signal,
+                              options=SimOptions(output_dt=hi / 400))
+        rows = run.phases == 0  # the stretch before the first event
+        t_end = run.events[0].t if run.events else hi
+        if run.stopped and not run.events:
+            raise GuessError(f"the simulation of phase {p} ({ph.mode}) stopped: {run.stopped}")
+        ts, xs = run.t[rows], run.x[rows]
+        dur = min(max(t_end, lo), hi)
+        frac = tr.fractions(ph)
+        if len(ts) > 1 and ts[-1] > 0:
+            X = np.array([np.interp(frac * ts[-1], ts, xs[:, i]) for i in range(model.nx)])
+        else:
+            X = np.tile(x[:, None], (1, len(frac)))
+        U = np.tile(np.asarray(inputs, float)[:, None], (1, len(frac)))
+        trajs.append(PhaseTrajectory(ph.index, ph.mode, dur * frac, X, U, dur, tr.scheme.stride))
+        if p + 1 < len(tr.phases):
+            x = np.asarray(model.jump_function(ph.mode, tr.phases[p + 1].mode)(X[:, -1]), float).ravel()
+    return tr.pack(trajs)

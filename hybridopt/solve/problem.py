@@ -16,6 +16,7 @@ from hybridopt.solve.ipopt import build_solver, ipopt_options, solve_nlp
 from hybridopt.solve.residuals import measure_hybrid
 from hybridopt.solve.solution import PhaseSolution, Solution
 from hybridopt.transcription.hybrid import HybridTranscription, PhaseSpec, PhaseTrajectory
+from hybridopt.transcription.periodic import Cycle
 from hybridopt.transcription.schemes import Scheme
 
 WARM_START_IPOPT = {"mu_init": 1e-5, "bound_push": 1e-6, "bound_frac": 1e-6}
@@ -55,6 +56,9 @@ class Problem:
     horizon: dict[str, Any] = field(default_factory=dict)
     complementarity: dict[str, Any] = field(default_factory=dict)
     sections: dict[str, Any] = field(default_factory=dict)  # further sections (e.g. tracking)
+    cycle: Cycle | None = None  # the long form of `periodic` (free offsets, closing jump)
+    notes: list[str] = field(default_factory=list)  # what the loader changed (printed by the CLI)
+    guess_spec: dict[str, Any] | None = None  # `guess: {simulate: ...}`
 
     # -- hybrid method -----------------------------------------------------------------------
     def transcribe(self) -> HybridTranscription:
@@ -64,19 +68,44 @@ class Problem:
             initial=self.initial, final=self.final, periodic=self.periodic,
             state_bounds=self.state_bounds, input_bounds=self.input_bounds,
             constraints=self.constraints, running=self.running, terminal=self.terminal,
-            T_symbol=self.T_symbol, time_weight=self.time_weight,
+            T_symbol=self.T_symbol, time_weight=self.time_weight, cycle=self.cycle,
         )
 
     def initial_guess(self, tr: HybridTranscription) -> np.ndarray:
         """Return the NLP start point: the spec's linear guess, or a CSV interpolated onto knots."""
         if self.guess == "linear":
             return tr.linear_guess()
-        from hybridopt.solve.guess import GuessError, guess_from_csv
+        from hybridopt.solve.guess import GuessError, guess_from_csv, guess_from_simulation
+
+        if self.guess == "simulate":
+            x0, u = self.simulation_start()
+            try:
+                return guess_from_simulation(tr, x0, u)
+            except (GuessError, ValueError) as exc:
+                raise GuessError(f"{self.source}: guess.simulate: cannot seed this problem: {exc}") from None
 
         try:
             return guess_from_csv(tr, Path(self.guess))
         except (GuessError, ValueError) as exc:
             raise GuessError(f"{self.source}: guess.csv: cannot seed this problem: {exc}") from None
+
+    def simulation_start(self) -> tuple[np.ndarray, np.ndarray]:
+        """Return the start state and constant inputs of ``guess: {simulate: ..}``: its values,
+        else the file's fixed ``initial`` values, else mid-bounds (0 when unbounded)."""
+        spec = self.guess_spec or {}
+        given = spec.get("initial", {}) or {}
+        x0 = []
+        for n in self.model.state_names:
+            if n in given:
+                x0.append(float(given[n]))
+                continue
+            lo, hi = self.initial.get(n, self.state_bounds[n])
+            lo, hi = max(lo, self.state_bounds[n][0]), min(hi, self.state_bounds[n][1])
+            x0.append(lo if lo == hi else (0.5 * (lo + hi) if math.isfinite(lo + hi) else
+                                           min(max(0.0, lo), hi)))
+        inputs = spec.get("inputs", {}) or {}
+        u = [float(inputs.get(n, 0.0)) for n in self.model.input_names]
+        return np.array(x0), np.array(u)
 
     def solve(self, verbose: bool = False, verify: bool = True) -> Solution:
         """Build the NLP, run Ipopt, unpack and measure the answer (and replay it, ``verify``)."""
@@ -92,7 +121,7 @@ class Problem:
         start = time.perf_counter()
         tr = self.transcribe()
         options = dict(self.solver)
-        if self.guess != "linear":
+        if self.guess not in ("linear", "simulate"):
             # a guess from an earlier solution is near a solution: start the barrier low and let
             # variables sit near their bounds, or Ipopt first pushes them away (user options win)
             options = {**WARM_START_IPOPT, **options}
@@ -101,8 +130,9 @@ class Problem:
         build = time.perf_counter() - start
         res = solve_nlp(solver, w0, tr.lbw, tr.ubw, tr.lbg, tr.ubg, build_seconds=build)
         trajs = tr.unpack(res.w)
+        offsets = tr.offsets(res.w)
         residuals = measure_hybrid(self.model, self.scheme, trajs, self.constraints,
-                                   self.initial, self.final, self.periodic)
+                                   self.initial, self.final, self.periodic, self.cycle, offsets)
         summary = {
             "problem": self.name,
             "method": self.method,
@@ -123,6 +153,8 @@ class Problem:
             "total_duration": float(sum(t.duration for t in trajs)),
             "residuals": residuals.as_dict(),
         }
+        if offsets:
+            summary["periodic_offsets"] = offsets
         solution = self.solution_from(trajs, summary)
         if verify:
             from hybridopt.simulation.verify import attach_verification

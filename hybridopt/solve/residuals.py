@@ -14,6 +14,7 @@ import numpy as np
 
 from hybridopt.models import HybridModel, PathConstraint
 from hybridopt.transcription.hybrid import PhaseTrajectory
+from hybridopt.transcription.periodic import Cycle, cycle_residual
 from hybridopt.transcription.schemes import Scheme, point_blocks
 
 
@@ -52,6 +53,8 @@ def measure_hybrid(
     initial: dict[str, tuple[float, float]],
     final: dict[str, tuple[float, float]],
     periodic: dict[str, float],
+    cycle: Cycle | None = None,
+    offsets: dict[str, float] | None = None,
 ) -> Residuals:
     """Return the largest defect, guard, path, jump and boundary violations of ``trajs``."""
     res = Residuals()
@@ -65,7 +68,10 @@ def measure_hybrid(
             res.max_defect = max(res.max_defect, float(np.max(np.abs(d))) if d.size else 0.0)
         knots = tr.X[:, ::s]
         contact = set(model.modes[tr.mode].contact)
+        domain = set(model.domain_of(tr.mode))
         for g in model.guards:
+            if g not in contact and g not in domain:
+                continue
             phi = _numeric(model.mapped(model.guard_function(g), N + 1), knots).ravel()
             v = np.max(np.abs(phi)) if g in contact else max(0.0, -np.min(phi))
             res.max_guard_violation = max(res.max_guard_violation, float(v))
@@ -101,5 +107,9 @@ def measure_hybrid(
         if name in periodic:
             res.max_boundary_violation = max(res.max_boundary_violation,
                                              abs(xf[i] - x0[i] - periodic[name]))
+    if cycle is not None:
+        ends, guard = cycle_residual(model, cycle, trajs[0].mode, trajs[-1].mode, x0, xf, offsets or {})
+        res.max_boundary_violation = max(res.max_boundary_violation, ends)
+        res.max_guard_violation = max(res.max_guard_violation, guard)
     res.max_boundary_violation = max(0.0, res.max_boundary_violation)
     return res

@@ -125,6 +125,9 @@ class _Walker:
                 raise self.fail(node, f"{name}() takes {arity} argument(s), found {len(node.args)}")
             return fn(*[self.visit(a) for a in node.args])
         if isinstance(node, ast.Attribute):
+            if isinstance(node.value, ast.Name) and f"{node.value.id}.{node.attr}" in self.names:
+                value = self.names[f"{node.value.id}.{node.attr}"]  # e.g. offset.x
+                return value if isinstance(value, ca.SX) else ca.SX(float(value))
             raise self.fail(node, "attribute access is not allowed")
         if isinstance(node, ast.Subscript):
             raise self.fail(node, "indexing is not allowed")
@@ -151,6 +154,20 @@ def _walk(text: str, tree: ast.AST, names: Mapping[str, object]):
         return _Walker(names, text).visit(tree)
     except RecursionError:
         raise ExpressionError(f"expression nested too deeply ({len(text)} characters)") from None
+
+
+def referenced_names(text: str | int | float) -> set[str]:
+    """Return the names an expression string refers to (not functions, not ``pi``); an
+    expression that does not parse refers to none (its error comes when it is parsed)."""
+    if not isinstance(text, str):
+        return set()
+    try:
+        tree = _parse_tree(text)
+    except ExpressionError:
+        return set()
+    calls = {id(n.func) for n in ast.walk(tree) if isinstance(n, ast.Call)}
+    return {n.id for n in ast.walk(tree) if isinstance(n, ast.Name) and id(n) not in calls
+            and n.id not in CONSTANTS}
 
 
 def parse_expression(text: str | int | float, names: Mapping[str, object]) -> ca.SX:

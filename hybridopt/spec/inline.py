@@ -15,10 +15,17 @@ from hybridopt.spec.diagnostics import (
     check_number,
     describe,
 )
-from hybridopt.spec.expressions import ExpressionError, parse_constraint, parse_expression
+from hybridopt.spec.expressions import (
+    FUNCTIONS,
+    ExpressionError,
+    parse_constraint,
+    parse_expression,
+    referenced_names,
+)
 from hybridopt.spec.yaml_lines import Path
 
-HYBRID_KEYS = {"states", "inputs", "params", "guards", "modes", "transitions", "constraints", "drawing"}
+HYBRID_KEYS = {"states", "inputs", "params", "defs", "guards", "modes", "transitions", "constraints",
+               "drawing"}
 CONTACT_KEYS = {"coordinates", "velocities", "inputs", "params", "mass", "forces", "contacts",
                 "constraints", "drawing"}
 
@@ -43,16 +50,79 @@ def _declare(report: Report, path: Path, value: Any, declare) -> None:
                 report.error(path + (i,), str(exc))
 
 
+def order_entries(report: Report, path: Path, value: dict, known: set[str], what: str) -> list[str]:
+    """Return the names of ``value`` (name -> expression) so each comes after those it uses;
+    a cycle is an error at the entry that closes it. Unknown names are left to the parser."""
+    deps = {k: referenced_names(v) & set(value) for k, v in value.items()}
+    order: list[str] = []
+    state: dict[str, int] = {}  # 1 = on the current path, 2 = placed
+
+    def visit(k: str, trail: list[str]) -> bool:
+        if state.get(k) == 2:
+            return True
+        if state.get(k) == 1:
+            loop = trail[trail.index(k):] + [k]
+            report.error(path + (k,), f"{what} {k!r} depends on itself: {' -> '.join(loop)}")
+            return False
+        state[k] = 1
+        ok = all([visit(d, trail + [k]) for d in sorted(deps[k])])
+        state[k] = 2
+        if ok:
+            order.append(k)
+        return ok
+
+    for k in value:
+        if k in known:
+            report.error(path + (k,), f"{what} {k!r} reuses the name of a state, input or parameter")
+            continue
+        if k in FUNCTIONS or not isinstance(k, str) or not k.isidentifier():
+            report.error(path + (k,), f"{what} name {k!r} is not a usable name")
+            continue
+        visit(k, [])
+    return list(dict.fromkeys(order))
+
+
 def _params(report: Report, path: Path, value: Any, model) -> None:
+    """Declare params: numbers, or expressions of the other params (derived, in dependency order)."""
     if check_mapping(report, path, value) is None:
         return
-    for name, v in value.items():
+    plain = {k: v for k, v in value.items() if not isinstance(v, str)}
+    for name, v in plain.items():
         num = check_number(report, path + (name,), v)
         if num is not None:
             try:
                 model.param(name, num)
             except ModelError as exc:
                 report.error(path + (name,), str(exc))
+    derived = {k: v for k, v in value.items() if isinstance(v, str)}
+    order = order_entries(report, path, derived, set(model.param_names), "param")
+    for name in order:
+        names = {n: model.param_symbol(n) for n in model.param_names}
+        expr = expression(report, path + (name,), derived[name], names)
+        if expr is None:
+            continue
+        defaults = ca.Function("d", [model.p], [expr])(ca.DM([model.param_defaults[n]
+                                                               for n in model.param_names]))
+        try:
+            model.param(name, float(defaults), expr)
+        except ModelError as exc:
+            report.error(path + (name,), str(exc))
+
+
+def _defs(report: Report, path: Path, value: Any, model) -> None:
+    """Declare ``defs``: named expressions of states, inputs, params and other defs."""
+    if check_mapping(report, path, value) is None:
+        return
+    known = set(model.symbols())
+    for name in order_entries(report, path, value, known, "def"):
+        names = model.symbols()
+        names.pop("t")
+        try:
+            expr = parse_expression(value[name], names)
+        except ExpressionError as exc:
+            report.error(path + (name,), f"def {name!r}: {exc}")
+            continue
+        model.defs[name] = expr
 
 
 def expression(report: Report, path: Path, text: Any, names: dict) -> ca.SX | None:
@@ -135,9 +205,12 @@ def build_hybrid(report: Report, path: Path, spec: dict, name: str) -> HybridMod
     _declare(report, path + ("states",), spec["states"], model.state)
     _declare(report, path + ("inputs",), spec.get("inputs", []) or [], model.input)
     _params(report, path + ("params",), spec.get("params", {}) or {}, model)
+    _defs(report, path + ("defs",), spec.get("defs", {}) or {}, model)
     names = model.symbols()
     names.pop("t")
-    state_only = {k: v for k, v in names.items() if k not in model.input_names}
+    inputs = {u.element_hash() for u in model._input_syms}
+    state_only = {k: v for k, v in names.items() if k not in model.input_names
+                  and not (isinstance(v, ca.SX) and {e.element_hash() for e in ca.symvar(v)} & inputs)}
 
     guards = spec.get("guards", {}) or {}
     if check_mapping(report, path + ("guards",), guards) is not None:
@@ -155,7 +228,7 @@ def build_hybrid(report: Report, path: Path, spec: dict, name: str) -> HybridMod
             report.error(path + ("modes",), "expected at least one mode, found none")
         for m, body in modes.items():
             p = path + ("modes", m)
-            if check_mapping(report, p, body, {"dynamics", "contact"}) is None:
+            if check_mapping(report, p, body, {"dynamics", "contact", "domain"}) is None:
                 continue
             dyn = body.get("dynamics")
             if check_mapping(report, p + ("dynamics",), dyn) is None:
@@ -178,9 +251,16 @@ def build_hybrid(report: Report, path: Path, spec: dict, name: str) -> HybridMod
                 if c not in model.guards:
                     report.error(p + ("contact", i), f"unknown guard {c!r}; guards are: "
                                  f"{', '.join(model.guards) or '(none)'}")
+            domain = None
+            if "domain" in body:
+                domain = check_names(report, p + ("domain",), body["domain"] or []) or []
+                for i, c in enumerate(domain):
+                    if c not in model.guards:
+                        report.error(p + ("domain", i), f"unknown guard {c!r}; guards are: "
+                                     f"{', '.join(model.guards) or '(none)'}")
             if len(rhs) == model.nx and report.ok:
                 try:
-                    model.add_mode(m, rhs, contact_names)
+                    model.add_mode(m, rhs, contact_names, domain)
                 except ModelError as exc:
                     report.error(p, str(exc))
 

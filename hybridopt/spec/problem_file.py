@@ -27,11 +27,13 @@ from hybridopt.spec.diagnostics import (
     check_bounds,
     check_int,
     check_mapping,
-    check_names,
     check_number,
     is_number,
 )
+from hybridopt.spec.periodic import check_cycle, drop_redundant, parse_periodic
 from hybridopt.spec.tracking import check_tracking
+from hybridopt.spec.values import bounds as value_bounds
+from hybridopt.spec.values import constant, number_or_bounds
 from hybridopt.spec.yaml_lines import Document, YAMLProblem, load_text
 from hybridopt.transcription.hybrid import PhaseSpec
 from hybridopt.transcription.schemes import SCHEMES, make_scheme
@@ -165,8 +167,10 @@ def _resolve_model(report: Report, data: dict, base: Path, name: str, method: st
         if k not in model.param_defaults:
             report.error(("params", k), f"unknown parameter {k!r}; the model's parameters are: "
                          f"{', '.join(model.param_names) or '(none)'}")
-        elif check_number(report, ("params", k), v) is not None:
-            overrides[k] = float(v)
+        else:
+            c = constant(report, ("params", k), v, {})
+            if c is not None:
+                overrides[k] = c
     if not report.ok:
         return None
     try:
@@ -235,7 +239,7 @@ def _duration(report: Report, path: tuple, value: Any):
     return b if b[0] < b[1] else b[0]
 
 
-def _boundary(report: Report, key: str, value: Any, states: list[str]) -> dict:
+def _boundary(report: Report, key: str, value: Any, states: list[str], consts: dict) -> dict:
     out: dict[str, tuple[float, float]] = {}
     if value is None:
         return out
@@ -246,35 +250,13 @@ def _boundary(report: Report, key: str, value: Any, states: list[str]) -> dict:
         if s not in states:
             report.error(p, f"unknown state {s!r}; states are: {', '.join(states)}")
             continue
-        if is_number(v):
-            out[s] = (float(v), float(v))
-        else:
-            b = check_bounds(report, p, v)
-            if b is not None:
-                out[s] = b
+        b = number_or_bounds(report, p, v, consts)
+        if b is not None:
+            out[s] = b
     return out
 
 
-def _periodic(report: Report, value: Any, states: list[str]) -> dict[str, float]:
-    out: dict[str, float] = {}
-    if value is None:
-        return out
-    if isinstance(value, list):
-        for i, s in enumerate(check_names(report, ("periodic",), value) or []):
-            if s not in states:
-                report.error(("periodic", i), f"unknown state {s!r}; states are: {', '.join(states)}")
-            else:
-                out[s] = 0.0
-    elif check_mapping(report, ("periodic",), value) is not None:
-        for s, off in value.items():
-            if s not in states:
-                report.error(("periodic", s), f"unknown state {s!r}; states are: {', '.join(states)}")
-            elif check_number(report, ("periodic", s), off) is not None:
-                out[s] = float(off)
-    return out
-
-
-def _bounds(report: Report, value: Any, model) -> tuple[dict, dict]:
+def _bounds(report: Report, value: Any, model, consts: dict) -> tuple[dict, dict]:
     sb, ib = dict(model.state_bounds), dict(model.input_bounds)
     if value is None or check_mapping(report, ("bounds",), value, {"states", "inputs"}) is None:
         return sb, ib
@@ -287,13 +269,13 @@ def _bounds(report: Report, value: Any, model) -> tuple[dict, dict]:
                 report.error(("bounds", key, n), f"unknown {key[:-1]} {n!r}; {key} are: "
                              f"{', '.join(names) or '(none)'}")
                 continue
-            parsed = check_bounds(report, ("bounds", key, n), b)
+            parsed = value_bounds(report, ("bounds", key, n), b, consts)
             if parsed is not None:
                 table[n] = parsed
     return sb, ib
 
 
-def _cost(report: Report, value: Any, model, T_sym) -> tuple[Any, Any, float]:
+def _cost(report: Report, value: Any, model, T_sym, offsets: dict | None = None) -> tuple[Any, Any, float]:
     if value is None:
         return None, None, 0.0
     if check_mapping(report, ("cost",), value, {"running", "terminal", "time"}) is None:
@@ -303,13 +285,42 @@ def _cost(report: Report, value: Any, model, T_sym) -> tuple[Any, Any, float]:
     if "running" in value:
         running = inline.expression(report, ("cost", "running"), value["running"], names)
     if "terminal" in value:
-        tnames = {k: v for k, v in names.items() if k not in model.input_names and k != "t"}
+        moving = {e.element_hash() for e in [model.t, *ca.symvar(model.u)]}
+        tnames = {k: v for k, v in names.items() if k not in model.input_names and k != "t"
+                  and not (isinstance(v, ca.SX) and {e.element_hash() for e in ca.symvar(v)} & moving)}
         tnames["T"] = T_sym
+        tnames.update({f"offset.{k}": sym for k, sym in (offsets or {}).items()})
         terminal = inline.expression(report, ("cost", "terminal"), value["terminal"], tnames)
     weight = 0.0
     if "time" in value:
         weight = check_number(report, ("cost", "time"), value["time"], nonnegative=True) or 0.0
     return running, terminal, weight
+
+
+def _simulate_guess(report: Report, value: Any, model, consts: dict, method: str) -> dict:
+    """Check ``guess: {simulate: {initial: {state: v}, inputs: {input: v}}}``; return numbers."""
+    path = ("guess", "simulate")
+    out: dict[str, dict[str, float]] = {"initial": {}, "inputs": {}}
+    if method != "hybrid":
+        report.error(path, "a simulated guess runs the event simulator: method 'hybrid' only")
+        return out
+    if value is None:
+        value = {}
+    if check_mapping(report, path, value, {"initial", "inputs"}) is None:
+        return out
+    for key, names in (("initial", model.state_names), ("inputs", model.input_names)):
+        section = value.get(key, {}) or {}
+        if check_mapping(report, path + (key,), section) is None:
+            continue
+        for n, v in section.items():
+            if n not in names:
+                report.error(path + (key, n), f"unknown {'state' if key == 'initial' else 'input'} "
+                             f"{n!r}; known: {', '.join(names) or '(none)'}")
+                continue
+            c = constant(report, path + (key, n), v, consts)
+            if c is not None:
+                out[key][n] = c
+    return out
 
 
 def _solver(report: Report, value: Any) -> dict:
@@ -435,9 +446,13 @@ def load_problem(path: str | Path, out_override: str | None = None) -> Problem:
     output = _output(report, data.get("output"), name, out_override)
     solver = _solver(report, data.get("solver"))
     guess: str | Path = "linear"
+    guess_spec = None
     g = data.get("guess", "linear")
     if g != "linear":
-        if isinstance(g, dict) and check_mapping(report, ("guess",), g, {"csv"}) is not None:
+        if isinstance(g, dict) and "simulate" in g:
+            check_mapping(report, ("guess",), g, {"simulate"})
+            guess, guess_spec = "simulate", g["simulate"]
+        elif isinstance(g, dict) and check_mapping(report, ("guess",), g, {"csv"}) is not None:
             csv = g.get("csv")
             if not isinstance(csv, str):
                 report.expected(("guess", "csv"), "a path to a solution CSV", csv)
@@ -449,7 +464,7 @@ def load_problem(path: str | Path, out_override: str | None = None) -> Problem:
                 else:
                     guess = found
         elif not isinstance(g, dict):
-            report.expected(("guess",), "'linear' or {csv: PATH}", g)
+            report.expected(("guess",), "'linear', {csv: PATH} or {simulate: {initial, inputs}}", g)
 
     # the model needs a valid method; name errors further down need the model
     # a fresh report: the model's builders ask "any errors yet?" about the model alone
@@ -488,16 +503,31 @@ def load_problem(path: str | Path, out_override: str | None = None) -> Problem:
         complementarity = _complementarity(report, data.get("complementarity"))
 
     states = list(model.state_names)
-    initial = _boundary(report, "initial", data.get("initial"), states)
-    final = _boundary(report, "final", data.get("final"), states)
-    periodic = _periodic(report, data.get("periodic"), states)
-    state_bounds, input_bounds = _bounds(report, data.get("bounds"), model)
+    consts = dict(model.param_values or {})
+    initial = _boundary(report, "initial", data.get("initial"), states, consts)
+    final = _boundary(report, "final", data.get("final"), states, consts)
+    periodic, cycle = parse_periodic(report, data.get("periodic"), model, consts)
+    notes: list[str] = []
+    if method != "hybrid" and cycle is not None:
+        report.error(("periodic",), "the long form (jump, free or bounded offsets) belongs to method "
+                     "'hybrid'; contact-implicit files give a list or state -> number")
+        cycle = None
+    if phases and report.ok:
+        first, last = phases[0].mode, phases[-1].mode
+        if cycle is not None:
+            check_cycle(report, cycle, model, first, last)
+        if report.ok:
+            periodic = drop_redundant(report, periodic, cycle, model, first, last, initial, final, notes)
+    state_bounds, input_bounds = _bounds(report, data.get("bounds"), model, consts)
+    if guess == "simulate":
+        guess_spec = _simulate_guess(report, guess_spec, model, consts, method)
     names = model.symbols()
     modes = list(model.modes) if isinstance(model, HybridModel) else None
     constraints = [PathConstraint(c.expr, c.lo, c.hi, only, text) for c, only, text in
                    inline.constraint_list(report, ("constraints",), data.get("constraints", []) or [],
                                           names, modes)]
-    running, terminal, time_weight = _cost(report, data.get("cost"), model, T_sym)
+    running, terminal, time_weight = _cost(report, data.get("cost"), model, T_sym,
+                                           cycle.symbols if cycle else None)
     sections = {}
     for key, check in SECTION_CHECKS.items():
         if key in data:
@@ -520,5 +550,6 @@ def load_problem(path: str | Path, out_override: str | None = None) -> Problem:
         running=running, terminal=terminal, T_symbol=T_sym, time_weight=time_weight,
         guess=guess, solver=solver, output=output, horizon=horizon,
         complementarity=complementarity, sections=sections,
+        cycle=cycle, notes=notes, guess_spec=guess_spec,
     )
 

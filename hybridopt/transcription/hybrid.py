@@ -4,10 +4,13 @@ Phase p runs mode m_p for a duration T_p (fixed, or a decision variable in bound
 intervals of length h_p = T_p / N_p, with states X_p and inputs U_p at every collocation point.
 
 - dynamics: the scheme's defects with ``f_{m_p}`` vanish in every interval;
-- guards: each guard in m_p's contact set is φ = 0 at every knot, every other guard φ ≥ 0;
+- guards: each guard in m_p's contact set is φ = 0 at every knot, each guard of m_p's domain
+  (its ``domain``, else the guards of the transitions leaving it) φ ≥ 0;
 - switch p → p+1 (modes a → b): φ_guard(x_p(end)) = 0 when the transition names a guard, and
   ``x_{p+1}(0) = g_ab(x_p(end))``; time is continuous, so t0_{p+1} = t0_p + T_p;
-- boundary: ``initial``/``final`` bound the first/last point, ``periodic`` ties them;
+- boundary: ``initial``/``final`` bound the first/last point, ``periodic`` ties them (the long
+  form, :class:`~hybridopt.transcription.periodic.Cycle`, may close through a jump and have
+  free offsets, which are variables after all phases);
 - path constraints of the model and of the file hold at every knot of the modes they name;
 - cost: Σ_p h_p Σ_intervals Σ_j w_j L(x_j, u_j, t_j) + Φ(x(T), T) + c_T T.
 
@@ -24,6 +27,7 @@ import casadi as ca
 import numpy as np
 
 from hybridopt.models import HybridModel, PathConstraint
+from hybridopt.transcription.periodic import Cycle, closing_map
 from hybridopt.transcription.schemes import Scheme, point_blocks
 
 
@@ -98,6 +102,7 @@ class HybridTranscription:
         terminal: ca.SX | None,
         T_symbol: ca.SX,
         time_weight: float,
+        cycle: Cycle | None = None,
     ):
         self.model = model
         self.phases = phases
@@ -107,6 +112,7 @@ class HybridTranscription:
         self.constraints = constraints
         self.running, self.terminal, self.T_symbol = running, terminal, T_symbol
         self.time_weight = time_weight
+        self.cycle = cycle
         self.nx, self.nu = model.nx, model.nu
         self._layout()
         self._build()
@@ -127,6 +133,8 @@ class HybridTranscription:
                 T = offset
                 offset += 1
             self.layouts.append(Layout(xs, us, T, M))
+        self.offset_index = {s: offset + k for k, s in enumerate(self.cycle.free if self.cycle else [])}
+        offset += len(self.offset_index)
         self.n_variables = offset
         # fractions of the phase duration at each point, shared by all phases with equal knots
         self._fractions = {}
@@ -206,8 +214,11 @@ class HybridTranscription:
 
             # guards at every knot
             knots = X[:, ::s]
-            contact = set(model.modes[ph.mode].contact)
+            contact = model.modes[ph.mode].contact
+            domain = set(model.domain_of(ph.mode))
             for gname in model.guards:
+                if gname not in domain and gname not in contact:
+                    continue
                 phi = model.mapped(model.guard_function(gname), N + 1)(knots)
                 if gname in contact:
                     add(f"phase {ph.index} ({ph.mode}) guard {gname} == 0", phi, 0.0, 0.0)
@@ -254,11 +265,13 @@ class HybridTranscription:
             idx = [model.state_names.index(n) for n in self.periodic]
             off = np.array(list(self.periodic.values()))
             add("periodic", Xs[-1][idx, -1] - Xs[0][idx, 0], off, off)
+        offsets = self._cycle_constraints(add, w, lbw, ubw, Xs)
 
         T_total = t0
         if self.terminal is not None:
-            phi_T = ca.Function("Phi", [model.x, self.T_symbol], [self.terminal])
-            cost = cost + phi_T(Xs[-1][:, -1], T_total)
+            syms = self.cycle.offset_symbols() if self.cycle else []
+            phi_T = ca.Function("Phi", [model.x, self.T_symbol, *syms], [self.terminal])
+            cost = cost + phi_T(Xs[-1][:, -1], T_total, *offsets)
         if self.time_weight:
             cost = cost + self.time_weight * T_total
 
@@ -269,6 +282,43 @@ class HybridTranscription:
         self.lbg = np.concatenate(lbg_parts) if lbg_parts else np.zeros(0)
         self.ubg = np.concatenate(ubg_parts) if ubg_parts else np.zeros(0)
         self.n_constraints = self.g.numel()
+
+    def _cycle_constraints(self, add, w: ca.SX, lbw: np.ndarray, ubw: np.ndarray,
+                           Xs: list[ca.SX]) -> list[ca.SX]:
+        """Add the long-form periodic rows (closing guard, ``g(x_T)[s] = x_0[s] + offset[s]``);
+        return each listed state's offset (a variable or a number) for the terminal cost."""
+        cycle = self.cycle
+        if cycle is None:
+            return []
+        first, last = self.phases[0].mode, self.phases[-1].mode
+        xT = Xs[-1][:, -1]
+        if cycle.jump:
+            tr = self.model.transitions[(last, first)]
+            if tr.guard is not None:
+                add(f"cycle {last}->{first} guard {tr.guard}", self.model.guard_function(tr.guard)(xT),
+                    0.0, 0.0)
+        post = closing_map(self.model, cycle, first, last)(xT)
+        values: dict[str, ca.SX] = {}
+        rows = []
+        for s in cycle.symbols:
+            if s in self.offset_index:
+                k = self.offset_index[s]
+                lbw[k], ubw[k] = cycle.offsets[s]
+                values[s] = w[k]
+            else:
+                values[s] = ca.SX(float(cycle.offsets[s]))
+        for s in cycle.states:
+            i = self.model.state_names.index(s)
+            rows.append(post[i] - Xs[0][i, 0] - values[s])
+        offsets = list(values.values())
+        if rows:
+            add("periodic" + (" (through the jump)" if cycle.jump else ""), ca.vertcat(*rows), 0.0, 0.0)
+        return offsets
+
+    def offsets(self, w: np.ndarray) -> dict[str, float]:
+        """Return the free periodic offsets held in an NLP vector, by state name."""
+        w = np.asarray(w, float).ravel()
+        return {s: float(w[k]) for s, k in self.offset_index.items()}
 
     # -- guesses -----------------------------------------------------------------------------
     def linear_guess(self) -> np.ndarray:
@@ -305,6 +355,15 @@ class HybridTranscription:
             w[lay.u] = np.asarray(tr.U, float).ravel(order="F")
             if lay.T is not None:
                 w[lay.T] = tr.duration
+        if self.offset_index and trajs:
+            # a free offset starts at what the guess itself implies, g(x_T)[s] − x_0[s]
+            first, last = self.phases[0].mode, self.phases[-1].mode
+            xT = np.asarray(trajs[-1].X, float)[:, -1]
+            post = np.asarray(closing_map(self.model, self.cycle, first, last)(xT), float).ravel()
+            x0 = np.asarray(trajs[0].X, float)[:, 0]
+            for s, k in self.offset_index.items():
+                i = self.model.state_names.index(s)
+                w[k] = post[i] - x0[i]
         return np.clip(w, self.lbw, self.ubw)
 
     def unpack(self, w: np.ndarray) -> list[PhaseTrajectory]:
