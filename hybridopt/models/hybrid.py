@@ -203,6 +203,8 @@ class HybridModel(_Symbols):
         sub = lambda e: self._substitute(e, values)  # noqa: E731
         out.modes = {k: Mode(m.name, sub(m.rhs), m.contact, m.domain) for k, m in self.modes.items()}
         out.defs = {k: sub(d) for k, d in self.defs.items()}
+        if self.drawing is not None:
+            out.drawing = self.drawing.bound(self.x, sub)
         out.guards = {k: sub(g) for k, g in self.guards.items()}
         out.transitions = {
             k: Transition(t.source, t.target, t.guard, sub(t.jump)) for k, t in self.transitions.items()

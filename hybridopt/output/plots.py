@@ -99,10 +99,12 @@ def _points(ph, names: list[str]) -> tuple[np.ndarray, np.ndarray]:
     return np.asarray(ph.t), ph.state_matrix(names)
 
 
-def _series(solution, name: str) -> np.ndarray:
-    """Return one state over all collocation points of all phases, in time order."""
-    i = solution.state_names.index(name)
-    return np.concatenate([_points(p, solution.state_names)[1][i] for p in solution.phases])
+def _paths(solution, drawing) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """Return each drawn body's x and z over all collocation points of all phases, in time order."""
+    parts = [drawing.positions(solution.state_names, _points(p, solution.state_names)[1])
+             for p in solution.phases]
+    return {b.name: (np.concatenate([q[b.name][0] for q in parts]),
+                     np.concatenate([q[b.name][1] for q in parts])) for b in drawing.bodies}
 
 
 def _contact_points(solution, drawing) -> dict[str, tuple[list[float], list[float]]]:
@@ -114,6 +116,8 @@ def _contact_points(solution, drawing) -> dict[str, tuple[list[float], list[floa
     contact_modes = {m for m, mode in modes.items() if mode.contact}
     ground = drawing.ground or 0.0
     out: dict[str, tuple[list[float], list[float]]] = {}
+    at_knots = [drawing.positions(solution.state_names, p.state_matrix(solution.state_names))
+                for p in solution.phases]
     for b in drawing.bodies:
         xs, zs = [], []
         for i, p in enumerate(solution.phases):
@@ -127,7 +131,7 @@ def _contact_points(solution, drawing) -> dict[str, tuple[list[float], list[floa
                 if tr is not None and tr.guard is not None:
                     picks.append(len(p.t) - 1)
             for k in picks:
-                x, z = float(p.states[b.x][k]), float(p.states[b.z][k])
+                x, z = float(at_knots[i][b.name][0][k]), float(at_knots[i][b.name][1][k])
                 if abs(z - ground) < max(0.05, b.radius):
                     xs.append(x)
                     zs.append(z)
@@ -137,9 +141,9 @@ def _contact_points(solution, drawing) -> dict[str, tuple[list[float], list[floa
 
 
 def _draw_paths(ax, solution, drawing) -> None:
+    paths = _paths(solution, drawing)
     for i, b in enumerate(drawing.bodies):
-        ax.plot(_series(solution, b.x), _series(solution, b.z), color=b.color or f"C{i}", lw=1.2,
-                label=f"{b.name} path")
+        ax.plot(*paths[b.name], color=b.color or f"C{i}", lw=1.2, label=f"{b.name} path")
     for name, (xs, zs) in _contact_points(solution, drawing).items():
         ax.plot(xs, zs, "v", color="k", ms=5, label=f"{name} contact")
     if drawing.ground is not None:
@@ -188,9 +192,9 @@ def animate_solution(solution, path: str | Path, fps: float = 25.0) -> Path | No
         return None
     path = Path(path)
     times, states, modes = _sample(solution, fps)
-    idx = {n: i for i, n in enumerate(solution.state_names)}
-    xs = np.concatenate([_series(solution, b.x) for b in drawing.bodies])
-    zs = np.concatenate([_series(solution, b.z) for b in drawing.bodies])
+    paths = _paths(solution, drawing)
+    xs = np.concatenate([paths[b.name][0] for b in drawing.bodies])
+    zs = np.concatenate([paths[b.name][1] for b in drawing.bodies])
     pad = 0.2 + max(b.radius for b in drawing.bodies)
     ground = drawing.ground if drawing.ground is not None else zs.min()
     xlim = (xs.min() - pad, xs.max() + pad)
@@ -208,14 +212,13 @@ def animate_solution(solution, path: str | Path, fps: float = 25.0) -> Path | No
         ax.axhspan(zlim[0] - 1.0, drawing.ground, color="0.85", lw=0)
         ax.axhline(drawing.ground, color="0.3", lw=2)
     for b in drawing.bodies:
-        ax.plot(_series(solution, b.x), _series(solution, b.z), color=b.color, lw=0.8, alpha=0.3)
+        ax.plot(*paths[b.name], color=b.color, lw=0.8, alpha=0.3)
     for _, (cx, cz) in _contact_points(solution, drawing).items():
         ax.plot(cx, cz, "v", color="k", ms=4, alpha=0.5)
     links = [ax.plot([], [], color="0.2", lw=3, solid_capstyle="round")[0] for _ in drawing.links]
     discs = [ax.plot([], [], "o", ms=6 + 60 * b.radius, color=b.color, zorder=5)[0]
              for b in drawing.bodies]
     label = ax.text(0.02, 0.95, "", transform=ax.transAxes, va="top", family="monospace")
-    names = {b.name: b for b in drawing.bodies}
     fig.tight_layout()
 
     # the static picture is drawn once; each frame restores it and draws the moving artists
@@ -228,11 +231,12 @@ def animate_solution(solution, path: str | Path, fps: float = 25.0) -> Path | No
     palette = None
     for k, s in enumerate(states):
         fig.canvas.restore_region(background)
+        pos = {n: (float(x[0]), float(z[0]))
+               for n, (x, z) in drawing.positions(solution.state_names, s[:, None]).items()}
         for d, b in zip(discs, drawing.bodies):
-            d.set_data([s[idx[b.x]]], [s[idx[b.z]]])
+            d.set_data([pos[b.name][0]], [pos[b.name][1]])
         for line, (a, b) in zip(links, drawing.links):
-            A, B = names[a], names[b]
-            line.set_data([s[idx[A.x]], s[idx[B.x]]], [s[idx[A.z]], s[idx[B.z]]])
+            line.set_data([pos[a][0], pos[b][0]], [pos[a][1], pos[b][1]])
         label.set_text(f"t = {times[k]:5.2f} s   mode: {modes[k]}")
         for a in (*links, *discs, label):
             ax.draw_artist(a)

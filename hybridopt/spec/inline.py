@@ -168,23 +168,51 @@ def constraint_list(report: Report, path: Path, value: Any, names: dict,
     return out
 
 
-def _drawing(report: Report, path: Path, value: Any, states: list[str]) -> Drawing | None:
-    if check_mapping(report, path, value, {"bodies", "links", "ground"}) is None:
+def _drawing(report: Report, path: Path, value: Any, states: list[str],
+             names: dict | None = None) -> Drawing | None:
+    """Parse ``drawing``: bodies at state names (or, with ``names``, expressions of the
+    states), ``points: {name: [x_expr, z_expr]}``, links between them, the ground height."""
+    if check_mapping(report, path, value, {"bodies", "points", "links", "ground"}) is None:
         return None
     drawing = Drawing()
+
+    def coordinate(p: Path, text: Any):
+        if isinstance(text, str) and text in states:
+            return text, None
+        if names is None:
+            report.expected(p, f"a state name ({', '.join(states)})", text)
+            return None, None
+        e = expression(report, p, text, names)
+        return None, e
+
     for i, body in enumerate(value.get("bodies", []) or []):
         p = path + ("bodies", i)
         if check_mapping(report, p, body, {"name", "x", "z", "radius", "color"}) is None:
             continue
-        for key in ("x", "z"):
-            if body.get(key) not in states:
-                report.expected(p + (key,), f"a state name ({', '.join(states)})", body.get(key))
-        drawing.bodies.append(DrawingBody(str(body.get("name", f"body{i}")), body.get("x"), body.get("z"),
-                                          float(body.get("radius", 0.05)), str(body.get("color", f"C{i}"))))
-    names = {b.name for b in drawing.bodies}
+        (xn, xe), (zn, ze) = coordinate(p + ("x",), body.get("x")), coordinate(p + ("z",), body.get("z"))
+        b = DrawingBody(str(body.get("name", f"body{i}")), xn, zn, float(body.get("radius", 0.05)),
+                        str(body.get("color", f"C{i}")))
+        if (xe is not None or ze is not None) and names is not None:
+            b.x_expr = xe if xe is not None else names[xn]
+            b.z_expr = ze if ze is not None else names[zn]
+        drawing.bodies.append(b)
+    points = value.get("points", {}) or {}
+    if check_mapping(report, path + ("points",), points) is not None:
+        for name, xz in points.items():
+            p = path + ("points", name)
+            if not (isinstance(xz, list) and len(xz) == 2):
+                report.expected(p, "[x_expr, z_expr]", xz)
+                continue
+            if names is None:
+                report.error(p, "points placed by expressions need a hybrid model")
+                continue
+            ex, ez = (expression(report, p + (j,), str(v), names) for j, v in enumerate(xz))
+            drawing.bodies.append(DrawingBody(str(name), None, None, 0.04, f"C{(len(drawing.bodies)) % 10}",
+                                              ex, ez))
+    known = {b.name for b in drawing.bodies}
     for i, link in enumerate(value.get("links", []) or []):
-        if not (isinstance(link, list) and len(link) == 2 and all(x in names for x in link)):
-            report.expected(path + ("links", i), "[body, body] naming two bodies", link)
+        if not (isinstance(link, list) and len(link) == 2 and all(x in known for x in link)):
+            report.expected(path + ("links", i), "[body, body] naming two bodies or points", link)
         else:
             drawing.links.append((link[0], link[1]))
     if "ground" in value:
@@ -310,7 +338,9 @@ def build_hybrid(report: Report, path: Path, spec: dict, name: str) -> HybridMod
                                              names, list(model.modes)):
             model.add_constraint(c.expr, c.lo, c.hi, only, text)
     if "drawing" in spec:
-        model.drawing = _drawing(report, path + ("drawing",), spec["drawing"], model.state_names)
+        drawn = {k: v for k, v in state_only.items() if k in model.state_names
+                 or k in model.param_names or k in model.defs}
+        model.drawing = _drawing(report, path + ("drawing",), spec["drawing"], model.state_names, drawn)
     return model if report.ok else None
 
 

@@ -1,0 +1,59 @@
+# The passive compass-gait biped walking down a 3° slope: its period-one limit cycle
+# (Goswami, Thuilot & Espiau, "A study of the passive gait of a compass-like biped robot",
+# IJRR 1998: legs of length a + b = 1 m with a point mass m = 5 kg at a = b = 0.5 m, a hip
+# mass mH = 10 kg, slope 3°). No input: the only unknowns are the state just after heel
+# strike and the step time, tied by one step closed through the heel strike with its leg swap.
+#
+# Coordinates: th1 is the stance leg's angle from the upward vertical at the stance foot,
+# th2 the swing leg's from the downward vertical at the hip, both positive forward (downhill).
+name: compass_gait_passive
+model:
+  states: {th1: [-1, 1], th2: [-1, 1], w1: [-5, 5], w2: [-5, 5]}
+  params: {a: 0.5, b: 0.5, mH: 10.0, m: 5.0, g: 9.81, gam: "3*pi/180", l: "a + b"}
+  defs:
+    c12: "cos(th1 + th2)"
+    s12: "sin(th1 + th2)"
+    M11: "mH*l^2 + m*a^2 + m*l^2"       # mass matrix M(q)
+    M12: "m*l*b*c12"
+    M22: "m*b^2"
+    K: "mH*l + m*a + m*l"
+    r1: "m*l*b*s12*w2^2 + g*K*sin(th1)"   # generalized forces minus Coriolis terms
+    r2: "m*l*b*s12*w1^2 - g*m*b*sin(th2)"
+    det: "M11*M22 - M12^2"
+    # heel strike: angular momentum about the new stance foot (whole walker) and about the
+    # hip (the leg that lifts off) are conserved; the legs swap roles
+    HO: "-M11*w1 + m*l*b*c12*(w1 - w2) + m*b^2*w2"
+    Px: "K*w1*cos(th1) + m*b*w2*cos(th2)"
+    Pz: "-K*w1*sin(th1) + m*b*w2*sin(th2)"
+    Fx: "l*(sin(th1) + sin(th2))"
+    Fz: "l*(cos(th1) - cos(th2))"
+    HF: "HO - (Fx*Pz - Fz*Px)"
+    Hh: "m*a*b*w1"
+    A11: "-M11 + m*l*b*c12"
+    A12: "m*b^2 - m*l*b*c12"
+    A21: "m*b*l*c12"
+    detA: "A11*M22 - A12*A21"
+  guards:
+    # heel strike: the swing foot reaches the slope ahead of the stance foot (the mid-swing
+    # scuff a rigid leg must make, where th1 + th2 < 0, is not a strike)
+    strike: "max(th2 - th1 + 2*gam, -(th1 + th2))"
+  modes:
+    step:
+      dynamics: {th1: w1, th2: w2, w1: "(M22*r1 - M12*r2)/det", w2: "(M11*r2 - M12*r1)/det"}
+  transitions:
+    - from: step
+      to: step
+      guard: strike
+      jump: {th1: "-th2", th2: "-th1", w1: "(M22*HF - A12*Hh)/detA", w2: "(A11*Hh - A21*HF)/detA"}
+  drawing:
+    points:
+      foot: ["0", "0"]
+      hip: ["l*sin(th1)", "l*cos(th1)"]
+      swing_foot: ["l*(sin(th1) + sin(th2))", "l*(cos(th1) - cos(th2))"]
+    links: [[foot, hip], [hip, swing_foot]]
+    ground: null
+sequence:
+  - {mode: step, knots: 30, duration: [0.4, 1.2]}
+periodic: {states: all, jump: true}
+final: {th1: [0.05, 0.8]}        # the step ends with the hip ahead of the stance foot
+guess: {simulate: {initial: {th1: -0.2, th2: -0.3, w1: 1.0, w2: -0.4}}}
