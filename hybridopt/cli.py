@@ -51,7 +51,10 @@ def _run(fn: Callable[[argparse.Namespace], int], args: argparse.Namespace) -> i
 def _load(args: argparse.Namespace):
     from hybridopt.spec.problem_file import load_problem
 
-    return load_problem(args.file, out_override=getattr(args, "out", None))
+    problem = load_problem(args.file, out_override=getattr(args, "out", None))
+    for note in problem.notes:  # what the loader changed, e.g. a redundant periodic equality dropped
+        print(note, file=sys.stderr)
+    return problem
 
 
 def _summary_table(summary: dict) -> str:

@@ -207,6 +207,16 @@ class Problem:
                          f"{_fmt_duration(ph.duration)}")
         tr = self.transcribe()
         lines.append(f"NLP       {tr.n_variables} variables, {tr.n_constraints} constraints")
+        if self.cycle is not None:
+            c = self.cycle
+            lines.append(f"periodic  {', '.join(c.states) or '(none)'}"
+                         + (f" through {self.phases[-1].mode}->{self.phases[0].mode}" if c.jump else "")
+                         + (f"; free offsets {', '.join(c.free)}" if c.free else ""))
+        if self.guess != "linear":
+            w0 = self.initial_guess(tr)  # opens and checks the guess (GuessError: exit 2)
+            durations = ", ".join(f"{t.duration:.4g}" for t in tr.unpack(w0))
+            what = "simulated through the sequence" if self.guess == "simulate" else f"csv {self.guess}"
+            lines.append(f"guess     {what}; phase durations {durations}")
         return "\n".join(lines)
 
 

@@ -100,7 +100,7 @@ def check_cycle(report: Report, cycle: Cycle, model: HybridModel, first: str, la
 
 def drop_redundant(report: Report, periodic: dict[str, float], cycle: Cycle | None,
                    model: HybridModel, first: str, last: str, initial: dict, final: dict,
-                   notes: list[str]) -> dict[str, float]:
+                   notes: list[str], long_form: bool = False) -> dict[str, float]:
     """Drop periodic equalities that ``initial``/``final`` already fix (with a note); refuse
     those that contradict them. Returns the short-form equalities that remain."""
     kept = dict(periodic)
@@ -111,7 +111,8 @@ def drop_redundant(report: Report, periodic: dict[str, float], cycle: Cycle | No
             kept.pop(s)
             notes.append(f"note: periodic {s}: initial and final already fix it; the equality is dropped")
         for s, implied, asked in clash:
-            report.error(("periodic", s), f"initial and final fix {s} with offset {implied:g}, "
+            where = ("periodic", "states") if long_form else ("periodic", s)
+            report.error(where, f"initial and final fix {s} with offset {implied:g}, "
                          f"periodic asks {asked:g}; remove one of them")
     if cycle is not None:
         drop, clash = redundant_states(model, cycle, first, last, initial, final)

@@ -30,7 +30,7 @@ from hybridopt.spec.diagnostics import (
     check_number,
     is_number,
 )
-from hybridopt.spec.periodic import check_cycle, drop_redundant, parse_periodic
+from hybridopt.spec.periodic import check_cycle, drop_redundant, is_long_form, parse_periodic
 from hybridopt.spec.tracking import check_tracking
 from hybridopt.spec.values import bounds as value_bounds
 from hybridopt.spec.values import constant, number_or_bounds
@@ -517,7 +517,8 @@ def load_problem(path: str | Path, out_override: str | None = None) -> Problem:
         if cycle is not None:
             check_cycle(report, cycle, model, first, last)
         if report.ok:
-            periodic = drop_redundant(report, periodic, cycle, model, first, last, initial, final, notes)
+            periodic = drop_redundant(report, periodic, cycle, model, first, last, initial, final, notes,
+                                      is_long_form(data.get("periodic")))
     state_bounds, input_bounds = _bounds(report, data.get("bounds"), model, consts)
     if guess == "simulate":
         guess_spec = _simulate_guess(report, guess_spec, model, consts, method)
