@@ -2,9 +2,9 @@
 # down at rest to upright at rest in 4 s with the least effort. th1 is the first link's angle
 # from hanging down, th2 the elbow angle (the second link relative to the first). Each link is
 # a uniform rod of mass m and length l (the classic parameters of Spong's acrobot).
-# The swing-up is violently unstable open loop: replaying the optimal inputs through the event
-# simulator drifts off the plan within about a second (the summary's verification block says
-# so); a feedback controller is what makes such a trajectory usable.
+# The swing-up is strongly unstable open loop: the open-loop replay of the verification only
+# stays on the plan with a fine, high-order transcription (Radau degree 5, 100 knots; with
+# Hermite-Simpson and 40 knots it drifts off within a second).
 name: acrobot
 model:
   states: {th1: null, th2: null, w1: [-20, 20], w2: [-20, 20]}
@@ -35,7 +35,8 @@ model:
     links: [[shoulder, elbow], [elbow, hand]]
     ground: null
 sequence:
-  - {mode: swing, knots: 40, duration: 4.0}
+  - {mode: swing, knots: 100, duration: 4.0}
+transcription: {scheme: radau, degree: 5}
 initial: {th1: 0, th2: 0, w1: 0, w2: 0}
 final: {th1: pi, th2: 0, w1: 0, w2: 0}
 cost: {running: "u^2"}
