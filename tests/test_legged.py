@@ -308,6 +308,9 @@ def test_derived_params_follow_the_files_overrides_and_defs_are_usable_everywher
     p = hybridopt.load(_write(tmp_path, PENDULUM + "params: {l: 1.0}\n"))
     assert p.model.param_values["I"] == pytest.approx(1.0 / 3)  # m l²/3 with the override
     assert p.final["th"] == (np.pi, np.pi) and p.state_bounds["th"] == (-2 * np.pi, 2 * np.pi)
+    q = hybridopt.load(_write(tmp_path, PENDULUM.replace("states: [th, w]",
+                                                         'states: {th: ["-pi", "pi"], w: null}'), "q.yaml"))
+    assert q.model.state_bounds["th"] == (-np.pi, np.pi)
     s = p.solve(verify=False).summary
     assert s["success"], s["status"]
     # the same problem with the defs written out by hand has the same optimum

@@ -9,7 +9,6 @@ import casadi as ca
 from hybridopt.models import ContactModel, Drawing, DrawingBody, HybridModel, ModelError
 from hybridopt.spec.diagnostics import (
     Report,
-    check_bounds,
     check_mapping,
     check_names,
     check_number,
@@ -22,6 +21,7 @@ from hybridopt.spec.expressions import (
     parse_expression,
     referenced_names,
 )
+from hybridopt.spec.values import bounds as value_bounds
 from hybridopt.spec.yaml_lines import Path
 
 HYBRID_KEYS = {"states", "inputs", "params", "defs", "guards", "modes", "transitions", "constraints",
@@ -34,7 +34,7 @@ def _declare(report: Report, path: Path, value: Any, declare) -> None:
     """Declare names from a list, or a mapping name -> [lo, hi] / null."""
     if isinstance(value, dict):
         for name, b in value.items():
-            bounds = check_bounds(report, path + (name,), b)
+            bounds = value_bounds(report, path + (name,), b, {})  # numbers, or expressions of pi
             if bounds is None:
                 continue
             try:
