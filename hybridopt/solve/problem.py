@@ -195,7 +195,8 @@ class Problem:
         lines.append(f"model     {m.name}: states {', '.join(m.state_names)}; "
                      f"inputs {', '.join(m.input_names) or '(none)'}")
         lines.append("modes     " + "; ".join(
-            f"{k} (contact: {', '.join(v.contact) or 'none'})" for k, v in m.modes.items()))
+            f"{k} (contact: {', '.join(v.contact) or 'none'}; domain: {', '.join(m.domain_of(k)) or 'none'})"
+            for k, v in m.modes.items()))
         lines.append("transitions " + "; ".join(
             f"{a}->{b}" + (f" on {t.guard}" if t.guard else "") for (a, b), t in m.transitions.items())
             if m.transitions else "transitions (none)")
