@@ -156,6 +156,18 @@ def test_slip_with_natural_guards_conserves_energy_and_is_symmetric(tmp_path):
     assert np.max(l0 - np.hypot(fl["x"][1:] - fl["xf"][1:], fl["z"][1:])) < 0
 
 
+def test_slip_with_every_guard_in_every_mode_is_infeasible(tmp_path):
+    # the semantics before mode domains, written out: both guards kept >= 0 in both modes
+    text = (ROOT / "configs" / "slip_run.yaml").read_text()
+    both = "\n      domain: [touchdown, liftoff]"
+    for dyn in ('xf: "0"}\n    stance:', 'th: "0", xf: "0"}\n  transitions:'):
+        assert dyn in text
+        head, tail = dyn.split("}", 1)
+        text = text.replace(dyn, head + "}" + both + tail)
+    s = hybridopt.load(_write(tmp_path, text)).solve(verify=False).summary
+    assert not s["success"] and "Infeasible" in s["status"]
+
+
 # -- compass gait: an independent numpy model ------------------------------------------------
 
 A = B = 0.5
