@@ -202,7 +202,7 @@ def test_schedule_command_writes_a_sequence(tmp_path, capsys):
     assert [p["mode"] for p in seq] == ["free", "contact"]
     assert main(["schedule", str(tmp_path / "nothing.json")]) == 2
     err = capsys.readouterr().err
-    assert f"{tmp_path / 'nothing.json'}: cannot read a summary.json" in err and "No such file" in err
+    assert f"{tmp_path / 'nothing.json'}: no such file (expected the summary.json of a solve)" in err
 
 
 @pytest.mark.solve

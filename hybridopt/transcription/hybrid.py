@@ -4,10 +4,13 @@ Phase p runs mode m_p for a duration T_p (fixed, or a decision variable in bound
 intervals of length h_p = T_p / N_p, with states X_p and inputs U_p at every collocation point.
 
 - dynamics: the scheme's defects with ``f_{m_p}`` vanish in every interval;
-- guards: each guard in m_p's contact set is φ = 0 at every knot, every other guard φ ≥ 0;
+- guards: each guard in m_p's contact set is φ = 0 at every knot, each guard of m_p's domain
+  (its ``domain``, else the guards of the transitions leaving it) φ ≥ 0;
 - switch p → p+1 (modes a → b): φ_guard(x_p(end)) = 0 when the transition names a guard, and
   ``x_{p+1}(0) = g_ab(x_p(end))``; time is continuous, so t0_{p+1} = t0_p + T_p;
-- boundary: ``initial``/``final`` bound the first/last point, ``periodic`` ties them;
+- boundary: ``initial``/``final`` bound the first/last point, ``periodic`` ties them (the long
+  form, :class:`~hybridopt.transcription.periodic.Cycle`, may close through a jump and have
+  free offsets, which are variables after all phases);
 - path constraints of the model and of the file hold at every knot of the modes they name;
 - cost: Σ_p h_p Σ_intervals Σ_j w_j L(x_j, u_j, t_j) + Φ(x(T), T) + c_T T.
 
@@ -30,6 +33,7 @@ from hybridopt.output.files import TableCSV
 from hybridopt.transcription.base import NLP, PhaseArrays
 from hybridopt.transcription.base import boundary_value as _boundary_value
 from hybridopt.transcription.base import midpoint as _midpoint
+from hybridopt.transcription.periodic import Cycle, closing_map
 from hybridopt.transcription.residuals import measure_hybrid
 from hybridopt.transcription.schemes import Scheme, point_blocks
 
@@ -74,6 +78,14 @@ class PhaseTrajectory:
         return slice(None, None, self.stride)
 
 
+class Phases(list):
+    """The phases of an unpacked NLP vector, with its free periodic offsets (state -> value)."""
+
+    def __init__(self, phases=(), offsets: dict[str, float] | None = None):
+        super().__init__(phases)
+        self.offsets = offsets or {}
+
+
 @dataclass
 class Layout:
     """Where one phase's variables sit in the NLP vector."""
@@ -97,7 +109,7 @@ class HybridTranscription:
                    state_bounds=problem.state_bounds, input_bounds=problem.input_bounds,
                    constraints=problem.constraints, running=problem.running,
                    terminal=problem.terminal, T_symbol=problem.T_symbol,
-                   time_weight=problem.time_weight)
+                   time_weight=problem.time_weight, cycle=problem.cycle)
 
     @property
     def scheme_name(self) -> str:
@@ -119,6 +131,7 @@ class HybridTranscription:
         terminal: ca.SX | None,
         T_symbol: ca.SX,
         time_weight: float,
+        cycle: Cycle | None = None,
     ):
         self.model = model
         self.phases = phases
@@ -128,6 +141,7 @@ class HybridTranscription:
         self.constraints = constraints
         self.running, self.terminal, self.T_symbol = running, terminal, T_symbol
         self.time_weight = time_weight
+        self.cycle = cycle
         self.nx, self.nu = model.nx, model.nu
         self._layout()
         self._build()
@@ -148,6 +162,8 @@ class HybridTranscription:
                 T = offset
                 offset += 1
             self.layouts.append(Layout(xs, us, T, M))
+        self.offset_index = {s: offset + k for k, s in enumerate(self.cycle.free if self.cycle else [])}
+        offset += len(self.offset_index)
         self.n_variables = offset
         # fractions of the phase duration at each point, shared by all phases with equal knots
         self._fractions = {}
@@ -223,8 +239,11 @@ class HybridTranscription:
 
             # guards at every knot
             knots = X[:, ::s]
-            contact = set(model.modes[ph.mode].contact)
+            contact = model.modes[ph.mode].contact
+            domain = set(model.domain_of(ph.mode))
             for gname in model.guards:
+                if gname not in domain and gname not in contact:
+                    continue
                 phi = model.mapped(model.guard_function(gname), N + 1)(knots)
                 if gname in contact:
                     add(f"phase {ph.index} ({ph.mode}) guard {gname} == 0", phi, 0.0, 0.0)
@@ -267,11 +286,13 @@ class HybridTranscription:
             idx = [model.state_names.index(n) for n in self.periodic]
             off = np.array(list(self.periodic.values()))
             add("periodic", Xs[-1][idx, -1] - Xs[0][idx, 0], off, off)
+        offsets = self._cycle_constraints(add, w, lbw, ubw, Xs)
 
         T_total = t0
         if self.terminal is not None:
-            phi_T = ca.Function("Phi", [model.x, self.T_symbol], [self.terminal])
-            cost = cost + phi_T(Xs[-1][:, -1], T_total)
+            syms = self.cycle.offset_symbols() if self.cycle else []
+            phi_T = ca.Function("Phi", [model.x, self.T_symbol, *syms], [self.terminal])
+            cost = cost + phi_T(Xs[-1][:, -1], T_total, *offsets)
         if self.time_weight:
             cost = cost + self.time_weight * T_total
 
@@ -282,6 +303,43 @@ class HybridTranscription:
         self.lbg = np.concatenate(lbg_parts) if lbg_parts else np.zeros(0)
         self.ubg = np.concatenate(ubg_parts) if ubg_parts else np.zeros(0)
         self.n_constraints = self.g.numel()
+
+    def _cycle_constraints(self, add, w: ca.SX, lbw: np.ndarray, ubw: np.ndarray,
+                           Xs: list[ca.SX]) -> list[ca.SX]:
+        """Add the long-form periodic rows (closing guard, ``g(x_T)[s] = x_0[s] + offset[s]``);
+        return each listed state's offset (a variable or a number) for the terminal cost."""
+        cycle = self.cycle
+        if cycle is None:
+            return []
+        first, last = self.phases[0].mode, self.phases[-1].mode
+        xT = Xs[-1][:, -1]
+        if cycle.jump:
+            tr = self.model.transitions[(last, first)]
+            if tr.guard is not None:
+                add(f"cycle {last}->{first} guard {tr.guard}", self.model.guard_function(tr.guard)(xT),
+                    0.0, 0.0)
+        post = closing_map(self.model, cycle, first, last)(xT)
+        values: dict[str, ca.SX] = {}
+        rows = []
+        for s in cycle.symbols:
+            if s in self.offset_index:
+                k = self.offset_index[s]
+                lbw[k], ubw[k] = cycle.offsets[s]
+                values[s] = w[k]
+            else:
+                values[s] = ca.SX(float(cycle.offsets[s]))
+        for s in cycle.states:
+            i = self.model.state_names.index(s)
+            rows.append(post[i] - Xs[0][i, 0] - values[s])
+        offsets = list(values.values())
+        if rows:
+            add("periodic" + (" (through the jump)" if cycle.jump else ""), ca.vertcat(*rows), 0.0, 0.0)
+        return offsets
+
+    def offsets(self, w: np.ndarray) -> dict[str, float]:
+        """Return the free periodic offsets held in an NLP vector, by state name."""
+        w = np.asarray(w, float).ravel()
+        return {s: float(w[k]) for s, k in self.offset_index.items()}
 
     # -- guesses -----------------------------------------------------------------------------
     def linear_guess(self) -> np.ndarray:
@@ -318,12 +376,22 @@ class HybridTranscription:
             w[lay.u] = np.asarray(tr.U, float).ravel(order="F")
             if lay.T is not None:
                 w[lay.T] = tr.duration
+        if self.offset_index and trajs:
+            # a free offset starts at what the guess itself implies, g(x_T)[s] − x_0[s]
+            first, last = self.phases[0].mode, self.phases[-1].mode
+            xT = np.asarray(trajs[-1].X, float)[:, -1]
+            post = np.asarray(closing_map(self.model, self.cycle, first, last)(xT), float).ravel()
+            x0 = np.asarray(trajs[0].X, float)[:, 0]
+            for s, k in self.offset_index.items():
+                i = self.model.state_names.index(s)
+                w[k] = post[i] - x0[i]
         return np.clip(w, self.lbw, self.ubw)
 
-    def unpack(self, w: np.ndarray) -> list[PhaseTrajectory]:
-        """Return per-phase arrays from an NLP vector (the inverse of :meth:`pack`)."""
+    def unpack(self, w: np.ndarray) -> Phases:
+        """Return per-phase arrays (and free periodic offsets) from an NLP vector (the inverse of
+        :meth:`pack`)."""
         w = np.asarray(w, float).ravel()
-        out = []
+        out = Phases(offsets=self.offsets(w))
         t0 = 0.0
         for ph, lay in zip(self.phases, self.layouts):
             M = lay.points
@@ -343,14 +411,20 @@ class HybridTranscription:
         its duration is taken over; otherwise the whole table is interpolated on time since the start.
         """
         model = self.model
-        needed = ["phase", "t", *model.state_names, *model.input_names]
+        needed = ["t", *model.state_names, *model.input_names]
         missing = [n for n in needed if n not in table.columns]
         if missing:
             raise GuessError(f"{path}: guess CSV lacks column(s) {', '.join(missing)}")
         if len(table) == 0:
             raise GuessError(f"{path}: guess CSV has no rows")
-        phase = table.columns["phase"].astype(int)
         t = table.columns["t"]
+        if "phase" in table.columns:
+            phase = table.columns["phase"].astype(int)
+        else:
+            # a `hybridopt simulate` CSV: a row before and one after every event share their time
+            phase = np.concatenate([[0], np.cumsum(np.diff(t) == 0)]).astype(int)
+        if not np.all(np.isfinite(t)) or np.any(np.diff(t) < 0):
+            raise GuessError(f"{path}: guess CSV column t is not finite and non-decreasing")
         values = np.array([table.columns[n] for n in model.state_names + model.input_names])
         ids = list(dict.fromkeys(phase.tolist()))
         trajs = []
@@ -386,18 +460,21 @@ class HybridTranscription:
     def nlp(self) -> NLP:
         return NLP(self.w, self.f, self.g, self.lbg, self.ubg)
 
-    def residuals(self, trajs: list[PhaseTrajectory]) -> dict[str, float]:
+    def residuals(self, trajs: Phases) -> dict[str, float]:
         return measure_hybrid(self.model, self.scheme, trajs, self.constraints, self.initial,
-                              self.final, self.periodic).as_dict()
+                              self.final, self.periodic, self.cycle, trajs.offsets).as_dict()
 
     def size_lines(self) -> list[str]:
         return [f"NLP       {self.n_variables} variables, {self.n_constraints} constraints"]
 
-    def summary_fields(self, trajs: list[PhaseTrajectory]) -> dict[str, Any]:
-        return {"phases": [{"phase": t.index, "mode": t.mode, "t0": float(t.t[0]),
-                            "duration": t.duration, "knots": (len(t.t) - 1) // t.stride}
-                           for t in trajs],
-                "total_duration": float(sum(t.duration for t in trajs))}
+    def summary_fields(self, trajs: Phases) -> dict[str, Any]:
+        out = {"phases": [{"phase": t.index, "mode": t.mode, "t0": float(t.t[0]),
+                           "duration": t.duration, "knots": (len(t.t) - 1) // t.stride}
+                          for t in trajs],
+               "total_duration": float(sum(t.duration for t in trajs))}
+        if trajs.offsets:
+            out["periodic_offsets"] = trajs.offsets
+        return out
 
     def phase_arrays(self, trajs: list[PhaseTrajectory]) -> list[PhaseArrays]:
         names_x, names_u = self.model.state_names, self.model.input_names
