@@ -22,7 +22,8 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from hybridopt.control import quaternion as qt
+from hybridopt.control import hybrid_report, metrics
+from hybridopt.control.hybrid_tracking import HybridTrackingResult, run_hybrid_tracking
 from hybridopt.control.lqr import (
     Linearization,
     LQRController,
@@ -33,51 +34,21 @@ from hybridopt.control.lqr import (
     rk4_step,
     tvlqr_about,
 )
+from hybridopt.control.reference import (
+    Reference,
+    TrackingError,
+    apply_values,
+    hover_state,
+    input_weights,
+    position_indices,
+)
 from hybridopt.output import files
 from hybridopt.spec.tracking import TrackingSpec
 
+__all__ = ["Reference", "TrackingError", "hover_state", "run_tracking", "track_problem"]
+
 HOLD_AFTER = 2.0  # default closed-loop time after the trajectory ends [s]
 HOVER_DURATION = 5.0
-
-
-class TrackingError(ValueError):
-    """A tracking request this model or trajectory cannot serve, explained in words."""
-
-
-@dataclass
-class Reference:
-    """A reference trajectory through points (t[i], X[:, i], U[:, i]) of one mode."""
-
-    t: np.ndarray  # (M,)
-    X: np.ndarray  # (nx, M)
-    U: np.ndarray  # (nu, M)
-    F: np.ndarray  # (nx, M) slopes f(X, U)
-
-    @classmethod
-    def from_points(cls, f: ca.Function, t: np.ndarray, X: np.ndarray, U: np.ndarray) -> Reference:
-        """Return the reference through the given points, dropping repeated times."""
-        t = np.asarray(t, float)
-        keep = np.concatenate([[True], np.diff(t) > 1e-12])
-        t, X, U = t[keep], np.asarray(X, float)[:, keep], np.asarray(U, float)[:, keep]
-        F = np.array(f.map(len(t))(X, U))
-        return cls(t, X, U, F)
-
-    @property
-    def duration(self) -> float:
-        return float(self.t[-1] - self.t[0])
-
-    def sample(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Return X (n, nx) and U (n, nu) at ``times`` (clamped to the reference's span)."""
-        times = np.clip(np.asarray(times, float), self.t[0], self.t[-1])
-        i = np.clip(np.searchsorted(self.t, times, side="right") - 1, 0, len(self.t) - 2)
-        h = self.t[i + 1] - self.t[i]
-        s = (times - self.t[i]) / h
-        h00, h10 = 2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s
-        h01, h11 = -2 * s**3 + 3 * s**2, s**3 - s**2
-        X = (h00 * self.X[:, i] + h10 * h * self.F[:, i] + h01 * self.X[:, i + 1]
-             + h11 * h * self.F[:, i + 1])
-        U = (1 - s) * self.U[:, i] + s * self.U[:, i + 1]
-        return X.T, U.T
 
 
 @dataclass
@@ -108,36 +79,29 @@ class TrackingResult:
     input_bounds: tuple[np.ndarray, np.ndarray]
 
     def errors(self, run: Run) -> tuple[np.ndarray, np.ndarray]:
-        """Return position error [m] and attitude error [deg] (largest over quaternions) in time."""
-        pos = (np.linalg.norm(run.X[:, self.position] - self.Xref[:, self.position], axis=1)
-               if self.position else np.full(len(run.t), np.nan))
-        att = np.zeros(len(run.t))
-        groups = list(self.layout.quaternions)
-        for g in groups:
-            idx = self.layout.quaternion_indices(g)
-            ang = [qt.angle(x[idx], r[idx]) for x, r in zip(run.X, self.Xref)]
-            att = np.maximum(att, np.degrees(ang))
-        if not groups:
-            att[:] = np.nan
-        return pos, att
+        """Return position error [m] and attitude error [deg] (largest over quaternions) in time;
+        NaN where the model declares no position states or no quaternion."""
+        pos = metrics.position_error(run.X, self.Xref, self.position)
+        att = metrics.attitude_error_deg(self.layout, run.X, self.Xref)
+        nan = np.full(len(run.t), np.nan)
+        return (nan if pos is None else pos), (nan.copy() if att is None else att)
 
-    def metrics(self, run: Run) -> dict[str, float]:
-        pos, att = self.errors(run)
+    def metrics(self, run: Run) -> dict[str, Any]:
+        """Return final and peak errors (per state; position and attitude where declared), saturation."""
+        geo = metrics.geometric(self.layout, run.X, self.Xref, self.position)
+        per = metrics.per_state(self.layout, metrics.state_errors(self.layout, run.X, self.Xref))
         dt = float(run.t[1] - run.t[0]) if len(run.t) > 1 else 0.0
-        return {
-            "final_position_error": float(pos[-1]),
-            "peak_position_error": float(np.max(pos)),
-            "final_attitude_error_deg": float(att[-1]),
-            "peak_attitude_error_deg": float(np.max(att)),
-            "saturation_time": float(np.count_nonzero(run.saturated) * dt),
-        }
+        out: dict[str, Any] = {k: v for k, v in geo.items() if not k.startswith("initial_")}
+        out.update(final_error=per["final"], peak_error=per["peak"],
+                   saturation_time=float(np.count_nonzero(run.saturated) * dt))
+        return out
 
     def summary(self) -> dict[str, Any]:
         """Return the ``tracking`` block of summary.json."""
         closed, opened = self.metrics(self.closed), self.metrics(self.open)
-        pos0, att0 = (float(e[0]) for e in self.errors(self.closed))
-        ratio = opened["final_position_error"] / max(closed["final_position_error"], 1e-12)
-        return {
+        geo = metrics.geometric(self.layout, self.closed.X, self.Xref, self.position)
+        E0 = metrics.state_errors(self.layout, self.closed.X[:1], self.Xref[:1])[0]
+        out = {
             "reference": self.spec.reference,
             "controller": self.controller,
             "attitude_map": self.layout.attitude_map,
@@ -146,43 +110,16 @@ class TrackingResult:
             "integrator": "rk4",
             "duration": float(self.closed.t[-1]),
             "reference_duration": self.reference_duration,
-            "initial_position_error": pos0,
-            "initial_attitude_error_deg": att0,
+            **{k: v for k, v in geo.items() if k.startswith("initial_")},
+            "initial_error": {n: float(abs(v)) for n, v in zip(self.layout.reduced_names, E0)},
             "input_noise_std": self.spec.noise_std,
             **closed,
-            "open_loop": {k: v for k, v in opened.items()},
-            "open_loop_over_closed_loop_final_position_error": float(ratio),
+            "open_loop": dict(opened),
         }
-
-
-def _position_indices(model: Any, layout: StateLayout) -> list[int]:
-    names = getattr(model, "position", None)
-    if names is None:
-        names = [n for n in ("x", "y", "z") if n in model.state_names]
-    return [model.state_names.index(n) for n in names]
-
-
-def _apply_values(layout: StateLayout, x: np.ndarray, values: dict[str, Any], absolute: bool
-                  ) -> np.ndarray:
-    """Set (``absolute``) or add state values; rotate quaternion groups by {roll, pitch, yaw}°."""
-    x = np.array(x, float)
-    for key, v in values.items():
-        if key in layout.quaternions:
-            idx = layout.quaternion_indices(key)
-            rot = qt.from_euler(*(np.radians(v.get(a, 0.0)) for a in ("roll", "pitch", "yaw")))
-            x[idx] = rot if absolute else qt.multiply(x[idx], rot)
-        else:
-            i = layout.names.index(key)
-            x[i] = v if absolute else x[i] + v
-    return x
-
-
-def hover_state(layout: StateLayout, values: dict[str, Any]) -> np.ndarray:
-    """Return the state of ``values`` with every other state 0 and quaternions the identity."""
-    x = np.zeros(layout.nx)
-    for g in layout.quaternions:
-        x[layout.quaternion_indices(g)[0]] = 1.0
-    return _apply_values(layout, x, values, absolute=True)
+        if "final_position_error" in closed:
+            ratio = opened["final_position_error"] / max(closed["final_position_error"], 1e-12)
+            out["open_loop_over_closed_loop_final_position_error"] = float(ratio)
+        return out
 
 
 def reference_from_solution(solution: Any, f: ca.Function) -> Reference:
@@ -252,7 +189,8 @@ def run_tracking(problem: Any, spec: TrackingSpec, reference: Reference | None =
                                 f"{residual:.3g} (a tilted or moving hover point cannot be held)")
         dt = spec.dt
         lin = Linearization.of(f, layout, dt)
-        ctrl: LQRController | TVLQRController = lqr_about(lin, xbar, ubar, spec.Q, _R(spec, model))
+        R = input_weights(spec.R, list(model.input_names))
+        ctrl: LQRController | TVLQRController = lqr_about(lin, xbar, ubar, spec.Q, R)
         duration = spec.duration or HOVER_DURATION
         ref_T = 0.0
         Xs = np.tile(xbar, (1, 1))
@@ -273,7 +211,7 @@ def run_tracking(problem: Any, spec: TrackingSpec, reference: Reference | None =
         if np.abs(np.array(f(Xs[-1], uend))).max() > 1e-6:
             uend = Us[-1]  # the trajectory does not end at rest: hold its last input
         Q, Qf = spec.Q, spec.Qf
-        ctrl = tvlqr_about(lin, Xs, Us[:-1], Q, _R(spec, model), Qf, uend=uend)
+        ctrl = tvlqr_about(lin, Xs, Us[:-1], Q, input_weights(spec.R, list(model.input_names)), Qf, uend=uend)
         Us = np.vstack([Us[:-1], uend])
         duration = spec.duration or ref_T + HOLD_AFTER
         controller = "tvlqr"
@@ -281,20 +219,14 @@ def run_tracking(problem: Any, spec: TrackingSpec, reference: Reference | None =
     n = max(1, int(round(duration / dt)))
     idx = np.minimum(np.arange(n + 1), len(Xs) - 1)
     Xref, Uref = Xs[idx], Us[idx]
-    x0 = _apply_values(layout, Xref[0], spec.perturb, absolute=False)
+    x0 = apply_values(layout, Xref[0], spec.perturb, absolute=False)
     rng = np.random.default_rng(spec.noise_seed)
     noise = spec.noise_std * rng.standard_normal((n, len(lo)))
     plant = rk4_step(f, dt, spec.substeps)
     closed = _simulate(plant, lambda k, x: ctrl(k * dt, x), x0, dt, n, lo, hi, noise)
     opened = _simulate(plant, lambda k, x: Uref[k], x0, dt, n, lo, hi, noise)
     return TrackingResult(spec, layout, list(model.state_names), list(model.input_names), Xref, Uref,
-                          closed, opened, _position_indices(model, layout), controller, ref_T, (lo, hi))
-
-
-def _R(spec: TrackingSpec, model: Any) -> np.ndarray:
-    if isinstance(spec.R, dict):
-        return np.diag([float(spec.R.get(n, 1.0)) for n in model.input_names])
-    return float(spec.R) * np.eye(len(model.input_names))
+                          closed, opened, position_indices(model), controller, ref_T, (lo, hi))
 
 
 # -- outputs -----------------------------------------------------------------------------------
@@ -387,9 +319,8 @@ def track_problem(problem: Any, solution_csv: str | Path | None = None, verbose:
                             "mapping (reference, perturb, Q, R, duration)")
     if problem.method != "hybrid":
         raise TrackingError(f"{where}tracking works on hybrid-method problems, not {problem.method!r}")
-    if len(problem.phases) != 1:
-        raise TrackingError(f"{where}sequence: tracking follows a single-phase trajectory; this file has "
-                            f"{len(problem.phases)} phases")
+    if len(problem.phases) > 1:
+        return _track_hybrid(problem, spec, solution_csv, verbose)
     f = problem.model.dynamics_function(problem.phases[0].mode)
     solution = None
     reference = None
@@ -404,8 +335,25 @@ def track_problem(problem: Any, solution_csv: str | Path | None = None, verbose:
     return solution, run_tracking(problem, spec, reference)
 
 
-def write_outputs(result: TrackingResult, out_dir: str | Path, summary: dict[str, Any] | None
-                  ) -> list[Path]:
+def _track_hybrid(problem: Any, spec: TrackingSpec, solution_csv: str | Path | None, verbose: bool
+                  ) -> tuple[Any, HybridTrackingResult | None]:
+    """Solve (or read) a multi-phase trajectory and track it through its switches."""
+    from hybridopt.simulation.plans import Plan, PlanError
+
+    if solution_csv is not None:
+        try:
+            plan = Plan.from_files(Path(solution_csv), problem.model)
+        except PlanError as exc:
+            raise TrackingError(str(exc)) from None
+        return None, run_hybrid_tracking(problem, spec, plan)
+    solution = problem.solve(verbose=verbose)
+    if not solution.success:
+        return solution, None
+    return solution, run_hybrid_tracking(problem, spec, Plan.from_solution(solution))
+
+
+def write_outputs(result: TrackingResult | HybridTrackingResult, out_dir: str | Path,
+                  summary: dict[str, Any] | None) -> list[Path]:
     """Write tracking.csv, tracking.png and summary.json (``summary`` plus its ``tracking`` block).
 
     Without a ``summary`` the one already in ``out_dir`` (from an earlier solve) is extended.
@@ -421,21 +369,40 @@ def write_outputs(result: TrackingResult, out_dir: str | Path, summary: dict[str
             summary = {}
     summary = dict(summary)
     summary["tracking"] = result.summary()
-    return [write_csv(result, out / "tracking.csv"), write_plot(result, out / "tracking.png"),
-            files.write_json(out / "summary.json", summary)]
+    if isinstance(result, HybridTrackingResult):
+        written = [hybrid_report.write_csv(result, out / "tracking.csv"),
+                   hybrid_report.write_plot(result, out / "tracking.png")]
+    else:
+        written = [write_csv(result, out / "tracking.csv"), write_plot(result, out / "tracking.png")]
+    return written + [files.write_json(out / "summary.json", summary)]
 
 
-def describe(result: TrackingResult) -> str:
+def describe(result: TrackingResult | HybridTrackingResult) -> str:
     """Return the table ``hybridopt track`` prints."""
+    if isinstance(result, HybridTrackingResult):
+        return hybrid_report.describe(result)
     s = result.summary()
     o = s["open_loop"]
+
+    def geo(d: dict[str, Any], which: str) -> str:
+        fmt = ".4g" if which == "initial" else ".3e"
+        parts = []
+        if f"{which}_position_error" in d:
+            parts.append(f"{d[f'{which}_position_error']:{fmt}} m")
+        if f"{which}_attitude_error_deg" in d:
+            parts.append(f"{d[f'{which}_attitude_error_deg']:{fmt}} deg")
+        return ", ".join(parts)
+
+    def line(d: dict[str, Any], which: str, per: dict[str, float]) -> str:
+        return geo(d, which) or metrics.largest(per)
+
     rows = [
         ("controller", f"{s['controller']} on reduced Jacobians ({s['attitude_map']}), dt {s['dt']:.4g} s"),
-        ("start error", f"{s['initial_position_error']:.4g} m, {s['initial_attitude_error_deg']:.4g} deg"),
-        ("final error", f"{s['final_position_error']:.3e} m, {s['final_attitude_error_deg']:.3e} deg"),
-        ("peak error", f"{s['peak_position_error']:.3e} m, {s['peak_attitude_error_deg']:.3e} deg"),
+        ("start error", line(s, "initial", s["initial_error"])),
+        ("final error", line(s, "final", s["final_error"])),
+        ("peak error", line(s, "peak", s["peak_error"])),
         ("saturation time", f"{s['saturation_time']:.3g} s"),
-        ("open loop final", f"{o['final_position_error']:.3e} m, {o['final_attitude_error_deg']:.3e} deg"),
+        ("open loop final", line(o, "final", o["final_error"])),
     ]
     width = max(len(k) for k, _ in rows)
     return "\n".join(f"  {k:<{width}}  {v}" for k, v in rows)

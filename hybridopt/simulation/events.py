@@ -283,20 +283,25 @@ def simulate_hybrid(
     schedule: Sequence[ScheduledSwitch] = (),
     options: SimOptions | None = None,
     t0: float = 0.0,
+    cache: dict | None = None,
 ) -> Trajectory:
-    """Simulate a bound model from ``(t0, x0)`` in ``mode`` for ``duration`` seconds."""
+    """Simulate a bound model from ``(t0, x0)`` in ``mode`` for ``duration`` seconds.
+
+    ``cache`` (a dict kept by the caller) reuses each mode's stepping Functions across calls,
+    for callers that simulate many short stretches of the same model (sampled-data control).
+    """
     opt = options or SimOptions()
     if mode not in model.modes:
         raise ValueError(f"unknown mode {mode!r}; the model's modes are: {', '.join(model.modes)}")
     if duration <= 0:
         raise ValueError(f"duration must be positive, found {duration}")
     inputs = inputs or ZeroInput(model.nu)
-    integrators: dict[str, _ModeIntegrator] = {}
+    integrators: dict[tuple[str, str], _ModeIntegrator] = {} if cache is None else cache
 
     def integ(m: str) -> _ModeIntegrator:
-        if m not in integrators:
-            integrators[m] = _ModeIntegrator(model, m, opt.method)
-        return integrators[m]
+        if (m, opt.method) not in integrators:
+            integrators[(m, opt.method)] = _ModeIntegrator(model, m, opt.method)
+        return integrators[(m, opt.method)]
 
     t_end = t0 + duration
     if opt.output_times is not None:

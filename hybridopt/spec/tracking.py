@@ -14,6 +14,8 @@ tracking:
   noise: {std: 0.02, seed: 0}  # optional Gaussian input noise (or a number: the std)
   attitude_map: rodrigues      # 3-parameter attitude error: rodrigues, mrp, axis-angle
   quaternions: {attitude: [qw, qx, qy, qz]}    # only for models that do not declare them
+  saltation: true              # multi-phase: map the cost-to-go through each switch with the
+                               # saltation matrix (false: the naive jump Jacobian D_xg)
 ```
 
 Quaternion groups (``attitude`` for the quadrotor) take rotations ``{roll, pitch, yaw}`` in
@@ -30,7 +32,7 @@ from hybridopt.control import quaternion as qt
 from hybridopt.spec.diagnostics import Report, check_int, check_mapping, check_names, check_number, is_number
 
 KEYS = {"reference", "hover", "perturb", "Q", "R", "Qf", "duration", "dt", "substeps", "noise",
-        "attitude_map", "quaternions"}
+        "attitude_map", "quaternions", "saltation"}
 REFERENCES = ("trajectory", "hover")
 ROTATION_KEYS = {"roll", "pitch", "yaw"}
 
@@ -52,6 +54,7 @@ class TrackingSpec:
     noise_seed: int = 0
     attitude_map: str = "rodrigues"
     quaternions: dict[str, tuple[str, str, str, str]] = field(default_factory=dict)
+    saltation: bool = True
 
 
 def _rotation(report: Report, path: tuple, value: Any) -> dict[str, float] | None:
@@ -184,6 +187,12 @@ def check_tracking(report: Report, value: Any, model: Any) -> TrackingSpec | Non
                                           nonnegative=True) or 0.0
             spec.noise_seed = check_int(report, root + ("noise", "seed"), noise.get("seed", 0),
                                         0, 2**31 - 1) or 0
+    if "saltation" in value:
+        if isinstance(value["saltation"], bool):
+            spec.saltation = value["saltation"]
+        else:
+            report.expected(root + ("saltation",), "true (saltation matrices) or false (the naive jump "
+                            "Jacobian)", value["saltation"])
     if "attitude_map" in value:
         if value["attitude_map"] not in qt.MAPS:
             report.expected(root + ("attitude_map",), f"one of {', '.join(qt.MAPS)}", value["attitude_map"])
