@@ -256,39 +256,48 @@ def write_plot(result: TrackingResult, path: str | Path) -> Path:
     t = result.closed.t
     pos, att = result.errors(result.closed)
     opos, oatt = result.errors(result.open)
-    fig, axes = plt.subplots(4, 1, figsize=(9, 11), sharex=True)
+    shown = result.position
+    if not shown:  # no position states: plot the model's plain states, and |Δx̃| as the error
+        in_quat = {i for g in result.layout.quaternions for i in result.layout.quaternion_indices(g)}
+        shown = [i for i in range(len(result.state_names)) if i not in in_quat][:6]
+        pos = np.linalg.norm(metrics.state_errors(result.layout, result.closed.X, result.Xref), axis=1)
+        opos = np.linalg.norm(metrics.state_errors(result.layout, result.open.X, result.Xref), axis=1)
+    quats = bool(result.layout.quaternions)
+    rows = 4 if quats else 3
+    fig, axes = plt.subplots(rows, 1, figsize=(9, 11 if quats else 8.5), sharex=True)
     ax = axes[0]
-    for j, i in enumerate(result.position):
+    for j, i in enumerate(shown):
         c = f"C{j}"
         name = result.state_names[i]
         ax.plot(t, result.Xref[:, i], "--", color=c, lw=1, label=f"{name} reference")
         ax.plot(t, result.closed.X[:, i], "-", color=c, lw=1.6, label=f"{name} closed loop")
         ax.plot(t, result.open.X[:, i], ":", color=c, lw=1.2, label=f"{name} open loop")
-    if result.position:
-        span = np.concatenate([result.Xref[:, result.position].ravel(),
-                               result.closed.X[:, result.position].ravel()])
+    if shown:
+        span = np.concatenate([result.Xref[:, shown].ravel(), result.closed.X[:, shown].ravel()])
         pad = 0.25 * (np.nanmax(span) - np.nanmin(span)) + 0.1
         ax.set_ylim(np.nanmin(span) - pad, np.nanmax(span) + pad)
-    ax.set_ylabel("position [m]")
-    ax.legend(fontsize=7, ncol=3, loc="best")
+        ax.legend(fontsize=7, ncol=3, loc="best")
+    ax.set_ylabel("position [m]" if result.position else "states")
     floor = 1e-6
     axes[1].semilogy(t, np.maximum(pos, floor), label="closed loop")
     axes[1].semilogy(t, np.maximum(opos, floor), ":", label="open loop")
-    axes[1].set_ylabel("position error [m]")
+    axes[1].set_ylabel("position error [m]" if result.position else "|Δx̃|")
     axes[1].legend(fontsize=8)
-    axes[2].semilogy(t, np.maximum(att, floor), label="closed loop")
-    axes[2].semilogy(t, np.maximum(oatt, floor), ":", label="open loop")
-    axes[2].set_ylabel("attitude error [deg]")
-    axes[2].legend(fontsize=8)
+    if quats:
+        axes[2].semilogy(t, np.maximum(att, floor), label="closed loop")
+        axes[2].semilogy(t, np.maximum(oatt, floor), ":", label="open loop")
+        axes[2].set_ylabel("attitude error [deg]")
+        axes[2].legend(fontsize=8)
     lo, hi = result.input_bounds
+    ax = axes[-1]
     for j, n in enumerate(result.input_names):
-        axes[3].step(t, result.closed.U[:, j], where="post", lw=1, label=n)
+        ax.step(t, result.closed.U[:, j], where="post", lw=1, label=n)
     for b in (*lo, *hi):
         if np.isfinite(b):
-            axes[3].axhline(b, color="0.6", lw=0.8, ls="--")
-    axes[3].set_ylabel("inputs (closed loop)")
-    axes[3].set_xlabel("t [s]")
-    axes[3].legend(fontsize=8, ncol=len(result.input_names))
+            ax.axhline(b, color="0.6", lw=0.8, ls="--")
+    ax.set_ylabel("inputs (closed loop)")
+    ax.set_xlabel("t [s]")
+    ax.legend(fontsize=8, ncol=max(1, len(result.input_names)))
     if result.reference_duration > 0:
         for ax in axes:
             ax.axvline(result.reference_duration, color="0.4", lw=0.8)

@@ -1,0 +1,158 @@
+"""Tracking through impacts: hybrid TVLQR with saltation matrices, reference extensions, the CLI."""
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+import hybridopt
+from hybridopt.cli import main
+from hybridopt.control import hybrid_tracking as ht
+from hybridopt.control import tracking as track
+from hybridopt.control.lqr import StateLayout
+from hybridopt.control.reference import input_weights
+from hybridopt.output import files
+from hybridopt.simulation.plans import Plan
+from hybridopt.spec.problem_file import ConfigError
+
+ROOT = Path(__file__).resolve().parents[1]
+HOPPER = ROOT / "configs" / "hopper_track_lqr.yaml"
+DRIBBLE = ROOT / "configs" / "ball_dribble_track.yaml"
+
+
+def body_error(errors: dict) -> float:
+    return float(np.hypot(errors["xb"], errors["zb"]))
+
+
+@pytest.fixture(scope="module")
+def hopper_result():
+    problem = hybridopt.load(HOPPER)
+    plan = Plan.from_solution(problem.solve(verify=False))
+    return ht.run_hybrid_tracking(problem, problem.sections["tracking"], plan)
+
+
+def test_hopper_from_a_perturbed_start_saltation_beats_naive_beats_open_loop(hopper_result):
+    """Body 2 cm high and 0.1 m/s fast. Measured: saltation ends 3.1 mm from the planned final
+    body position (cost 0.1232), naive 4.4 mm (0.1266), open loop 10.3 m off."""
+    s = hopper_result.summary()
+    assert s["jump_update"] == "saltation"
+    assert s["initial_error"]["zb"] == pytest.approx(0.02) and s["initial_error"]["vxb"] == pytest.approx(0.1)
+    assert s["mode_sequence_as_planned"] and s["mode_sequence"] == s["planned_modes"]
+    assert s["max_switch_time_error"] < 0.005
+    salt, naive, open_loop = body_error(s["final_error"]), body_error(s["naive"]["final_error"]), \
+        body_error(s["open_loop"]["final_error"])
+    assert salt < 0.01
+    assert open_loop > 50 * salt
+    assert naive > 1.2 * salt  # the naive jump Jacobian places the body measurably worse ...
+    assert s["naive"]["tracking_cost"] > s["tracking_cost"]  # ... at a higher LQR cost
+    assert s["naive"]["final_error"]["xf"] > s["final_error"]["xf"]  # ... and misplaces the foot
+    assert s["saturation_time"] == 0.0
+
+
+def test_hopper_tracking_outputs(hopper_result, tmp_path):
+    paths = track.write_outputs(hopper_result, tmp_path, {"name": "hopper_track_lqr"})
+    assert [p.name for p in paths] == ["tracking.csv", "tracking.png", "summary.json"]
+    table = files.read_csv(tmp_path / "tracking.csv", text_columns=("mode", "open_loop.mode"))
+    for col in ("t", "mode", "phase", "xb", "F", "error.xb", "ref.zf", "ref.tau", "open_loop.mode",
+                "open_loop.xb"):
+        assert col in table.columns
+    run = hopper_result.closed
+    k = 80
+    assert table.columns["error.xb"][k] == pytest.approx(run.X[k, 0] - run.Xref[k, 0], rel=1e-9)
+    # the followed phase changes at the plant's switches, not the plan's
+    modes = table.columns["mode"]
+    assert list(dict.fromkeys(zip(table.columns["phase"].tolist(), modes))) == \
+        [(float(i), m) for i, m in enumerate(hopper_result.plan.modes)]
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["tracking"]["controller"] == "hybrid-tvlqr"
+    assert "final_attitude_error_deg" not in summary["tracking"]  # the hopper declares no quaternion
+    assert (tmp_path / "tracking.png").stat().st_size > 20_000
+
+
+@pytest.fixture(scope="module")
+def dribble():
+    problem = hybridopt.load(DRIBBLE)
+    plan = Plan.from_solution(problem.solve(verify=False))
+    spec = problem.sections["tracking"]
+    model = problem.model
+    layout = StateLayout(tuple(model.state_names))
+    ctrl = ht.design(model, plan, layout, spec.Q, input_weights(spec.R, model.input_names), dt=spec.dt,
+                     hold=spec.duration - (plan.t1 - plan.t0))
+    lo, hi = np.array([-20.0]), np.array([20.0])
+    x0 = plan.x0 + np.array([-0.05, 0.0])  # 5 cm toward the ground
+    return problem, plan, ctrl, x0, lo, hi
+
+
+def test_early_impact_without_an_input_spike(dribble):
+    """5 cm low: the plant bounces 6.8 ms early. Following the reference extension of the plant's
+    mode the push changes at that switch by 6.81 (the plan's own step is 6.86); following the
+    plan's clock it feeds back the pre-impact error against the post-impact state: 24.8 (saturating)."""
+    problem, plan, ctrl, x0, lo, hi = dribble
+    duration = 3.2
+    run = ht.simulate(problem.model, ctrl, x0, duration, 0.01, lo, hi)
+    first = ht.match_switches(ctrl.switches, run)[0]
+    assert first["time_error"] < -0.005  # early by more than half a control period
+    assert run.mode_sequence == plan.modes
+    ph = plan.phases
+    planned_step = max(abs(b.points_U[0, 0] - a.points_U[0, -1]) for a, b in zip(ph, ph[1:]))
+    steps = ht.input_steps_at_switches(run, ctrl.switches)
+    assert max(steps) < planned_step + 0.5
+    clock = ht.simulate(problem.model, ctrl, x0, duration, 0.01, lo, hi, reference_by="clock")
+    assert max(ht.input_steps_at_switches(clock, ctrl.switches)) > 3 * planned_step
+    assert np.abs(run.X[-1] - plan.phases[-1].points_X[:, -1]).max() < 1e-3
+
+
+def test_dribble_from_the_command_line(tmp_path):
+    out = tmp_path / "drib"
+    assert main(["track", str(DRIBBLE), "--out", str(out), "--quiet"]) == 0
+    tr = json.loads((out / "summary.json").read_text())["tracking"]
+    assert tr["mode_sequence_as_planned"] and len(tr["switches"]) == 3
+    assert tr["final_error"]["z"] < 1e-3 < tr["open_loop"]["final_error"]["z"]
+    assert tr["switches"][0]["time_error"] < -0.005
+    assert (out / "tracking.png").exists() and (out / "solution.csv").exists()
+    # the same plan read back from its files, tracked with the naive jump Jacobian
+    data = yaml.safe_load(DRIBBLE.read_text())
+    data["tracking"]["saltation"] = False
+    naive_file = tmp_path / "naive.yaml"
+    naive_file.write_text(yaml.safe_dump(data))
+    again = tmp_path / "again"
+    assert main(["track", str(naive_file), "--out", str(again), "--solution", str(out / "solution.csv"),
+                 "--quiet"]) == 0
+    tn = json.loads((again / "summary.json").read_text())["tracking"]
+    assert tn["jump_update"] == "naive" and "saltation" in tn
+    assert tn["saltation"]["final_error"]["z"] == pytest.approx(tr["final_error"]["z"], rel=1e-6)
+    assert tn["final_error"]["z"] == pytest.approx(tr["naive"]["final_error"]["z"], rel=1e-6)
+
+
+def test_saltation_option_is_checked(tmp_path):
+    data = yaml.safe_load(DRIBBLE.read_text())
+    data["tracking"]["saltation"] = "yes"
+    path = tmp_path / "bad.yaml"
+    path.write_text(yaml.safe_dump(data))
+    with pytest.raises(ConfigError) as err:
+        hybridopt.load(path)
+    assert "tracking.saltation" in "\n".join(err.value.messages)
+
+
+def test_single_phase_model_without_position_or_quaternion_prints_no_nan(tmp_path, capsys):
+    """An acrobot-like model (states q, dq): per-state errors, no 'nan m, nan deg'."""
+    path = tmp_path / "swing.yaml"
+    path.write_text(yaml.safe_dump({
+        "name": "swing",
+        "model": {"states": ["q", "dq"], "inputs": {"tau": [-20, 20]}, "params": {"g": 9.81},
+                  "modes": {"swing": {"dynamics": {"q": "dq", "dq": "tau - g*sin(q)"}}}},
+        "sequence": [{"mode": "swing", "knots": 20, "duration": 1.0}],
+        "initial": {"q": 0, "dq": 0}, "final": {"q": 1, "dq": 0},
+        "cost": {"running": "tau^2"},
+        "tracking": {"perturb": {"q": 0.1}, "duration": 2.0},
+    }))
+    assert main(["track", str(path), "--out", str(tmp_path / "o"), "--quiet"]) == 0
+    text = capsys.readouterr().out
+    assert "nan" not in text and "start error" in text and "q 0.1" in text
+    tr = json.loads((tmp_path / "o" / "summary.json").read_text())["tracking"]
+    assert "final_attitude_error_deg" not in tr and "final_position_error" not in tr
+    assert tr["initial_error"]["q"] == pytest.approx(0.1)
+    assert tr["final_error"]["q"] < 0.2 * tr["initial_error"]["q"]
+    assert (tmp_path / "o" / "tracking.png").exists()
