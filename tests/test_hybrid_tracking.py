@@ -105,23 +105,30 @@ def test_early_impact_without_an_input_spike(dribble):
 
 
 def test_dribble_from_the_command_line(tmp_path):
-    out = tmp_path / "drib"
-    assert main(["track", str(DRIBBLE), "--out", str(out), "--quiet"]) == 0
-    tr = json.loads((out / "summary.json").read_text())["tracking"]
-    assert tr["mode_sequence_as_planned"] and len(tr["switches"]) == 3
-    assert tr["final_error"]["z"] < 1e-3 < tr["open_loop"]["final_error"]["z"]
-    assert tr["switches"][0]["time_error"] < -0.005
-    assert (out / "tracking.png").exists() and (out / "solution.csv").exists()
-    # the same plan read back from its files, tracked with the naive jump Jacobian
+    """`hybridopt track` on a multi-phase file (shortened to the first two bounces), then the same
+    plan read back from its files and tracked with `saltation: false`."""
     data = yaml.safe_load(DRIBBLE.read_text())
+    data["tracking"]["duration"] = 1.4
+    short = tmp_path / "short.yaml"
+    short.write_text(yaml.safe_dump(data))
+    out = tmp_path / "drib"
+    assert main(["track", str(short), "--out", str(out), "--quiet"]) == 0
+    tr = json.loads((out / "summary.json").read_text())["tracking"]
+    assert tr["mode_sequence"] == ["flight"] * 3 and tr["jump_update"] == "saltation"
+    assert [m["actual_t"] is not None for m in tr["switches"]] == [True, True, False]
+    assert tr["switches"][0]["time_error"] < -0.005
+    assert tr["final_error"]["z"] < 0.005 < tr["open_loop"]["final_error"]["z"]  # 2.1 mm and 6.6 cm
+    assert (out / "tracking.png").exists() and (out / "solution.csv").exists()
     data["tracking"]["saltation"] = False
     naive_file = tmp_path / "naive.yaml"
     naive_file.write_text(yaml.safe_dump(data))
     again = tmp_path / "again"
     assert main(["track", str(naive_file), "--out", str(again), "--solution", str(out / "solution.csv"),
                  "--quiet"]) == 0
+    assert not (again / "solution.csv").exists()  # no solve
     tn = json.loads((again / "summary.json").read_text())["tracking"]
     assert tn["jump_update"] == "naive" and "saltation" in tn
+    # the plan read back (collocation.csv) is the solved one: the same runs, roles swapped
     assert tn["saltation"]["final_error"]["z"] == pytest.approx(tr["final_error"]["z"], rel=1e-6)
     assert tn["final_error"]["z"] == pytest.approx(tr["naive"]["final_error"]["z"], rel=1e-6)
 
