@@ -1,7 +1,7 @@
 # Dribbling a ball: a hand pushes it (u, an acceleration along z, bounded) from rest at 1 m,
 # it bounces three times (restitution e = 0.8 loses energy at every impact, the push puts it
-# back) and comes to rest at 1 m again, with the least effort. The two middle bounces are the
-# same periodic bounce (the optimum repeats it: equal durations and impact speeds).
+# back) and comes to rest at 1 m again, with the least effort. The optimum makes the two middle
+# bounces nearly the same periodic bounce (0.885 s and 0.886 s long).
 #
 # `hybridopt track configs/ball_dribble_track.yaml` closes the loop over all the bounces from
 # a start 5 cm low: the plant's impacts come EARLY (it hits the ground before the plan does),

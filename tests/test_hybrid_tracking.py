@@ -35,7 +35,7 @@ def hopper_result():
 
 def test_hopper_from_a_perturbed_start_saltation_beats_naive_beats_open_loop(hopper_result):
     """Body 2 cm high and 0.1 m/s fast. Measured: saltation ends 3.1 mm from the planned final
-    body position (cost 0.1232), naive 4.4 mm (0.1266), open loop 10.3 m off."""
+    body position (cost 0.1232), naive 4.5 mm (0.1266), open loop 10.3 m off."""
     s = hopper_result.summary()
     assert s["jump_update"] == "saltation"
     assert s["initial_error"]["zb"] == pytest.approx(0.02) and s["initial_error"]["vxb"] == pytest.approx(0.1)

@@ -10,6 +10,10 @@ holds each u over its period, and the plant runs ``substeps`` RK4 steps per peri
 reference ends, x̄ holds its last value with the input that keeps it at rest and the
 infinite-horizon gain there. The same inputs ū(t) (and the same noise) replayed open loop
 from the same perturbed start show what the feedback buys.
+
+Multi-phase problems are tracked through their switches by :mod:`hybridopt.control.hybrid_tracking`
+(saltation matrices, reference extensions, the event-based plant); :func:`track_problem`,
+:func:`write_outputs` and :func:`describe` dispatch to it.
 """
 
 from __future__ import annotations
