@@ -163,3 +163,40 @@ def test_single_phase_model_without_position_or_quaternion_prints_no_nan(tmp_pat
     assert tr["initial_error"]["q"] == pytest.approx(0.1)
     assert tr["final_error"]["q"] < 0.2 * tr["initial_error"]["q"]
     assert (tmp_path / "o" / "tracking.png").exists()
+
+
+@pytest.fixture(scope="module")
+def gait():
+    problem = hybridopt.load(ROOT / "configs" / "hopper_gait_track.yaml")
+    return problem, Plan.from_solution(problem.solve(verify=False))
+
+
+def test_periodic_gait_repeated_four_times_is_tracked_over_every_hop(gait):
+    """configs/hopper_gait_track.yaml: one periodic hop solved, repeated 4×, tracked from 2 cm high
+    and 0.1 m/s fast. Measured: 8 phases as planned, body 4.6 mm off at 1.78 s (naive 4.0 mm, cost
+    0.1149 vs 0.1153); open loop lands a fifth time early and ends 3.1 m off."""
+    problem, cycle = gait
+    result = ht.run_hybrid_tracking(problem, problem.sections["tracking"], cycle)
+    plan = result.plan
+    assert plan.modes == ["stance", "flight"] * 4
+    T = cycle.t1 - cycle.t0
+    assert plan.t1 == pytest.approx(4 * T)
+    # copies are shifted by the periodic offsets: the last landing is 2 m ahead of the first foothold
+    assert plan.phases[-1].points_X[2, -1] == pytest.approx(cycle.phases[-1].points_X[2, -1] + 1.5, abs=1e-9)
+    guarded = [sw for sw in result.controller.switches if sw.guard == "foot"]
+    assert len(guarded) == 3 and all(sw.guard_rate < 0 for sw in guarded)
+    s = result.summary()
+    assert s["mode_sequence_as_planned"] and s["cycles"] == 4
+    assert body_error(s["final_error"]) < 0.01
+    assert body_error(s["open_loop"]["final_error"]) > 1.0
+
+
+def test_cycles_need_a_plan_that_repeats(gait, hopper_result):
+    problem, cycle = gait
+    with pytest.raises(track.TrackingError, match="no `periodic:`"):
+        ht.repeat_plan(problem.model, cycle, 2, {})
+    with pytest.raises(track.TrackingError, match=r"does not repeat.*xb by 0\.1"):
+        ht.repeat_plan(problem.model, cycle, 2, {"xb": 0.4, "xf": 0.4, "zb": 0, "vxb": 0, "vzb": 0})
+    rest_to_rest = hopper_result.plan  # configs/hopper_track_lqr.yaml: stance ... stance
+    with pytest.raises(track.TrackingError, match="no transition stance -> stance"):
+        ht.repeat_plan(problem.model, rest_to_rest, 2, {"xb": 1.5, "xf": 1.5})

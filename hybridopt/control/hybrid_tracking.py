@@ -50,7 +50,7 @@ from hybridopt.control.reference import (
 from hybridopt.control.saltation import Switch, plan_switches
 from hybridopt.models import HybridModel
 from hybridopt.simulation.events import Event, ScheduledSwitch, SimOptions, simulate_hybrid
-from hybridopt.simulation.plans import Plan, PlanInput
+from hybridopt.simulation.plans import Plan, PlanInput, PlannedPhase
 
 EXTENSION_POINTS = 200  # integration steps of each reference extension
 DISCOUNT = 0.99  # per control period, for the terminal cost of an end that is not stabilizable
@@ -481,6 +481,7 @@ class HybridTrackingResult:
             "reference_duration": self.reference_duration,
             "terminal_cost": self.controller.terminal,
             "input_noise_std": self.spec.noise_std,
+            "cycles": self.spec.cycles,
             "planned_modes": self.plan.modes,
             "planned_switch_times": [sw.t for sw in self.controller.switches],
             "planned_max_input_step_at_switch": self.planned_input_step(),
@@ -500,6 +501,41 @@ def _brief(m: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
+def repeat_plan(model: HybridModel, plan: Plan, cycles: int, offsets: dict[str, float],
+                tol: float = 1e-5) -> Plan:
+    """Return the periodic ``plan`` repeated ``cycles`` times: copy k shifted by k T in time and by
+    k × offset in the ``periodic:`` states; refused unless the jump of its final state is its
+    initial state plus the offsets (to ``tol``)."""
+    if cycles == 1:
+        return plan
+    if not offsets:
+        raise TrackingError("tracking.cycles repeats a periodic trajectory; this problem file has no "
+                            "`periodic:` section (final tied to initial + offset)")
+    names = list(model.state_names)
+    shift = np.zeros(len(names))
+    for n, off in offsets.items():
+        shift[names.index(n)] = off
+    first, last = plan.phases[0], plan.phases[-1]
+    if (last.mode, first.mode) not in model.transitions:
+        raise TrackingError(f"tracking.cycles: the plan ends in {last.mode!r} and starts in {first.mode!r}, "
+                            f"and the model has no transition {last.mode} -> {first.mode} to join two cycles")
+    x_join = np.array(model.jump_function(last.mode, first.mode)(last.points_X[:, -1])).ravel()
+    gap = np.abs(x_join - (first.points_X[:, 0] + shift))
+    if gap.max() > tol:
+        bad = [f"{names[i]} by {gap[i]:.3g}" for i in np.argsort(-gap) if gap[i] > tol][:4]
+        raise TrackingError(f"tracking.cycles: the plan does not repeat: the jump {last.mode} -> "
+                            f"{first.mode} of its final state misses its initial state + the periodic "
+                            f"offsets ({', '.join(bad)})")
+    T = plan.t1 - plan.t0
+    phases = []
+    for k in range(cycles):
+        for ph in plan.phases:
+            phases.append(PlannedPhase(len(phases), ph.mode, ph.points_t + k * T,
+                                       ph.points_X + k * shift[:, None], ph.points_U.copy(), ph.stride))
+    return Plan(plan.state_names, plan.input_names, plan.scheme, phases,
+                source=f"{plan.source} repeated {cycles} times", summary=plan.summary)
+
+
 def run_hybrid_tracking(problem: Any, spec: Any, plan: Plan) -> HybridTrackingResult:
     """Design hybrid TVLQR for ``spec`` along ``plan``; run closed loop (both jump updates) and open loop."""
     model = problem.model
@@ -507,6 +543,7 @@ def run_hybrid_tracking(problem: Any, spec: Any, plan: Plan) -> HybridTrackingRe
         raise TrackingError("tracking a multi-phase problem follows its trajectory; `reference: hover` "
                             "needs a single-phase problem")
     layout = StateLayout(tuple(model.state_names), dict(spec.quaternions), spec.attitude_map)
+    plan = repeat_plan(model, plan, spec.cycles, dict(getattr(problem, "periodic", {}) or {}))
     lo = np.array([problem.input_bounds[n][0] for n in model.input_names])
     hi = np.array([problem.input_bounds[n][1] for n in model.input_names])
     R = input_weights(spec.R, list(model.input_names))

@@ -14,6 +14,7 @@ tracking:
   noise: {std: 0.02, seed: 0}  # optional Gaussian input noise (or a number: the std)
   attitude_map: rodrigues      # 3-parameter attitude error: rodrigues, mrp, axis-angle
   quaternions: {attitude: [qw, qx, qy, qz]}    # only for models that do not declare them
+  cycles: 1                    # multi-phase with `periodic:`: track the solved cycle repeated
   saltation: true              # multi-phase: map the cost-to-go through each switch with the
                                # saltation matrix (false: the naive jump Jacobian D_xg)
 ```
@@ -32,7 +33,7 @@ from hybridopt.control import quaternion as qt
 from hybridopt.spec.diagnostics import Report, check_int, check_mapping, check_names, check_number, is_number
 
 KEYS = {"reference", "hover", "perturb", "Q", "R", "Qf", "duration", "dt", "substeps", "noise",
-        "attitude_map", "quaternions", "saltation"}
+        "attitude_map", "quaternions", "saltation", "cycles"}
 REFERENCES = ("trajectory", "hover")
 ROTATION_KEYS = {"roll", "pitch", "yaw"}
 
@@ -55,6 +56,7 @@ class TrackingSpec:
     attitude_map: str = "rodrigues"
     quaternions: dict[str, tuple[str, str, str, str]] = field(default_factory=dict)
     saltation: bool = True
+    cycles: int = 1
 
 
 def _rotation(report: Report, path: tuple, value: Any) -> dict[str, float] | None:
@@ -193,6 +195,8 @@ def check_tracking(report: Report, value: Any, model: Any) -> TrackingSpec | Non
         else:
             report.expected(root + ("saltation",), "true (saltation matrices) or false (the naive jump "
                             "Jacobian)", value["saltation"])
+    if "cycles" in value:
+        spec.cycles = check_int(report, root + ("cycles",), value["cycles"], 1, 1000) or spec.cycles
     if "attitude_map" in value:
         if value["attitude_map"] not in qt.MAPS:
             report.expected(root + ("attitude_map",), f"one of {', '.join(qt.MAPS)}", value["attitude_map"])
