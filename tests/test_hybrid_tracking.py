@@ -200,3 +200,61 @@ def test_cycles_need_a_plan_that_repeats(gait, hopper_result):
     rest_to_rest = hopper_result.plan  # configs/hopper_track_lqr.yaml: stance ... stance
     with pytest.raises(track.TrackingError, match="no transition stance -> stance"):
         ht.repeat_plan(problem.model, rest_to_rest, 2, {"xb": 1.5, "xf": 1.5})
+
+
+def _tumbling_ball():
+    """A spinning ball that bounces: z, attitude quaternion q, vz, body rates w; push f, torques τ."""
+    import casadi as ca
+
+    from hybridopt.control import quaternion as qt
+    from hybridopt.models import HybridModel
+
+    m = HybridModel("tumbler")
+    z = m.state("z")
+    q = ca.vertcat(*[m.state(n) for n in ("qw", "qx", "qy", "qz")])
+    vz = m.state("vz")
+    w = ca.vertcat(*[m.state(n) for n in ("wx", "wy", "wz")])
+    f = m.input("f", (-20, 20))
+    tau = ca.vertcat(*[m.input(n, (-5, 5)) for n in ("tx", "ty", "tz")])
+    m.add_mode("flight", ca.vertcat(vz, qt.kinematics(q, w), f - 9.81, tau))
+    m.add_guard("ground", z)
+    m.add_transition("flight", "flight", guard="ground", jump={"vz": -0.8 * vz})
+    m.quaternions = {"attitude": ("qw", "qx", "qy", "qz")}
+    return m.bind()
+
+
+def test_quaternion_layout_through_an_impact():
+    """Reduced (quaternion) coordinates keep working across a switch: a spinning ball dropped from
+    1 m bounces once; from 10° roll and 3 cm high, hybrid TVLQR ends 0.02° and 1e-6 m off."""
+    from hybridopt.control.metrics import attitude_error_deg
+    from hybridopt.simulation.events import ConstantInput, SimOptions, simulate_hybrid
+    from hybridopt.simulation.plans import PlannedPhase
+
+    m = _tumbling_ball()
+    u = np.array([2.0, 0.3, -0.2, 0.1])
+    x0 = np.array([1.0, 1, 0, 0, 0, 0.0, 0.5, 0.2, -0.3])
+    traj = simulate_hybrid(m, x0, "flight", 1.0, ConstantInput(u),
+                           options=SimOptions(output_dt=0.005, rtol=1e-11, atol=1e-13))
+    assert len(traj.events) == 1
+    phases = []
+    for p in (0, 1):
+        rows = traj.phases == p
+        P = int(rows.sum())
+        phases.append(PlannedPhase(p, "flight", traj.t[rows], traj.x[rows].T, np.tile(u[:, None], (1, P))))
+    plan = Plan(list(m.state_names), list(m.input_names), "trapezoidal", phases)
+    layout = StateLayout.from_model(m)
+    assert layout.nr == 8
+    Q = {"z": 100, "attitude": 100}
+    ctrl = ht.design(m, plan, layout, Q, 0.01 * np.eye(4), dt=0.01, hold=0.2)
+    sw = ctrl.switches[0]
+    # (1 + e) a / vz⁻ with a = f − g, the ball's closed form with the push
+    assert sw.saltation.shape == (9, 9)
+    assert sw.saltation[5, 0] == pytest.approx(1.8 * (2.0 - 9.81) / sw.x_minus[5], rel=1e-10)
+    start = ht.apply_values(layout, plan.x0, {"z": 0.03, "attitude": {"roll": 10}}, absolute=False)
+    lo, hi = np.array([-20, -5, -5, -5.0]), np.array([20, 5, 5, 5.0])
+    run = ht.simulate(m, ctrl, start, 1.2, 0.01, lo, hi)  # the next bounce would be at 1.32 s
+    assert run.mode_sequence == ["flight", "flight"]
+    att = attitude_error_deg(layout, run.X, run.Xref)
+    assert att[0] == pytest.approx(10.0, rel=1e-9)
+    assert att[-1] < 0.1 and abs(run.X[-1, 0] - run.Xref[-1, 0]) < 1e-4
+    assert np.allclose(np.linalg.norm(run.X[:, 1:5], axis=1), 1.0, atol=1e-8)
