@@ -282,8 +282,13 @@ def simulate_hybrid(
     schedule: Sequence[ScheduledSwitch] = (),
     options: SimOptions | None = None,
     t0: float = 0.0,
+    cache: dict | None = None,
 ) -> Trajectory:
-    """Simulate a bound model from ``(t0, x0)`` in ``mode`` for ``duration`` seconds."""
+    """Simulate a bound model from ``(t0, x0)`` in ``mode`` for ``duration`` seconds.
+
+    ``cache`` (a dict kept by the caller) reuses each mode's stepping Functions across calls,
+    for callers that simulate many short stretches of the same model (sampled-data control).
+    """
     if mode not in model.modes:
         raise ValueError(f"unknown mode {mode!r}; the model's modes are: {', '.join(model.modes)}")
     if duration <= 0:
@@ -292,7 +297,7 @@ def simulate_hybrid(
     if x.size != model.nx:
         raise ValueError(f"initial state has {x.size} entries, the model has {model.nx} states")
     return _HybridRun(model, x, mode, t0, duration, inputs or ZeroInput(model.nu), schedule,
-                      options or SimOptions()).run()
+                      options or SimOptions(), {} if cache is None else cache).run()
 
 
 def _output_times(opt: SimOptions, t0: float, duration: float) -> np.ndarray:
@@ -322,7 +327,8 @@ class _HybridRun:
     """
 
     def __init__(self, model: HybridModel, x: np.ndarray, mode: str, t0: float, duration: float,
-                 inputs: InputSignal, schedule: Sequence[ScheduledSwitch], opt: SimOptions):
+                 inputs: InputSignal, schedule: Sequence[ScheduledSwitch], opt: SimOptions,
+                 integrators: dict[tuple[str, str], _ModeIntegrator]):
         self.model, self.opt, self.inputs = model, opt, inputs
         self.x, self.mode, self.t, self.phase = x, mode, t0, 0
         self.t_end = t0 + duration
@@ -331,7 +337,7 @@ class _HybridRun:
         self.stops = np.unique(np.concatenate([out_times, bps[(bps > t0) & (bps < self.t_end)]]))
         self.out_set = set(out_times.tolist())
         self.pending = list(schedule)
-        self.integrators: dict[str, _ModeIntegrator] = {}
+        self.integrators = integrators  # by (mode, method); may outlive this run
         self.rows: tuple[list, ...] = ([], [], [], [], [])  # t, phase, mode, x, u
         self.events: list[Event] = []
         self.last_fire: dict[tuple[str, str, str], float] = {}
@@ -342,9 +348,10 @@ class _HybridRun:
 
     # -- pieces ------------------------------------------------------------------------------
     def integ(self, m: str) -> _ModeIntegrator:
-        if m not in self.integrators:
-            self.integrators[m] = _ModeIntegrator(self.model, m, self.opt.method)
-        return self.integrators[m]
+        key = (m, self.opt.method)
+        if key not in self.integrators:
+            self.integrators[key] = _ModeIntegrator(self.model, m, self.opt.method)
+        return self.integrators[key]
 
     def u_at(self, tt: float) -> np.ndarray:
         return np.asarray(self.inputs(tt, self.phase, self.mode), dtype=float).ravel()
