@@ -55,4 +55,7 @@ def build() -> HybridModel:
     # which states form a unit quaternion, for LQR on reduced Jacobians and for tracking errors
     m.quaternions = {"attitude": ("qw", "qx", "qy", "qz")}
     m.position = ("x", "y", "z")
+    m.set_plot_groups({"position [m]": STATES[0:3], "attitude quaternion": STATES[3:7],
+                       "body velocity [m/s]": STATES[7:10], "body rates [rad/s]": STATES[10:13],
+                       "rotor inputs": INPUTS})
     return m

@@ -80,6 +80,11 @@ class ContactModel(_Symbols):
     def nu(self) -> int:
         return len(self.input_names)
 
+    def plottable_names(self) -> list[str]:
+        """Return states, inputs and the contact-force columns (``<contact>.normal``/``.tangent``)."""
+        forces = [f"{c}.{part}" for c in self.contacts for part in ("normal", "tangent")]
+        return [*self.state_names, *self.input_names, *forces]
+
     def symbols(self) -> dict[str, ca.SX | float]:
         table: dict[str, ca.SX | float] = {}
         table.update(zip(self.coordinate_names, self._q))

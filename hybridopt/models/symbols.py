@@ -63,6 +63,7 @@ class _Symbols:
         self.t = ca.SX.sym("t")
         self.constraints: list[PathConstraint] = []
         self.drawing: Drawing | None = None
+        self.plot_groups: dict[str, tuple[str, ...]] = {}  # panel title -> names; see set_plot_groups
         self._taken: set[str] = {"t", "T", "pi"}
 
     def _claim(self, name: str) -> None:
@@ -113,6 +114,35 @@ class _Symbols:
             return expr
         pv = ca.DM([values[n] for n in self.param_names])
         return ca.substitute(_as_sx(expr), self.p, pv)
+
+    def plottable_names(self) -> list[str]:
+        """Return the names a plot panel may show: states and inputs."""
+        return [*self.state_names, *self.input_names]
+
+    def set_plot_groups(self, groups: Mapping[str, Sequence[str]]) -> None:
+        """Declare how plots group names into panels: title -> names (each name in one panel).
+
+        Names left out are grouped by the plots' defaults (positions, velocities, angles, ...).
+        """
+        if not isinstance(groups, Mapping):
+            raise ModelError(f"plot groups must be a mapping title -> names, found {type(groups).__name__}")
+        known = self.plottable_names()
+        seen: dict[str, str] = {}
+        out: dict[str, tuple[str, ...]] = {}
+        for title, names in groups.items():
+            if not isinstance(title, str) or not title.strip():
+                raise ModelError(f"plot group title must be a non-empty string, found {title!r}")
+            if isinstance(names, str) or not isinstance(names, Sequence) or not names:
+                raise ModelError(f"plot group {title!r}: expected a non-empty list of names, found {names!r}")
+            for n in names:
+                if n not in known:
+                    raise ModelError(f"plot group {title!r}: unknown name {n!r}; "
+                                     f"the model's names are: {', '.join(known)}")
+                if n in seen:
+                    raise ModelError(f"plot group {title!r}: {n!r} is already in group {seen[n]!r}")
+                seen[n] = title
+            out[title] = tuple(names)
+        self.plot_groups = out
 
     def add_constraint(
         self,

@@ -1,8 +1,9 @@
-"""Pictures of a solution: time series with phases shaded by mode, the x–z path, an animation."""
+"""Pictures of a solution: grouped time series with phases shaded by mode, the x–z path, an animation."""
 
 from __future__ import annotations
 
 import io as _io
+from collections.abc import Sequence
 from pathlib import Path
 
 import matplotlib
@@ -10,9 +11,11 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+from matplotlib.lines import Line2D  # noqa: E402
 from matplotlib.patches import Patch  # noqa: E402
 
 from hybridopt.output import files  # noqa: E402
+from hybridopt.output.groups import panels  # noqa: E402
 
 _MODE_COLORS = ["#dbe9f6", "#fde3c8", "#dcefd9", "#efd9ef", "#f6f3c8", "#e0e0e0"]
 
@@ -51,37 +54,67 @@ def _save(fig, path: Path) -> Path:
     return files.write_bytes(path, buf.getvalue())
 
 
-def plot_solution(solution, path: str | Path) -> Path:
-    """Write ``solution.png``: states and inputs against time, phases shaded by mode."""
+def switch_times(solution) -> list[float]:
+    """Return the times where the mode changes: phase boundaries, or knot-label changes."""
+    out: list[float] = []
+    for i, ph in enumerate(solution.phases):
+        if ph.modes:
+            out += [float(ph.t[k]) for k in range(1, len(ph.t)) if ph.modes[k] != ph.modes[k - 1]]
+        if i + 1 < len(solution.phases):
+            out.append(float(ph.t[-1]))
+    return out
+
+
+def _panels(solution, names: Sequence[str] | None):
+    model = getattr(solution.problem, "model", None)
+    return panels(solution.state_names, solution.input_names, solution.extra_names(), model, only=names)
+
+
+def _values(solution, name: str) -> tuple[np.ndarray, np.ndarray]:
+    """Return one name's knot values over all phases; a NaN between phases breaks the line."""
+    t, values = [], []
+    for p in solution.phases:
+        src = p.states if name in p.states else p.inputs if name in p.inputs else p.extra
+        t += [p.t, [np.nan]]
+        values += [src.get(name, np.full(len(p.t), np.nan)), [np.nan]]
+    return np.concatenate(t), np.concatenate(values)
+
+
+def plot_solution(solution, path: str | Path, names: Sequence[str] | None = None) -> Path:
+    """Write ``solution.png``: one panel per group of states (positions, velocities, angles, ...),
+    contact forces and inputs against time, phases shaded by mode, switches marked.
+
+    ``names`` keeps only those states/inputs/forces; the x–z paths are drawn beside the panels
+    for models with a drawing (when all names are shown).
+    """
     path = Path(path)
-    drawing = _drawing(solution)
-    groups = [("states", solution.state_names)]
-    if solution.input_names:
-        groups.append(("inputs", solution.input_names))
-    extra = solution.extra_names()
-    if extra:
-        groups.append(("contact forces", extra))
+    drawing = _drawing(solution) if names is None else None
+    groups = _panels(solution, names)
     ncols = 2 if drawing is not None else 1
-    fig = plt.figure(figsize=(12 if drawing else 9, 3.2 * len(groups) + 0.5))
+    fig = plt.figure(figsize=(13 if drawing else 10, 2.4 * len(groups) + 0.8))
     colors = _mode_colors(solution)
-    for r, (title, names) in enumerate(groups):
-        ax = fig.add_subplot(len(groups), ncols, r * ncols + 1)
+    switches = switch_times(solution)
+    first = None
+    for r, panel in enumerate(groups):
+        ax = fig.add_subplot(len(groups), ncols, r * ncols + 1, sharex=first)
+        first = first or ax
         _shade(ax, solution, colors)
-        for j, n in enumerate(names):
-            # a NaN between phases breaks the line, so a jump is not drawn as a steep segment
-            t, values = [], []
-            for p in solution.phases:
-                src = p.states if n in p.states else p.inputs if n in p.inputs else p.extra
-                t += [p.t, [np.nan]]
-                values += [src.get(n, np.full(len(p.t), np.nan)), [np.nan]]
-            ax.plot(np.concatenate(t), np.concatenate(values), label=n, color=f"C{j % 10}", lw=1.4)
-        ax.set_title(title, fontsize=10)
-        ax.set_xlabel("t [s]")
+        for ts in switches:
+            ax.axvline(ts, color="0.35", lw=0.8, ls="--", zorder=1)
+        for j, n in enumerate(panel.names):
+            t, v = _values(solution, n)
+            ax.plot(t, v, label=n, color=f"C{j % 10}", lw=1.4, zorder=2)
+        ax.set_title(panel.title, fontsize=9, loc="left")
         ax.grid(alpha=0.3)
+        if r == len(groups) - 1:
+            ax.set_xlabel("t [s]")
         handles, _ = ax.get_legend_handles_labels()
-        if r == 0:  # which shade is which mode
+        if r == 0:  # which shade is which mode, and what the dashed lines are
             handles += [Patch(color=c, label=f"mode {m}") for m, c in colors.items()]
-        ax.legend(handles=handles, fontsize=7, ncol=min(4, len(handles)), loc="best")
+            if switches:
+                handles.append(Line2D([], [], color="0.35", lw=0.8, ls="--", label="switch"))
+        ax.legend(handles=handles, fontsize=7, loc="upper left", bbox_to_anchor=(1.005, 1.0),
+                  borderaxespad=0.0, frameon=False)
     if drawing is not None:
         ax = fig.add_subplot(1, 2, 2)
         _draw_paths(ax, solution, drawing)
