@@ -92,7 +92,9 @@ def cmd_solve(args: argparse.Namespace) -> int:
     out = problem.output
     if args.animate:
         out.animate = True
-    planned = output_files(csv=out.csv, plot=out.plot, animate=out.animate)
+    if args.report:
+        out.report = True
+    planned = output_files(csv=out.csv, plot=out.plot, animate=out.animate, report=out.report)
     OutputDir(out.dir, force=args.force).check(planned)  # refuse before spending solve time
     if not args.quiet:
         print(problem.describe())
@@ -105,7 +107,8 @@ def cmd_solve(args: argparse.Namespace) -> int:
             raise InputError(f"{problem.source}: solver: Ipopt refused the options: "
                              f"{text.splitlines()[-1] if text else text}") from None
         raise
-    files = solution.write(out.dir, csv=out.csv, plot=out.plot, animate=out.animate, force=args.force)
+    files = solution.write(out.dir, csv=out.csv, plot=out.plot, animate=out.animate, force=args.force,
+                           report=out.report)
     print()
     print(f"{problem.name}: {'converged' if solution.success else 'NOT CONVERGED'}")
     print(_summary_table(solution.summary))
@@ -227,34 +230,161 @@ def cmd_schedule(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def cmd_models(args: argparse.Namespace) -> int:
+    from hybridopt.spec import catalogue
+
+    if args.name is None:
+        print(catalogue.listing())
+        print("\nmore about one: hybridopt models NAME; use one in a problem file: model: NAME")
+        return EXIT_OK
+    try:
+        print(catalogue.describe(args.name))
+    except catalogue.CatalogueError as exc:
+        raise InputError(f"NAME: {exc}") from None
+    return EXIT_OK
+
+
+def cmd_new(args: argparse.Namespace) -> int:
+    from hybridopt.output import templates
+
+    if args.list:
+        if args.template or args.file:
+            raise InputError("--list takes no TEMPLATE or FILE")
+        print(templates.listing())
+        return EXIT_OK
+    if not args.template:
+        raise InputError(f"TEMPLATE is missing; templates are: {', '.join(templates.names())}")
+    if not args.file:
+        raise InputError("FILE is missing: the problem file to write, e.g. mywalker.yaml")
+    try:
+        path = templates.write(args.template, args.file)
+    except templates.TemplateError as exc:
+        raise InputError(str(exc)) from None
+    print(f"wrote {path} (template {args.template}); next: hybridopt solve {path}")
+    return EXIT_OK
+
+
+def _result(directory: Path):
+    from hybridopt.output.results import ResultError, load_result
+
+    try:
+        return load_result(directory)
+    except ResultError as exc:
+        raise InputError(f"DIR: {exc}") from None
+
+
+def _target(out: str | None, default: Path, suffix: str, force: bool) -> Path:
+    """Return where to write (``--out`` or the default), refusing a file hybridopt did not write."""
+    from hybridopt.output.files import OutputDir, OutputError
+
+    path = Path(out) if out else default
+    if path.suffix != suffix:
+        raise InputError(f"--out: expected a {suffix} file name, found {str(path)!r}")
+    if path.is_dir():
+        raise InputError(f"--out: {path} is a directory; give a file name ending in {suffix}")
+    try:
+        OutputDir(path.parent, force=force).check([path.name])
+    except OutputError as exc:
+        raise InputError(f"--out: {exc}") from None
+    return path
+
+
+def cmd_plot(args: argparse.Namespace) -> int:
+    from hybridopt.output.files import OutputDir
+    from hybridopt.output.plots import plot_solution
+
+    solution = _result(args.dir)
+    names = None
+    if args.states is not None:
+        names = [n.strip() for n in args.states.split(",") if n.strip()]
+        known = [*solution.state_names, *solution.input_names, *solution.extra_names()]
+        unknown = [n for n in names if n not in known]
+        if not names or unknown:
+            raise InputError(f"--states: unknown name(s) {', '.join(map(repr, unknown)) or '(none given)'}; "
+                             f"the result has: {', '.join(known)}")
+    path = _target(args.out, Path(args.dir) / "solution.png", ".png", args.force)
+    written = plot_solution(solution, path, names)
+    OutputDir(path.parent).record([written])
+    print(f"wrote {written}")
+    return EXIT_OK
+
+
+def cmd_report(args: argparse.Namespace) -> int:
+    from hybridopt.output.files import OutputDir
+    from hybridopt.output.report import write_report
+    from hybridopt.output.results import ResultError
+
+    path = _target(args.out, Path(args.dir) / "report.html", ".html", args.force)
+    try:
+        written = write_report(args.dir, out=path)
+    except ResultError as exc:
+        raise InputError(f"DIR: {exc}") from None
+    OutputDir(path.parent).record([written])
+    print(f"wrote {written} (one file; open it in a web browser, no network needed)")
+    return EXIT_OK
+
+
+DESCRIPTION = """\
+hybridopt plans motions of systems that make and break contact — legged robots, bouncing
+balls, sliding bricks — and vehicles such as quadrotors. You describe the problem in a YAML
+file (the model, the sequence of modes, what it costs, what must hold); hybridopt solves it
+as one optimization, replays the answer in a simulator to check it, and writes the
+trajectory (CSV), a summary (JSON), plots and an HTML report."""
+
+EPILOG = """\
+start here:
+  hybridopt models                          the built-in models
+  hybridopt new legged mywalker.yaml        a commented problem file to start from
+  hybridopt solve mywalker.yaml             solve it: results/mywalker/
+  hybridopt report results/mywalker         look at it: results/mywalker/report.html
+
+exit codes: 0 done, 1 the solver or a check failed, 2 bad file or bad arguments.
+`hybridopt COMMAND --help` explains each command with an example."""
+
+
+def _sub(sub, name: str, help: str, example: str) -> argparse.ArgumentParser:
+    return sub.add_parser(name, help=help, description=help[0].upper() + help[1:] + ".",
+                          epilog="example:\n" + example,
+                          formatter_class=argparse.RawDescriptionHelpFormatter)
+
+
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="hybridopt", description=__doc__.splitlines()[0])
+    p = argparse.ArgumentParser(prog="hybridopt", description=DESCRIPTION, epilog=EPILOG,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
     from hybridopt import __version__
 
     p.add_argument("--version", action="version", version=f"hybridopt {__version__}")
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
-    s = sub.add_parser("solve", help="solve a problem file and write CSV, JSON and plots")
+    s = _sub(sub, "solve", "solve a problem file and write CSV, JSON and plots",
+             "  hybridopt solve configs/hopper.yaml --animate --report\n"
+             "  (writes results/hopper/: solution.csv, summary.json, solution.png, animation.gif,\n"
+             "  report.html)")
     s.add_argument("file", type=Path, help="problem file (YAML)")
     s.add_argument("--out", help="output directory (overrides output.dir)")
     s.add_argument("--animate", action="store_true", help="also write animation.gif")
+    s.add_argument("--report", action="store_true", help="also write report.html (as output.report: true)")
     s.add_argument("--force", action="store_true", help="overwrite files hybridopt did not write")
     s.add_argument("--quiet", action="store_true", help="no Ipopt progress")
     s.set_defaults(func=cmd_solve)
 
-    c = sub.add_parser("check", help="validate a problem file and print what it would build")
-    c.add_argument("file", type=Path)
+    c = _sub(sub, "check", "validate a problem file and print what it would build",
+             "  hybridopt check configs/ball.yaml      (phases, modes, transitions, NLP size; no solve)")
+    c.add_argument("file", type=Path, help="problem file (YAML)")
     c.set_defaults(func=cmd_check)
 
-    k = sub.add_parser("schedule", help="write a contact-implicit solve's contact schedule as a "
-                       "hybrid 'sequence:' (from its summary.json, or solving the file)")
+    k = _sub(sub, "schedule", "write a contact-implicit solve's contact schedule as a "
+             "hybrid 'sequence:' (from its summary.json, or solving the file)",
+             "  hybridopt schedule results/brick_push/summary.json --out sequence.yaml")
     k.add_argument("file", type=Path, help="summary.json of a contact-implicit solve, or its YAML file")
     k.add_argument("--out", help="write the snippet here instead of printing it")
     k.add_argument("--slack", type=float, default=0.5,
                    help="each phase's duration is free in [(1-slack) d, (1+slack) d] (default 0.5)")
     k.set_defaults(func=cmd_schedule)
 
-    k = sub.add_parser("track", help="solve (or load) a trajectory and track it with TVLQR in closed loop")
+    k = _sub(sub, "track", "solve (or load) a trajectory and track it with TVLQR in closed loop",
+             "  hybridopt track configs/quadrotor.yaml\n"
+             "  hybridopt track configs/quadrotor.yaml --solution results/quadrotor/solution.csv")
     k.add_argument("file", type=Path, help="problem file (YAML) with a `tracking:` section")
     k.add_argument("--out", help="output directory (overrides output.dir)")
     k.add_argument("--solution", help="track this solution.csv instead of solving")
@@ -262,7 +392,9 @@ def build_parser() -> argparse.ArgumentParser:
     k.add_argument("--quiet", action="store_true", help="no Ipopt progress")
     k.set_defaults(func=cmd_track)
 
-    m = sub.add_parser("simulate", help="simulate a problem file's model (events, or QP time stepping)")
+    m = _sub(sub, "simulate", "simulate a problem file's model (events, or QP time stepping)",
+             "  hybridopt simulate configs/ball.yaml --duration 6\n"
+             "  hybridopt simulate configs/hopper.yaml --inputs results/hopper/solution.csv")
     m.add_argument("file", type=Path, help="problem file (YAML): model, initial state, sequence")
     m.add_argument("--inputs", help="a solution.csv (or results directory) whose inputs drive the model")
     m.add_argument("--duration", type=float, help="seconds (default: the solution's, or the sum of "
@@ -278,16 +410,45 @@ def build_parser() -> argparse.ArgumentParser:
     m.add_argument("--force", action="store_true", help="overwrite files hybridopt did not write")
     m.set_defaults(func=cmd_simulate)
 
-    v = sub.add_parser("verify", help="replay a results directory's inputs through the simulator")
+    v = _sub(sub, "verify", "replay a results directory's inputs through the simulator",
+             "  hybridopt verify results/hopper --atol 1e-3")
     v.add_argument("dir", type=Path, help="output directory of a solve (solution.csv, summary.json)")
     v.add_argument("--problem", type=Path, help="problem file (default: the one summary.json names)")
     v.add_argument("--atol", type=float, help="absolute state tolerance (default 1e-2)")
     v.add_argument("--rtol", type=float, help="tolerance relative to each state's largest magnitude "
                    "(default 5e-2)")
     v.set_defaults(func=cmd_verify)
+
+    o = _sub(sub, "models", "list the built-in models, or describe one (names, bounds, modes, ...)",
+             "  hybridopt models            one line per model\n"
+             "  hybridopt models hopper     states, inputs, params, modes, transitions, drawing")
+    o.add_argument("name", nargs="?", metavar="NAME", help="a built-in model (as in `model: NAME`)")
+    o.set_defaults(func=cmd_models)
+
+    n = _sub(sub, "new", "write a commented, working problem file from a template",
+             "  hybridopt new --list\n"
+             "  hybridopt new legged mywalker.yaml && hybridopt solve mywalker.yaml")
+    n.add_argument("template", nargs="?", metavar="TEMPLATE", help="template name (see --list)")
+    n.add_argument("file", nargs="?", metavar="FILE", help="the problem file to write (never overwritten)")
+    n.add_argument("--list", action="store_true", help="list the templates")
+    n.set_defaults(func=cmd_new)
+
+    g = _sub(sub, "plot", "redraw solution.png of a results directory (all states, or some)",
+             "  hybridopt plot results/hopper\n"
+             "  hybridopt plot results/hopper --states xb,zb,F --out hop.png")
+    g.add_argument("dir", type=Path, metavar="DIR", help="output directory of a solve")
+    g.add_argument("--states", metavar="A,B,C", help="only these states/inputs/contact forces")
+    g.add_argument("--out", help="write here instead of DIR/solution.png (a .png file)")
+    g.add_argument("--force", action="store_true", help="overwrite a file hybridopt did not write")
+    g.set_defaults(func=cmd_plot)
+
+    r = _sub(sub, "report", "write report.html: summary, verification, phases and interactive plots",
+             "  hybridopt report results/hopper     (then open results/hopper/report.html)")
+    r.add_argument("dir", type=Path, metavar="DIR", help="output directory of a solve (or of a sweep)")
+    r.add_argument("--out", help="write here instead of DIR/report.html (an .html file)")
+    r.add_argument("--force", action="store_true", help="overwrite a file hybridopt did not write")
+    r.set_defaults(func=cmd_report)
     return p
-
-
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -83,7 +83,8 @@ def load_result(directory: str | Path) -> Solution:
         raise ResultError(str(exc)) from None
     for col in ("phase", "mode", "t"):
         if col not in table.header:
-            raise ResultError(f"{csv_path}: column {col!r} is missing (the header is {', '.join(table.header)})")
+            raise ResultError(f"{csv_path}: column {col!r} is missing "
+                              f"(the header is {', '.join(table.header)})")
     if len(table) == 0:
         raise ResultError(f"{csv_path}: no rows")
     problem = _load_problem(summary, table.header)

@@ -11,7 +11,7 @@ import numpy as np
 from hybridopt.output import files
 
 
-def output_files(*, csv: bool, plot: bool, animate: bool) -> list[str]:
+def output_files(*, csv: bool, plot: bool, animate: bool, report: bool = False) -> list[str]:
     """Return the names :meth:`Solution.write` writes with these options."""
     names = ["summary.json"]
     if csv:
@@ -20,6 +20,8 @@ def output_files(*, csv: bool, plot: bool, animate: bool) -> list[str]:
         names.append("solution.png")
     if animate:
         names.append("animation.gif")
+    if report:
+        names.append("report.html")
     return names
 
 
@@ -120,11 +122,11 @@ class Solution:
         return files.write_csv(path, header, rows)
 
     def write(self, out_dir: str | Path, *, csv: bool = True, plot: bool = True,
-              animate: bool = False, force: bool = False) -> list[Path]:
+              animate: bool = False, force: bool = False, report: bool = False) -> list[Path]:
         """Write the outputs into ``out_dir``; return the files written."""
         out = Path(out_dir)
         guard = files.OutputDir(out, force=force)
-        guard.check(output_files(csv=csv, plot=plot, animate=animate))
+        guard.check(output_files(csv=csv, plot=plot, animate=animate, report=report))
         written = []
         if csv:
             written.append(self.to_csv(out / "solution.csv"))
@@ -142,5 +144,9 @@ class Solution:
             if path is not None:
                 written.append(path)
         written.append(files.write_json(out / "summary.json", self.summary))
+        if report:
+            from hybridopt.output.report import write_report
+
+            written.append(write_report(out, self))
         guard.record(written)
         return written

@@ -145,7 +145,8 @@ def describe(name: str) -> str:
             where = f" in {', '.join(c.modes)}" if c.modes else ""
             lines.append(f"  {c.label or _expr(c.expr)}{where}")
     if model.plot_groups:
-        lines.append("plot groups: " + "; ".join(f"{t}: {', '.join(n)}" for t, n in model.plot_groups.items()))
+        lines.append("plot groups: " + "; ".join(f"{t}: {', '.join(n)}"
+                                                 for t, n in model.plot_groups.items()))
     d = model.drawing
     if d is None or not d.bodies:
         lines.append("drawing: (none; no x–z view or animation)")

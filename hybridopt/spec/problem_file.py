@@ -353,13 +353,13 @@ def _ipopt_refuses(options: dict[str, Any]) -> str | None:
 def _output(report: Report, value: Any, name: str, out_override: str | None) -> OutputOptions:
     opts = OutputOptions(dir=Path("results") / name)
     if value is not None and check_mapping(report, ("output",), value,
-                                           {"dir", "csv", "plot", "animate"}) is not None:
+                                           {"dir", "csv", "plot", "animate", "report"}) is not None:
         if "dir" in value:
             if isinstance(value["dir"], str) and value["dir"]:
                 opts.dir = Path(value["dir"])
             else:
                 report.expected(("output", "dir"), "a directory path", value["dir"])
-        for key in ("csv", "plot", "animate"):
+        for key in ("csv", "plot", "animate", "report"):
             if key in value:
                 if isinstance(value[key], bool):
                     setattr(opts, key, value[key])
