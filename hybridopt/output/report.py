@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import html
 import math
+import os
 from pathlib import Path
 from typing import Any
 
@@ -330,19 +331,14 @@ def _sweep_table(directory: Path, header: list[str], rows: list[dict[str, Any]])
     body = []
     for r in rows:
         link = "—"
-        for key in ("dir", "output_dir", "out", "output"):
-            if isinstance(r.get(key), str) and r[key]:
-                target = Path(r[key])
-                target = target if target.is_absolute() else (directory / target)
-                if not (target / "report.html").is_file():
-                    target = Path(r[key]) / "report.html"
-                if (target / "report.html").is_file() if target.suffix != ".html" else target.is_file():
-                    href = target if target.suffix == ".html" else target / "report.html"
-                    try:
-                        href = href.resolve().relative_to(directory.resolve())
-                    except ValueError:
-                        href = href.resolve()
-                    link = f'<a href="{html.escape(str(href))}">open</a>'
+        for key in ("dir", "output_dir", "out", "output"):  # the point's output directory
+            value = r.get(key)
+            if isinstance(value, str) and value:
+                hit = next((c for c in (Path(value) / "report.html", directory / value / "report.html")
+                            if c.is_file()), None)
+                if hit is not None:
+                    href = os.path.relpath(hit.resolve(), directory.resolve())
+                    link = f'<a href="{html.escape(href)}">open</a>'
                 break
         body.append("<tr>" + "".join(_cell(r.get(c)) for c in header) + f"<td>{link}</td></tr>")
     return f"<table><tr>{head}</tr>{''.join(body)}</table>"
