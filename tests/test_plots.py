@@ -1,0 +1,106 @@
+"""`solution.png` in panels with mode bands and switch markers, and `hybridopt plot DIR`."""
+
+from __future__ import annotations
+
+import shutil
+
+import pytest
+
+import hybridopt
+from hybridopt.cli import main
+from hybridopt.output import plots, templates
+from hybridopt.output.results import load_result
+
+
+@pytest.fixture(scope="module")
+def hop(tmp_path_factory):
+    """A solved one-hop hopper (the legged template): stance, flight, stance."""
+    root = tmp_path_factory.mktemp("hop")
+    problem_file = templates.write("legged", root / "hop.yaml")
+    solution = hybridopt.load(problem_file).solve()
+    assert solution.success
+    solution.write(root / "out", plot=False)
+    return root
+
+
+@pytest.fixture
+def figures(monkeypatch):
+    """Capture the figures plot_solution saves: [(panel titles, lines per panel, dashed lines)]."""
+    seen = []
+    save = plots._save
+
+    def capture(fig, path):
+        axes = fig.get_axes()
+        seen.append({"titles": [a.get_title(loc="left") or a.get_title() for a in axes],
+                     "lines": [[ln.get_label() for ln in a.get_lines() if ln.get_linestyle() == "-"]
+                               for a in axes],
+                     "switches": [sum(ln.get_linestyle() == "--" for ln in a.get_lines()) for a in axes],
+                     "bands": [len(a.patches) for a in axes]})
+        return save(fig, path)
+
+    monkeypatch.setattr(plots, "_save", capture)
+    return seen
+
+
+def test_panels_bands_and_switches(hop, figures, capsys):
+    assert main(["plot", str(hop / "out")]) == 0
+    assert "wrote" in capsys.readouterr().out
+    (fig,) = figures
+    assert fig["titles"] == ["positions", "velocities", "inputs", "x–z paths"]
+    assert fig["lines"][:3] == [["xb", "zb", "xf", "zf"], ["vxb", "vzb", "vxf", "vzf"], ["F", "tau"]]
+    assert fig["switches"][:3] == [2, 2, 2]        # stance→flight, flight→stance, in every panel
+    assert fig["bands"][:3] == [3, 3, 3]           # one shaded band per phase
+    assert (hop / "out" / "solution.png").stat().st_size > 20_000
+
+
+def test_some_states_to_another_file(hop, figures):
+    assert main(["plot", str(hop / "out"), "--states", "zb,F", "--out", str(hop / "zb.png")]) == 0
+    (fig,) = figures
+    assert fig["titles"] == ["positions", "inputs"] and fig["lines"] == [["zb"], ["F"]]
+    assert (hop / "zb.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_without_the_problem_file_the_names_come_from_the_files(hop, tmp_path, figures):
+    moved = tmp_path / "out"
+    shutil.copytree(hop / "out", moved)
+    solution = load_result(moved)
+    assert solution.problem is not None
+    (hop / "hop.yaml").rename(hop / "gone.yaml")
+    try:
+        solution = load_result(moved)
+        assert solution.problem is None
+        assert solution.state_names == ["xb", "zb", "xf", "zf", "vxb", "vzb", "vxf", "vzf"]
+        assert solution.input_names == ["F", "tau"]
+        assert main(["plot", str(moved)]) == 0
+    finally:
+        (hop / "gone.yaml").rename(hop / "hop.yaml")
+    assert figures[0]["titles"] == ["positions", "velocities", "inputs"]   # no model: no drawing
+
+
+@pytest.mark.parametrize("extra, needle", [
+    (["--states", "xb,zz"], "--states: unknown name(s) 'zz'; the result has: xb, zb"),
+    (["--states", ","], "--states: unknown name(s) (none given)"),
+    (["--out", "x.jpg"], "--out: expected a .png file name, found 'x.jpg'"),
+])
+def test_bad_plot_arguments_exit_2(hop, extra, needle, capsys):
+    assert main(["plot", str(hop / "out"), *extra]) == 2
+    assert needle in capsys.readouterr().err
+
+
+def test_bad_directories_exit_2(tmp_path, capsys):
+    assert main(["plot", str(tmp_path / "nope")]) == 2
+    assert "DIR: " in capsys.readouterr().err
+    assert main(["plot", str(tmp_path)]) == 2
+    assert f"DIR: {tmp_path}: no solution.csv" in capsys.readouterr().err
+    (tmp_path / "solution.csv").write_text("a,b\n1,2\n")
+    assert main(["plot", str(tmp_path)]) == 2
+    assert "column 'phase' is missing" in capsys.readouterr().err
+
+
+def test_plot_never_overwrites_a_users_file(hop, tmp_path, capsys):
+    mine = tmp_path / "mine.png"
+    mine.write_bytes(b"my picture")
+    assert main(["plot", str(hop / "out"), "--out", str(mine)]) == 2
+    assert "--out: " in capsys.readouterr().err and mine.read_bytes() == b"my picture"
+    assert main(["plot", str(hop / "out"), "--out", str(mine), "--force"]) == 0
+    assert mine.read_bytes()[:4] == b"\x89PNG"
