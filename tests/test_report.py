@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import html
 import json
 import re
 import shutil
@@ -169,6 +170,26 @@ def _blank_and_broken(workdir: Path) -> Path:
     return page
 
 
+# once the page has drawn, step the x–z view to its last frame as the slider and play button do
+_PROBE = """<script>
+function probe() {
+  var gd = document.getElementById('fig-xz');
+  var frames = gd._transitionData && gd._transitionData._frames;
+  if (!frames || !frames.length) { setTimeout(probe, 50); return; }  // newPlot adds them when done
+  var names = frames.map(function (f) { return f.name; });
+  var n = gd.data.length;  // the last two traces move: bodies, then the clock
+  var before = gd.data[n - 2].x.slice();
+  Plotly.animate(gd, [names[names.length - 1]], {frame: {duration: 0, redraw: false},
+                                                 transition: {duration: 0}, mode: 'immediate'})
+    .then(function () {
+      document.body.setAttribute('data-probe', JSON.stringify(
+        {frames: names.length, before: before, after: gd.data[n - 2].x, clock: gd.data[n - 1].text[0]}));
+    });
+}
+window.addEventListener('load', probe);
+</script></body>"""
+
+
 def test_report_renders_in_chromium(dirs, tmp_path):
     # the checks can fail: a blank page that logs an error is caught by both
     _, console, shot = _chromium(_blank_and_broken(tmp_path), tmp_path)
@@ -176,7 +197,9 @@ def test_report_renders_in_chromium(dirs, tmp_path):
     assert shot.std() < 0.01
 
     page = write_report(dirs["hop"])
-    dom, console, shot = _chromium(page, tmp_path)
+    probed = page.with_name("probed.html")
+    probed.write_text(_html(page).replace("</body>", _PROBE), encoding="utf-8")
+    dom, console, shot = _chromium(probed, tmp_path)
     assert console == []                                           # no errors, warnings or logs
     series = _figure(dom, "fig-series")
     assert 'class="plotly-graph-div js-plotly-plot"' in series
@@ -186,6 +209,11 @@ def test_report_renders_in_chromium(dirs, tmp_path):
     xz = _figure(dom, "fig-xz")
     assert _lines(xz) >= 3                                         # ground, body and foot paths, the leg
     assert 'class="slider-container"' in xz and xz.count('class="updatemenu-button"') == 2  # play, pause
+    probe = json.loads(html.unescape(re.search(r'data-probe="([^"]*)"', dom).group(1)))
+    total = json.loads((dirs["hop"] / "summary.json").read_text())["total_duration"]
+    assert probe["frames"] == int(total * 25) + 2                  # 25 frames a second, and the end
+    assert probe["before"] == [0, 0] and probe["after"] == pytest.approx([0.5, 0.5], abs=1e-9)  # xb, xf
+    assert probe["clock"] == f"t = {total:.2f} s  mode: stance"
     # the screenshot is not blank: varied pixels, and Plotly's first trace colour (31, 119, 180)
     assert shot.std() > 0.1 and (shot.mean(axis=2) < 0.9).mean() > 0.05
     blue = np.abs(shot - np.array([31, 119, 180]) / 255).max(axis=2) < 0.05
