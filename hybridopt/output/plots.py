@@ -132,13 +132,13 @@ def _points(ph, names: list[str]) -> tuple[np.ndarray, np.ndarray]:
     return np.asarray(ph.t), ph.state_matrix(names)
 
 
-def _series(solution, name: str) -> np.ndarray:
+def point_series(solution, name: str) -> np.ndarray:
     """Return one state over all collocation points of all phases, in time order."""
     i = solution.state_names.index(name)
     return np.concatenate([_points(p, solution.state_names)[1][i] for p in solution.phases])
 
 
-def _contact_points(solution, drawing) -> dict[str, tuple[list[float], list[float]]]:
+def contact_points(solution, drawing) -> dict[str, tuple[list[float], list[float]]]:
     """Return, per drawn body, where it touches the ground: knots of modes with a contact set
     and the states at guarded switches (impacts), kept where the body is at ground height."""
     model = getattr(solution.problem, "model", None)
@@ -171,9 +171,9 @@ def _contact_points(solution, drawing) -> dict[str, tuple[list[float], list[floa
 
 def _draw_paths(ax, solution, drawing) -> None:
     for i, b in enumerate(drawing.bodies):
-        ax.plot(_series(solution, b.x), _series(solution, b.z), color=b.color or f"C{i}", lw=1.2,
+        ax.plot(point_series(solution, b.x), point_series(solution, b.z), color=b.color or f"C{i}", lw=1.2,
                 label=f"{b.name} path")
-    for name, (xs, zs) in _contact_points(solution, drawing).items():
+    for name, (xs, zs) in contact_points(solution, drawing).items():
         ax.plot(xs, zs, "v", color="k", ms=5, label=f"{name} contact")
     if drawing.ground is not None:
         ax.axhline(drawing.ground, color="0.3", lw=2)
@@ -185,7 +185,7 @@ def _draw_paths(ax, solution, drawing) -> None:
     ax.grid(alpha=0.3)
 
 
-def _sample(solution, fps: float) -> tuple[np.ndarray, list[np.ndarray], list[str]]:
+def sample_frames(solution, fps: float) -> tuple[np.ndarray, list[np.ndarray], list[str]]:
     """Return frame times, per-frame state vectors and mode labels (at real-time speed).
 
     States are interpolated linearly through every collocation point of the phase holding t.
@@ -220,10 +220,10 @@ def animate_solution(solution, path: str | Path, fps: float = 25.0) -> Path | No
     if drawing is None or not drawing.bodies:
         return None
     path = Path(path)
-    times, states, modes = _sample(solution, fps)
+    times, states, modes = sample_frames(solution, fps)
     idx = {n: i for i, n in enumerate(solution.state_names)}
-    xs = np.concatenate([_series(solution, b.x) for b in drawing.bodies])
-    zs = np.concatenate([_series(solution, b.z) for b in drawing.bodies])
+    xs = np.concatenate([point_series(solution, b.x) for b in drawing.bodies])
+    zs = np.concatenate([point_series(solution, b.z) for b in drawing.bodies])
     pad = 0.2 + max(b.radius for b in drawing.bodies)
     ground = drawing.ground if drawing.ground is not None else zs.min()
     xlim = (xs.min() - pad, xs.max() + pad)
@@ -241,8 +241,8 @@ def animate_solution(solution, path: str | Path, fps: float = 25.0) -> Path | No
         ax.axhspan(zlim[0] - 1.0, drawing.ground, color="0.85", lw=0)
         ax.axhline(drawing.ground, color="0.3", lw=2)
     for b in drawing.bodies:
-        ax.plot(_series(solution, b.x), _series(solution, b.z), color=b.color, lw=0.8, alpha=0.3)
-    for _, (cx, cz) in _contact_points(solution, drawing).items():
+        ax.plot(point_series(solution, b.x), point_series(solution, b.z), color=b.color, lw=0.8, alpha=0.3)
+    for _, (cx, cz) in contact_points(solution, drawing).items():
         ax.plot(cx, cz, "v", color="k", ms=4, alpha=0.5)
     links = [ax.plot([], [], color="0.2", lw=3, solid_capstyle="round")[0] for _ in drawing.links]
     discs = [ax.plot([], [], "o", ms=6 + 60 * b.radius, color=b.color, zorder=5)[0]

@@ -20,6 +20,7 @@ import numpy as np
 
 from hybridopt.output import files
 from hybridopt.output.groups import Panel, panels
+from hybridopt.output.plots import contact_points, point_series, sample_frames, switch_times
 from hybridopt.output.results import ResultError, load_result
 
 _BAND = ["rgba(31,119,180,0.13)", "rgba(255,127,14,0.15)", "rgba(44,160,44,0.15)",
@@ -133,8 +134,6 @@ def _mode_runs(solution) -> list[tuple[float, float, str]]:
 
 
 def _bands(fig, solution, rows: int) -> None:
-    from hybridopt.output.plots import switch_times
-
     runs = _mode_runs(solution)
     colors: dict[str, str] = {}
     for t0, t1, mode in runs:
@@ -190,12 +189,9 @@ def xz_figure(solution, drawing):
     """Return the x–z view: faint paths, ground, bodies and links moved by a slider / play button."""
     import plotly.graph_objects as go
 
-    from hybridopt.output.plots import _contact_points, _sample
-    from hybridopt.output.plots import _series as point_series
-
     t_end = solution.t_final - solution.phases[0].t0
     fps = min(25.0, _MAX_FRAMES / max(t_end, 1e-9))
-    times, states, modes = _sample(solution, fps)
+    times, states, modes = sample_frames(solution, fps)
     idx = {n: i for i, n in enumerate(solution.state_names)}
     names = {b.name: b for b in drawing.bodies}
     fig = go.Figure()
@@ -209,7 +205,7 @@ def xz_figure(solution, drawing):
         fig.add_trace(go.Scatter(x=point_series(solution, b.x).tolist(),
                                  y=point_series(solution, b.z).tolist(),
                                  mode="lines", name=f"{b.name} path", opacity=0.45, line={"width": 1.2}))
-    for name, (cx, cz) in _contact_points(solution, drawing).items():
+    for name, (cx, cz) in contact_points(solution, drawing).items():
         fig.add_trace(go.Scatter(x=cx, y=cz, mode="markers", name=f"{name} contact",
                                  marker={"symbol": "triangle-down", "color": "black", "size": 8}))
     moving = len(fig.data)
