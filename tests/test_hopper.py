@@ -197,7 +197,7 @@ def test_outputs_show_the_gait(solution, tmp_path):
     """solution.png and a real-time animation.gif (25 frames a second over the whole motion)."""
     from PIL import Image
 
-    from hybridopt.output.plots import _contact_points
+    from hybridopt.output.plots import contact_points
 
     files = solution.write(tmp_path, csv=False, plot=True, animate=True)
     assert tmp_path / "solution.png" in files and tmp_path / "animation.gif" in files
@@ -206,20 +206,20 @@ def test_outputs_show_the_gait(solution, tmp_path):
     assert gif.n_frames in (int(np.floor(T * 25 + 1e-9)) + 1, int(np.floor(T * 25 + 1e-9)) + 2)
     assert gif.info["duration"] == 40
     # the foot's contact points are its four footholds (initial stance and three landings)
-    xs, zs = _contact_points(solution, solution.problem.model.drawing)["foot"]
+    xs, zs = contact_points(solution, solution.problem.model.drawing)["foot"]
     assert len(np.unique(np.round(xs, 6))) == 4 and np.max(np.abs(zs)) < FEAS
-    assert "body" not in _contact_points(solution, solution.problem.model.drawing)
+    assert "body" not in contact_points(solution, solution.problem.model.drawing)
 
 
 def test_ball_animates_with_its_impacts_marked(tmp_path):
     from PIL import Image
 
-    from hybridopt.output.plots import _contact_points
+    from hybridopt.output.plots import contact_points
 
     ball = hybridopt.load(CONFIG.parent / "ball.yaml").solve(verify=False)
     ball.write(tmp_path, csv=False, plot=False, animate=True)
     assert Image.open(tmp_path / "animation.gif").n_frames >= int(ball.t_final * 25)
-    xs, _ = _contact_points(ball, ball.problem.model.drawing)["ball"]
+    xs, _ = contact_points(ball, ball.problem.model.drawing)["ball"]
     impacts = [p.states["x"][-1] for p in ball.phases[:-1]]
     assert np.allclose(xs, impacts)  # one mark per bounce, where the ball meets the ground
 
