@@ -79,3 +79,30 @@ def test_a_users_collocation_csv_is_refused_before_the_solve(tmp_path, capsys, m
     assert main(["solve", str(src), "--out", str(out), "--quiet"]) == 2
     assert "collocation.csv" in capsys.readouterr().err
     assert not (out / "summary.json").exists()
+
+
+def test_help_speaks_to_users_and_every_command_has_an_example(capsys):
+    from hybridopt.cli import build_parser
+
+    assert main(["--help"]) == 0
+    text = capsys.readouterr().out
+    assert "The ``hybridopt`` command" not in text and "legged robots" in text
+    assert "hybridopt new legged mywalker.yaml" in text
+    sub = next(a for a in build_parser()._actions if a.dest == "command")
+    for name in sub.choices:
+        assert main([name, "--help"]) == 0
+        text = capsys.readouterr().out
+        assert "example:\n  hybridopt " + name in text, name
+
+
+def test_newcomer_path(tmp_path, monkeypatch, capsys):
+    """The README's first four commands, from an empty directory."""
+    monkeypatch.chdir(tmp_path)
+    assert main(["models"]) == 0
+    assert "hopper" in capsys.readouterr().out
+    assert main(["new", "legged", "mywalker.yaml"]) == 0
+    assert main(["solve", "mywalker.yaml", "--quiet"]) == 0
+    assert main(["report", "results/mywalker"]) == 0
+    assert "results/mywalker/report.html" in capsys.readouterr().out
+    page = (tmp_path / "results" / "mywalker" / "report.html").read_text()
+    assert "<h1>mywalker</h1>" in page and 'id="fig-xz"' in page

@@ -27,7 +27,7 @@ class OutputOptions:
     csv: bool = True
     plot: bool = True
     animate: bool = False
-    report: bool = False  # report.html (needs csv: the report reads solution.csv back)
+    report: bool = False  # report.html
 
 
 @dataclass
