@@ -320,7 +320,8 @@ def cmd_report(args: argparse.Namespace) -> int:
     except ResultError as exc:
         raise InputError(f"DIR: {exc}") from None
     OutputDir(path.parent).record([written])
-    print(f"wrote {written} (one file; open it in a web browser, no network needed)")
+    print(f"wrote {written} (one file; open it in a web browser, no network needed: "
+          f"{written.resolve().as_uri()})")
     return EXIT_OK
 
 

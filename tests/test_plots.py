@@ -95,6 +95,14 @@ def test_bad_directories_exit_2(tmp_path, capsys):
     (tmp_path / "solution.csv").write_text("a,b\n1,2\n")
     assert main(["plot", str(tmp_path)]) == 2
     assert "column 'phase' is missing" in capsys.readouterr().err
+    (tmp_path / "solution.csv").write_text("phase,mode,t,x\n0,m,0.0,1.0\n0,m,1.0,oops\n")
+    assert main(["plot", str(tmp_path)]) == 2
+    assert "column 'x' holds a value that is not a number" in capsys.readouterr().err
+    (tmp_path / "solution.csv").write_text("phase,mode,t,x\n0,m,0.0,1.0\n0,m,1.0,2.0\n")
+    (tmp_path / "summary.json").write_text("{not json")
+    for command in ("plot", "report"):
+        assert main([command, str(tmp_path)]) == 2
+        assert "DIR: " in (err := capsys.readouterr().err) and "summary.json: not valid JSON" in err
 
 
 def test_plot_never_overwrites_a_users_file(hop, tmp_path, capsys):
