@@ -285,7 +285,7 @@ def _target(out: str | None, default: Path, suffix: str, force: bool) -> Path:
     try:
         OutputDir(path.parent, force=force).check([path.name])
     except OutputError as exc:
-        raise InputError(f"--out: {exc}") from None
+        raise InputError(f"--out: {exc}" if out else str(exc)) from None
     return path
 
 

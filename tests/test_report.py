@@ -131,6 +131,12 @@ def test_report_never_overwrites_a_users_file(dirs, tmp_path, capsys):
     mine.write_text("my page")
     assert main(["report", str(dirs["hop"]), "--out", str(mine)]) == 2
     assert "--out: " in capsys.readouterr().err and mine.read_text() == "my page"
+    d = tmp_path / "copy"
+    shutil.copytree(dirs["hop"], d)
+    (d / "report.html").write_text("my page")                   # not in the directory's manifest
+    assert main(["report", str(d)]) == 2
+    assert "would overwrite report.html" in capsys.readouterr().err
+    assert (d / "report.html").read_text() == "my page"
 
 
 # -- in a real browser ------------------------------------------------------------------------
