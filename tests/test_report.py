@@ -133,6 +133,9 @@ def test_report_never_overwrites_a_users_file(dirs, tmp_path, capsys):
     assert "--out: " in capsys.readouterr().err and mine.read_text() == "my page"
     d = tmp_path / "copy"
     shutil.copytree(dirs["hop"], d)
+    manifest = json.loads((d / ".hybridopt.json").read_text())
+    manifest["files"] = [f for f in manifest["files"] if f != "report.html"]
+    (d / ".hybridopt.json").write_text(json.dumps(manifest))
     (d / "report.html").write_text("my page")                   # not in the directory's manifest
     assert main(["report", str(d)]) == 2
     assert "would overwrite report.html" in capsys.readouterr().err
