@@ -6,6 +6,10 @@ switches marked, the contact forces, the x–z view with a time slider and a pla
 with a drawing), and for a sweep directory the objective over the varied values of ``sweep.csv``.
 Tables are plain HTML: the summary (status, objective, iterations, residuals, the verification
 verdict), the verification's details, periodic offsets, the phases and any further records.
+
+Plotly rather than Bokeh: Plotly's figures carry their own animation frames, slider and play
+button as data, so the x–z view needs no hand-written JavaScript (Bokeh animates through
+CustomJS callbacks or a server), and one inline copy of plotly.js serves every figure.
 """
 
 from __future__ import annotations
