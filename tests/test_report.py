@@ -189,11 +189,12 @@ function probe() {
   var n = gd.data.length;  // the last two traces move: bodies, then the clock
   var before = gd.data[n - 2].x.slice();
   Plotly.animate(gd, [names[names.length - 1]], {frame: {duration: 0, redraw: false},
-                                                 transition: {duration: 0}, mode: 'immediate'})
-    .then(function () {
-      document.body.setAttribute('data-probe', JSON.stringify(
-        {frames: names.length, before: before, after: gd.data[n - 2].x, clock: gd.data[n - 1].text[0]}));
-    });
+                                                 transition: {duration: 0}, mode: 'immediate'});
+  (function moved() {  // poll rather than wait on the promise: headless virtual time skips ahead
+    if (gd.data[n - 2].x[0] === before[0]) { setTimeout(moved, 20); return; }
+    document.body.setAttribute('data-probe', JSON.stringify(
+      {frames: names.length, before: before, after: gd.data[n - 2].x, clock: gd.data[n - 1].text[0]}));
+  })();
 }
 window.addEventListener('load', probe);
 </script></body>"""
@@ -218,7 +219,9 @@ def test_report_renders_in_chromium(dirs, tmp_path):
     xz = _figure(dom, "fig-xz")
     assert _lines(xz) >= 3                                         # ground, body and foot paths, the leg
     assert 'class="slider-container"' in xz and xz.count('class="updatemenu-button"') == 2  # play, pause
-    probe = json.loads(html.unescape(re.search(r'data-probe="([^"]*)"', dom).group(1)))
+    found = re.search(r'<body[^>]* data-probe="([^"]*)"', dom)
+    assert found, "the x–z view did not move to its last frame"
+    probe = json.loads(html.unescape(found.group(1)))
     total = json.loads((dirs["hop"] / "summary.json").read_text())["total_duration"]
     assert probe["frames"] == int(total * 25) + 2                  # 25 frames a second, and the end
     assert probe["before"] == [0, 0] and probe["after"] == pytest.approx([0.5, 0.5], abs=1e-9)  # xb, xf
