@@ -360,13 +360,14 @@ def _phase_rows(solution) -> list[dict[str, Any]]:
     if isinstance(phases, list) and phases and all(isinstance(p, dict) for p in phases):
         out = []
         for p in phases:
-            row = dict(p)
-            if isinstance(p.get("t0"), (int, float)) and isinstance(p.get("duration"), (int, float)):
-                row["t1"] = p["t0"] + p["duration"]
-            out.append(row)
+            t0, d = p.get("t0"), p.get("duration")
+            t1 = t0 + d if isinstance(t0, (int, float)) and isinstance(d, (int, float)) else None
+            row = {"phase": p.get("phase"), "mode": p.get("mode"), "t0": t0, "t1": t1, "duration": d,
+                   "knots (intervals)": p.get("knots")}
+            out.append({**row, **{k: v for k, v in p.items() if k not in row and k != "knots"}})
         return out
     return [{"phase": p.index, "mode": p.mode, "t0": p.t0, "t1": float(p.t[-1]), "duration": p.duration,
-             "knots": len(p.t) - 1} for p in solution.phases]
+             "knots (intervals)": len(p.t) - 1} for p in solution.phases]
 
 
 _SHOWN = {"problem", "method", "scheme", "status", "success", "objective", "iterations", "build_seconds",
