@@ -45,6 +45,10 @@ class GuessError(InputError):
     """A guess file that cannot seed this problem (missing columns, no rows)."""
 
 
+class ResultError(InputError):
+    """A results directory that cannot be read (missing or malformed files)."""
+
+
 class SolverFailure(HybridoptError):
     """The solver ran and did not converge, or could not run on a valid problem (exit 1)."""
 

@@ -32,6 +32,7 @@ class OutputOptions:
     csv: bool = True
     plot: bool = True
     animate: bool = False
+    report: bool = False  # report.html
 
 
 @dataclass
