@@ -1,9 +1,18 @@
-"""Independent check of a solution: replay its inputs through the event-based simulator.
+"""Independent check of a solution: the local check, the phase replays, the global replay.
 
-From the plan's initial state and first mode, the plan's inputs (interpolated as its scheme
-does, :class:`~hybridopt.simulate.PlanInput`) drive :func:`~hybridopt.simulate_events.simulate_hybrid`.
-Guarded switches must be *found* by the simulator; unguarded ones (a decision, e.g. lift-off)
-are released at their planned times. The ``verification`` block reports:
+The *local* check and the *phase replays* (:mod:`hybridopt.simulation.local_check`) decide the
+verdict; the *global* replay below is reported beside them as drift: the time it leaves
+tolerance and the largest Lyapunov-like growth rate of the deviation. When the local check and
+the phase replays pass, the drift grows at a rate above 1/T and so does the linearization's
+fastest mode (max Re eig ∂f/∂x along the plan), the drift is explained by instability and
+marked ``informational`` (an unstable system's open-loop replay diverges from a correct plan);
+otherwise a global failure fails the verdict too.
+
+The global replay: from the plan's initial state and first mode, the plan's inputs
+(interpolated as its scheme does, :class:`~hybridopt.simulation.plans.PlanInput`) drive
+:func:`~hybridopt.simulation.events.simulate_hybrid`. Guarded switches must be *found* by the
+simulator; unguarded ones (a decision, e.g. lift-off) are released at their planned times. The
+global part of the ``verification`` block (its top-level keys) reports:
 
 - ``found_sequence`` against ``planned_sequence`` (``sequence_matches``); an extra event within
   one knot spacing of the end of the horizon counts as ``terminal`` (a plan that ends on a
@@ -15,9 +24,6 @@ are released at their planned times. The ``verification`` block reports:
   (so that a switch found slightly earlier or later does not count as the jump itself):
   the largest along the way and at the end, per state, and the first time any state leaves
   its tolerance ``atol + rtol · max|x_plan|``.
-
-``ok`` is true when the sequence matches, every switch is within its knot spacing and no state
-leaves its tolerance. A replay that diverges says so, with the first time it leaves tolerance.
 """
 
 from __future__ import annotations
@@ -31,6 +37,13 @@ import numpy as np
 
 from hybridopt.models import ContactModel, HybridModel
 from hybridopt.simulation.events import SimOptions, Trajectory, simulate_hybrid
+from hybridopt.simulation.local_check import (
+    growth_rate,
+    linear_growth_rate,
+    local_check,
+    local_errors,
+    phase_replays,
+)
 from hybridopt.simulation.plans import Plan, PlanError
 from hybridopt.simulation.time_stepping import QPOptions, TimeStepper
 from hybridopt.transcription.base import label_runs
@@ -61,6 +74,51 @@ def _stretch_states(traj: Trajectory, stretch: int, times: np.ndarray) -> np.nda
 
 
 def verify_plan(model: HybridModel, plan: Plan, options: VerifyOptions | None = None) -> dict[str, Any]:
+    """Verify ``plan`` on the bound ``model``: the local check, the phase replays and the global
+    replay, reported separately; return the block (its top-level keys are the global replay's).
+
+    ``ok`` (the verdict) = the local check and every phase replay pass, and the global replay
+    stays within tolerance or its drift is *informational*: explained by instability (the local
+    check passes, the drift grows at a Lyapunov-like rate λ > 1/T and the linearization ∂f/∂x
+    has an eigenvalue with real part > 1/T somewhere along the plan).
+    """
+    opt = options or VerifyOptions()
+    block = replay_plan(model, plan, opt)
+    local = local_check(model, plan, local_errors(model, plan), opt.atol, opt.rtol)
+    phases = phase_replays(model, plan, opt.sim)
+    horizon = max(plan.t1 - plan.t0, 1e-12)
+    rate = block["growth_rate"]
+    lin_rate = linear_growth_rate(model, plan)
+    unstable = rate > 1.0 / horizon and lin_rate > 1.0 / horizon
+    if block["ok"]:
+        status = "ok"
+    elif local["ok"] and phases["ok"] and unstable:
+        status = "informational"
+    else:
+        status = "failed"
+    fe = block["first_exceeded"]
+    glob = {"status": status, "ok": block["ok"], "message": block["message"],
+            "leaves_tolerance_at": None if fe is None else fe["t"],
+            "max_drift": block["max_state_deviation"], "final_drift": block["max_final_deviation"],
+            "growth_rate": rate, "linearization_growth_rate": lin_rate, "unstable": bool(unstable)}
+    ok = bool(local["ok"] and phases["ok"] and status != "failed")
+    if ok:
+        where = "drifts" if fe is None else f"leaves tolerance at t = {fe['t']:.6g} ({fe['state']})"
+        g = ("global replay within tolerance" if status == "ok" else
+             f"global drift informational: the replay {where}, growth rate {rate:.3g} 1/s "
+             "(unstable; the local check passes)")
+        message = f"{local['message']}; {phases['message']}; {g}"
+    else:
+        parts = [x["message"] for x in (local, phases) if not x["ok"]]
+        if status == "failed":
+            parts.append("global replay: " + block["message"])
+        message = "; ".join(parts)
+    block.update({"ok": ok, "message": message, "local": local, "phase_replay": phases,
+                  "global": glob})
+    return block
+
+
+def replay_plan(model: HybridModel, plan: Plan, options: VerifyOptions | None = None) -> dict[str, Any]:
     """Replay ``plan`` through the event-based simulator of the bound ``model``; return the block."""
     opt = options or VerifyOptions()
     if list(plan.state_names) != list(model.state_names):
@@ -102,9 +160,12 @@ def verify_plan(model: HybridModel, plan: Plan, options: VerifyOptions | None = 
     tol = opt.atol + opt.rtol * scale
     first_exceeded: tuple[float, str, float] | None = None
     final_dev = {}
+    drift_t, drift = [], []
     for p, ph in enumerate(plan.phases):
         sim_x = _stretch_states(traj, p, ph.points_t)
         dev = np.abs(sim_x - ph.points_X.T)  # (P, nx)
+        drift_t.append(ph.points_t)
+        drift.append(np.max(dev / tol[None, :], axis=1))
         for j, n in enumerate(model.state_names):
             per_state[n] = max(per_state[n], float(np.max(dev[:, j])))
         k, j = np.unravel_index(int(np.argmax(dev)), dev.shape)
@@ -163,6 +224,7 @@ def verify_plan(model: HybridModel, plan: Plan, options: VerifyOptions | None = 
         "settled": traj.settled,
         "stopped": traj.stopped,
         "events": [e.to_dict() for e in traj.events],
+        "growth_rate": growth_rate(np.concatenate(drift_t), np.concatenate(drift)),
     }
 
 
@@ -283,24 +345,41 @@ def attach_verification(solution: Any, options: VerifyOptions | None = None) -> 
 
 
 def format_block(block: dict[str, Any]) -> str:
-    """Return the few lines the CLI prints for a verification block."""
+    """Return the few lines the CLI prints for a verification block: local, phases, global."""
     if "skipped" in block:
         return f"verification skipped: {block['skipped']}"
     if "error" in block:
         return f"verification FAILED to run: {block['error']}"
-    lines = [f"verification {'ok' if block['ok'] else 'FAILED'}: {block['message']}",
-             f"  planned sequence  {' -> '.join(block['planned_sequence'] or ['?'])}",
-             f"  found sequence    {' -> '.join(block['found_sequence'])}"]
+    lines = [f"verification {'ok' if block['ok'] else 'FAILED'}: {block['message']}"]
+    local = block.get("local")
+    if local is not None:
+        lines.append(f"  local   {'ok' if local['ok'] else 'FAILED'}: {local['message']}")
+        for f in local["failures"][1:4]:
+            lines.append(f"          phase {f['phase']} ({f['mode']}) {f['state']}: summed local error "
+                         f"{f['summed_error']:.3g} > {f['tolerance']:.3g} (worst interval {f['interval']}, "
+                         f"{abs(f['interval_error']):.3g})")
+    phases = block.get("phase_replay")
+    if phases is not None:
+        lines.append(f"  phases  {'ok' if phases['ok'] else 'FAILED'}: {phases['message']}")
+    glob = block.get("global")
+    if glob is not None:
+        lines.append(f"  global  {glob['status']}: max drift {glob['max_drift']:.3e}, at the end "
+                     f"{glob['final_drift']:.3e}, growth rate {glob['growth_rate']:.3g} 1/s"
+                     + ("" if glob["leaves_tolerance_at"] is None else
+                        f", leaves tolerance at t = {glob['leaves_tolerance_at']:.6g}"))
+    lines += [f"  planned sequence  {' -> '.join(block['planned_sequence'] or ['?'])}",
+              f"  found sequence    {' -> '.join(block['found_sequence'])}"]
     for s in block["switches"]:
         found = "not found" if s["found_t"] is None else f"{s['found_t']:.9g} (error {s['error']:+.2e})"
         lines.append(f"  switch {s['from']}->{s['to']} [{s['kind']}] planned {s['planned_t']:.9g}, "
                      f"found {found}")
-    lines.append(f"  max state deviation {block['max_state_deviation']:.3e}, at the end "
-                 f"{block['max_final_deviation']:.3e}")
+    if glob is None:
+        lines.append(f"  max state deviation {block['max_state_deviation']:.3e}, at the end "
+                     f"{block['max_final_deviation']:.3e}")
     if block.get("settled") is not None:
         lines.append(f"  settled at t = {block['settled']:.9g}")
     return "\n".join(lines)
 
 
-__all__ = ["VerifyOptions", "attach_verification", "format_block", "verify_contact", "verify_plan",
-           "verify_solution"]
+__all__ = ["VerifyOptions", "attach_verification", "format_block", "replay_plan", "verify_contact",
+           "verify_plan", "verify_solution"]

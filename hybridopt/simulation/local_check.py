@@ -1,0 +1,311 @@
+"""The local half of verification: each interval re-integrated from its own knot, each phase
+replayed from its own first knot.
+
+**Local errors.** Interval k of a phase runs from knot k (time t_k, state X_k) to knot k+1 over
+h_k. With the inputs interpolated exactly as the scheme did (the polynomial through the inputs
+at ``Scheme.input_points``, the same interpolant as :class:`~hybridopt.simulation.plans.PlanInput`),
+``x' = f_m(x, u(t))`` is integrated from X_k by CVODES (BDF, adaptive; rtol 1e-10, atol 1e-12)
+in the interval's own time τ = (t − t_k)/h_k ∈ [0, 1], all intervals of a phase in one mapped
+CasADi call. The local error is
+
+    ε_k = X_{k+1} − x(t_{k+1}; t_k, X_k),
+
+the scheme's discretization error over one interval; it does not grow with the instability of
+the dynamics, because every interval starts again from the plan.
+
+**The local check.** Per phase and state, the local errors summed over the phase's intervals
+``Σ_k |ε_kj|`` — what the replay would drift by if the dynamics neither amplified nor damped
+errors — must stay within ``atol + rtol · max|x_j|`` (the global check's tolerance).
+
+**Phase replays.** Each phase is replayed alone by the event-based simulator from its own first
+knot in its own mode. A phase that ends at a guarded switch must find that guard crossing (the
+planned transition) within the phase's knot spacing of the planned time, and no other event
+before; an unguarded switch (a decision) is released at its planned time and a last phase may
+end on a guard within one knot spacing of the end (``terminal``), but no guard may fire earlier.
+"""
+
+from __future__ import annotations
+
+import weakref
+from dataclasses import dataclass
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from hybridopt.models import HybridModel
+from hybridopt.simulation.events import ScheduledSwitch, SimOptions, simulate_hybrid
+from hybridopt.simulation.plans import Plan, PlannedPhase
+from hybridopt.transcription.schemes import Scheme, scheme_of_points
+
+#: the integrator of the local re-integration and its tolerances
+LOCAL_INTEGRATOR = {"solver": "cvodes", "reltol": 1e-10, "abstol": 1e-12}
+ESTIMATOR = ("local re-integration: each interval integrated from its own knot by CVODES "
+             "(rtol 1e-10, atol 1e-12) with the scheme's input interpolation, compared with the "
+             "next knot")
+
+
+@dataclass
+class PhaseLocalError:
+    """The local errors of one phase: ``errors[j, k]`` = ε of state j over interval k."""
+
+    index: int
+    mode: str
+    knot_t: np.ndarray  # (N + 1,)
+    errors: np.ndarray  # (nx, N), signed: plan minus re-integration
+
+    @property
+    def intervals(self) -> int:
+        return self.errors.shape[1]
+
+    def interval_norms(self, scale: np.ndarray) -> np.ndarray:
+        """Return max_j |ε_jk| / max(1, scale_j) per interval: the refinement's measure."""
+        if self.errors.size == 0:
+            return np.zeros(self.intervals)
+        return np.max(np.abs(self.errors) / np.maximum(1.0, scale)[:, None], axis=0)
+
+
+def _lagrange(tau: ca.SX, nodes: np.ndarray) -> list[ca.SX]:
+    """Return the Lagrange basis polynomials through ``nodes`` evaluated at ``tau``."""
+    if len(nodes) == 1:
+        return [ca.SX(1.0)]
+    out = []
+    for j, tj in enumerate(nodes):
+        term = ca.SX(1.0)
+        for m, tm in enumerate(nodes):
+            if m != j:
+                term = term * (tau - tm) / (tj - tm)
+        out.append(term)
+    return out
+
+
+#: built CasADi functions per model (the integrators, the Jacobians), dropped with the model
+_CACHE: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def _cached(model: HybridModel, key: tuple, build) -> ca.Function:
+    store = _CACHE.setdefault(model, {})
+    if key not in store:
+        store[key] = build()
+    return store[key]
+
+
+def _interval_integrator(model: HybridModel, mode: str, nodes: np.ndarray, n: int) -> ca.Function:
+    """Return the map over ``n`` intervals of (x0, p = [h; U_1 … U_q]) ↦ x(τ = 1)."""
+    return _cached(model, ("local", mode, tuple(np.round(nodes, 15)), n),
+                   lambda: _build_integrator(model, mode, nodes, n))
+
+
+def _build_integrator(model: HybridModel, mode: str, nodes: np.ndarray, n: int) -> ca.Function:
+    nx, nu, q = model.nx, model.nu, len(nodes)
+    x = ca.SX.sym("x", nx)
+    tau = ca.SX.sym("tau")
+    p = ca.SX.sym("p", 1 + nu * q)
+    h = p[0]
+    u = ca.SX.zeros(nu, 1)
+    for j, ell in enumerate(_lagrange(tau, nodes) if nu else []):
+        u = u + ell * p[1 + nu * j: 1 + nu * (j + 1)]
+    ode = h * model.dynamics_function(mode)(x, u)
+    opts = {"reltol": LOCAL_INTEGRATOR["reltol"], "abstol": LOCAL_INTEGRATOR["abstol"],
+            "max_num_steps": 100_000}
+    F = ca.integrator(f"local_{mode}", LOCAL_INTEGRATOR["solver"],
+                      {"x": x, "t": tau, "p": p, "ode": ode}, 0.0, 1.0, opts)
+    return F.map(n)
+
+
+def input_nodes(scheme: Scheme) -> np.ndarray:
+    """Return the positions τ ∈ [0, 1] of the inputs the scheme's interpolant passes through."""
+    return scheme.tau[scheme.input_points(0)]
+
+
+def phase_local_errors(model: HybridModel, scheme_name: str, ph: PlannedPhase) -> PhaseLocalError:
+    """Return the local errors of one planned phase (all intervals in one mapped call)."""
+    s = ph.stride
+    scheme = scheme_of_points(scheme_name, s)
+    knot_t = ph.points_t[::s]
+    N = len(knot_t) - 1
+    if N < 1:
+        return PhaseLocalError(ph.index, ph.mode, knot_t, np.zeros((model.nx, 0)))
+    nodes = input_nodes(scheme)
+    h = np.diff(knot_t)
+    U = ph.points_U if ph.points_U.size else np.zeros((model.nu, len(ph.points_t)))
+    rows = [h[None, :]]
+    for k_node in scheme.input_points(0):  # the same point offsets in every interval
+        rows.append(U[:, k_node: k_node + s * N: s] if k_node < s else U[:, s::s])
+    P = np.vstack(rows)
+    X0 = ph.points_X[:, :-1:s] if s > 1 else ph.points_X[:, :-1]
+    X1 = ph.points_X[:, s::s]
+    F = _interval_integrator(model, ph.mode, nodes, N)
+    xf = np.asarray(F(x0=X0, p=P)["xf"], float).reshape(model.nx, N)
+    return PhaseLocalError(ph.index, ph.mode, knot_t, X1 - xf)
+
+
+def local_errors(model: HybridModel, plan: Plan) -> list[PhaseLocalError]:
+    """Return the local errors of every phase of ``plan``."""
+    return [phase_local_errors(model, plan.scheme, ph) for ph in plan.phases]
+
+
+def state_scale(plan: Plan) -> np.ndarray:
+    """Return each state's largest magnitude along the plan (the relative tolerance's scale)."""
+    return np.max(np.abs(np.hstack([ph.points_X for ph in plan.phases])), axis=1)
+
+
+def estimate_block(model: HybridModel, errors: list[PhaseLocalError]) -> dict[str, Any]:
+    """Return summary.json's per-phase discretization error estimate from the local errors."""
+    phases = []
+    for pe in errors:
+        if pe.intervals == 0:
+            phases.append({"phase": pe.index, "mode": pe.mode, "intervals": 0, "max_local_error": 0.0})
+            continue
+        a = np.abs(pe.errors)
+        j, k = np.unravel_index(int(np.argmax(a)), a.shape)
+        phases.append({"phase": pe.index, "mode": pe.mode, "intervals": pe.intervals,
+                       "max_local_error": float(a[j, k]), "state": model.state_names[j],
+                       "interval": int(k), "t": [float(pe.knot_t[k]), float(pe.knot_t[k + 1])],
+                       "summed_local_error": float(np.max(np.sum(a, axis=1)))})
+    return {"estimator": ESTIMATOR, "phases": phases,
+            "max_local_error": max((p["max_local_error"] for p in phases), default=0.0)}
+
+
+def local_check(model: HybridModel, plan: Plan, errors: list[PhaseLocalError], atol: float,
+                rtol: float) -> dict[str, Any]:
+    """Return the local check's block: per phase and state Σ_k |ε_kj| ≤ atol + rtol·max|x_j|."""
+    names = model.state_names
+    tol = atol + rtol * state_scale(plan)
+    failures = []
+    for pe in errors:
+        if pe.intervals == 0:
+            continue
+        a = np.abs(pe.errors)
+        summed = np.sum(a, axis=1)
+        for j in np.flatnonzero(summed > tol):
+            k = int(np.argmax(a[j]))
+            failures.append({
+                "phase": pe.index, "mode": pe.mode, "state": names[j], "summed_error": float(summed[j]),
+                "tolerance": float(tol[j]), "interval": k,
+                "t": [float(pe.knot_t[k]), float(pe.knot_t[k + 1])],
+                "interval_error": float(pe.errors[j, k]),
+                "ratio": float(summed[j] / tol[j])})
+    failures.sort(key=lambda f: -f["ratio"])
+    est = estimate_block(model, errors)
+    ok = not failures
+    if ok:
+        worst = max(est["phases"], key=lambda p: p["max_local_error"], default=None)
+        message = "local errors within tolerance" + (
+            "" if worst is None or not worst.get("intervals") else
+            f": largest {worst['max_local_error']:.2e} ({worst['state']}, phase {worst['phase']} "
+            f"({worst['mode']}) interval {worst['interval']})")
+    else:
+        f = failures[0]
+        message = (f"local error too large in phase {f['phase']} ({f['mode']}): {f['state']} off by "
+                   f"{abs(f['interval_error']):.3g} over interval {f['interval']} "
+                   f"(t = {f['t'][0]:.6g} .. {f['t'][1]:.6g}); summed over the phase "
+                   f"{f['summed_error']:.3g} > tolerance {f['tolerance']:.3g}")
+    return {"ok": ok, "message": message, "criterion": "per phase and state, the sum of the "
+            "intervals' local errors <= atol + rtol * max|x|", "atol": atol, "rtol": rtol,
+            "failures": failures[:10], **est}
+
+
+def phase_replays(model: HybridModel, plan: Plan, sim: SimOptions) -> dict[str, Any]:
+    """Replay every phase from its own first knot; check its switch (see the module docstring)."""
+    results = []
+    for p, ph in enumerate(plan.phases):
+        duration = ph.t1 - ph.t0
+        nxt = plan.phases[p + 1] if p + 1 < len(plan.phases) else None
+        tr = model.transitions.get((ph.mode, nxt.mode)) if nxt is not None else None
+        guarded = tr is not None and tr.guard is not None
+        spacing = ph.knot_spacing
+        entry: dict[str, Any] = {"phase": ph.index, "mode": ph.mode, "planned_end": ph.t1,
+                                 "switch": None if nxt is None else f"{ph.mode} -> {nxt.mode}",
+                                 "kind": "end" if nxt is None else ("guard" if guarded else "scheduled"),
+                                 "tolerance": spacing}
+        if duration <= 1e-12:
+            results.append({**entry, "ok": True, "note": "zero duration, not replayed"})
+            continue
+        alone = Plan(plan.state_names, plan.input_names, plan.scheme, [ph])
+        schedule = [ScheduledSwitch(ph.t1, ph.mode, nxt.mode)] if nxt is not None and not guarded else []
+        span = duration + (spacing if guarded else 0.0)
+        opts = SimOptions(**{**sim.__dict__, "output_times": (ph.t0 + span,)})
+        traj = simulate_hybrid(model, ph.points_X[:, 0], ph.mode, span, inputs=alone.inputs(),
+                               schedule=schedule, options=opts, t0=ph.t0)
+        events = [e for e in traj.events if e.kind in ("guard", "scheduled", "settle")]
+        ok, reason, found_t = True, "", None
+        if guarded:
+            first = events[0] if events else None
+            if first is None:
+                ok, reason = False, (f"guard {tr.guard} not crossed within {spacing:.3g} s of the "
+                                     f"planned switch at t = {ph.t1:.6g}")
+            elif (first.source, first.target) != (ph.mode, nxt.mode):
+                ok, reason = False, (f"{first.source} -> {first.target} (guard {first.guard}) at "
+                                     f"t = {first.t:.6g} before the planned {ph.mode} -> {nxt.mode} "
+                                     f"at t = {ph.t1:.6g}")
+            else:
+                found_t = float(first.t)
+                if abs(found_t - ph.t1) > spacing:
+                    ok, reason = False, (f"guard {tr.guard} crossed at t = {found_t:.6g}, planned "
+                                         f"t = {ph.t1:.6g} (off by {found_t - ph.t1:+.3g} s, "
+                                         f"tolerance {spacing:.3g} s)")
+        else:
+            early = [e for e in events if e.kind != "scheduled" and e.t < ph.t1 - spacing]
+            if early:
+                e = early[0]
+                ok, reason = False, (f"{e.source} -> {e.target} (guard {e.guard}) at t = {e.t:.6g}, "
+                                     f"before the phase's planned end at t = {ph.t1:.6g}")
+            elif nxt is not None:
+                found_t = ph.t1
+        if traj.stopped and ok:
+            ok, reason = False, f"the simulation stopped early: {traj.stopped}"
+        entry.update({"ok": ok, "found_t": found_t,
+                      "error": None if found_t is None else found_t - ph.t1,
+                      "events": [e.to_dict() for e in events[:5]]})
+        if reason:
+            entry["reason"] = reason
+        results.append(entry)
+    bad = [r for r in results if not r["ok"]]
+    message = ("each phase replayed from its first knot reaches its planned switch" if not bad else
+               f"phase {bad[0]['phase']} ({bad[0]['mode']}) replayed from its first knot: {bad[0]['reason']}")
+    return {"ok": not bad, "message": message, "phases": results}
+
+
+def _jacobian(model: HybridModel, mode: str) -> ca.Function:
+    f = model.dynamics_function(mode)
+    x, u = ca.SX.sym("x", model.nx), ca.SX.sym("u", model.nu)
+    return ca.Function("A", [x, u], [ca.jacobian(f(x, u), x)])
+
+
+def linear_growth_rate(model: HybridModel, plan: Plan) -> float:
+    """Return max over the knots of the largest real part of eig(∂f/∂x): the linearization's
+    fastest local growth rate (positive where the dynamics are unstable, 0 for a free flight)."""
+    best = -np.inf
+    for ph in plan.phases:
+        fn = _cached(model, ("A", ph.mode), lambda m=ph.mode: _jacobian(model, m))
+        s = ph.stride
+        U = ph.points_U if ph.points_U.size else np.zeros((model.nu, len(ph.points_t)))
+        for k in range(0, len(ph.points_t), s):
+            A = np.asarray(fn(ph.points_X[:, k], U[:, k]), float)
+            best = max(best, float(np.max(np.linalg.eigvals(A).real)))
+    return best if np.isfinite(best) else 0.0
+
+
+def growth_rate(t: np.ndarray, dev: np.ndarray, floor: float = 1e-6) -> float:
+    """Return the largest rate λ with dev(t_j) ≈ dev(t_i) e^{λ (t_j − t_i)}, t_j − t_i ≥ T/10.
+
+    ``dev`` is a deviation's size (in units of its tolerance) at increasing times ``t``; values
+    below ``floor`` (integration and solver noise) are ignored.
+    A Lyapunov-like exponent of the replay's drift: positive when errors grow exponentially.
+    """
+    t, dev = np.asarray(t, float), np.asarray(dev, float)
+    keep = dev > floor
+    t, d = t[keep], np.log(dev[keep])
+    if len(t) < 2:
+        return 0.0
+    span = max((t[-1] - t[0]) / 10.0, 1e-12)
+    dt = t[None, :] - t[:, None]
+    rate = np.where(dt >= span, (d[None, :] - d[:, None]) / np.where(dt > 0, dt, 1.0), -np.inf)
+    best = float(np.max(rate))
+    return best if np.isfinite(best) else 0.0
+
+
+__all__ = ["ESTIMATOR", "PhaseLocalError", "estimate_block", "growth_rate", "input_nodes",
+           "linear_growth_rate", "local_check", "local_errors", "phase_local_errors", "phase_replays",
+           "state_scale"]
