@@ -1,6 +1,7 @@
 """The ``hybridopt`` command: parse, call the library, print, set the exit code.
 
-Exit codes: 0 converged, 1 solver failure, 2 bad file or bad arguments.
+Exit codes: 0 converged (and verified), 1 solver failure, 2 bad file or bad arguments,
+3 converged but the solution failed its verification.
 """
 
 from __future__ import annotations
@@ -12,7 +13,7 @@ import traceback
 from collections.abc import Callable
 from pathlib import Path
 
-from hybridopt.errors import EXIT_OK, EXIT_SOLVER, HybridoptError, InputError
+from hybridopt.errors import EXIT_OK, EXIT_SOLVER, HybridoptError, InputError, UnverifiedSolution
 
 
 def _run(fn: Callable[[argparse.Namespace], int], args: argparse.Namespace) -> int:
@@ -56,9 +57,19 @@ def _summary_table(summary: dict) -> str:
     ]
     if "max_complementarity" in r and summary.get("method") == "contact-implicit":
         rows.append(("max complementarity", f"{r['max_complementarity']:.2e}"))
+    est = summary.get("discretization_error")
+    if isinstance(est, dict):
+        rows.append(("max local error", f"{est.get('max_local_error', 0):.2e}"))
     v = summary.get("verification")
     if isinstance(v, dict) and "ok" in v:
         rows.append(("verification", "ok" if v["ok"] else "FAILED"))
+        for key in ("local", "phase_replay"):
+            if isinstance(v.get(key), dict):
+                rows.append((f"  {key.replace('_', ' ')}", v[key]["message"]))
+        if isinstance(v.get("global"), dict):
+            g = v["global"]
+            rows.append(("  global replay", f"{g['status']}: max drift {g['max_drift']:.2e}, growth rate "
+                         f"{g['growth_rate']:.3g} 1/s"))
     width = max(len(k) for k, _ in rows)
     return "\n".join(f"  {k:<{width}}  {v}" for k, v in rows)
 
@@ -71,18 +82,32 @@ def cmd_check(args: argparse.Namespace) -> int:
 
 
 def cmd_solve(args: argparse.Namespace) -> int:
+    from hybridopt.simulation.verify import format_block
+    from hybridopt.solve.diagnose import format_diagnosis
+    from hybridopt.solve.refine import format_rounds
     from hybridopt.solve.run import run
 
+    tolerances = {"atol": args.atol, "rtol": args.rtol}
     done = run(args.file, out=getattr(args, "out", None), force=args.force, animate=args.animate,
-               verbose=not args.quiet, report=None if args.quiet else print)
+               verbose=not args.quiet, verify=not args.no_verify, tolerances=tolerances,
+               report=None if args.quiet else print)
     solution = done.solution
+    summary = solution.summary
     print()
     print(f"{done.problem.name}: {'converged' if solution.success else 'NOT CONVERGED'}")
-    print(_summary_table(solution.summary))
+    print(_summary_table(summary))
+    if "refinement" in summary:
+        print(format_rounds(summary["refinement"]))
     print("wrote " + ", ".join(str(f) for f in done.files))
     if not solution.success:
-        print(f"error: the solver did not converge: {solution.summary.get('status')}", file=sys.stderr)
+        print(format_diagnosis(summary.get("diagnosis", {})))
+        print(f"error: the solver did not converge: {summary.get('status')}", file=sys.stderr)
         return EXIT_SOLVER
+    v = summary.get("verification")
+    if isinstance(v, dict) and v.get("ok") is False:
+        print(format_block(v))
+        raise UnverifiedSolution(f"the solve converged but the solution failed its verification: "
+                                 f"{v.get('message')}")
     return EXIT_OK
 
 
@@ -193,6 +218,11 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--animate", action="store_true", help="also write animation.gif")
     s.add_argument("--force", action="store_true", help="overwrite files hybridopt did not write")
     s.add_argument("--quiet", action="store_true", help="no Ipopt progress")
+    s.add_argument("--no-verify", action="store_true", help="skip the verification (local check and replays)")
+    s.add_argument("--atol", type=float, help="verification: absolute state tolerance (default: the "
+                   "file's verify.atol, else 1e-2)")
+    s.add_argument("--rtol", type=float, help="verification: tolerance relative to each state's largest "
+                   "magnitude (default: the file's verify.rtol, else 5e-2)")
     s.set_defaults(func=cmd_solve)
 
     c = sub.add_parser("check", help="validate a problem file and print what it would build")

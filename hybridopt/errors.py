@@ -1,6 +1,7 @@
 """One error base for hybridopt; each error knows the exit code the command line gives it.
 
-Exit codes: 0 converged (and verified), 1 the solver failed, 2 a bad file or bad arguments.
+Exit codes: 0 converged (and verified), 1 the solver failed, 2 a bad file or bad arguments,
+3 the solve converged but the solution failed its independent verification.
 Every error carries one or more self-contained messages in the words of the problem file
 (file, field path, line, expected, found); the CLI prints them and exits with ``exit_code``.
 """
@@ -10,6 +11,7 @@ from __future__ import annotations
 EXIT_OK = 0
 EXIT_SOLVER = 1
 EXIT_INPUT = 2
+EXIT_VERIFY = 3
 
 
 class HybridoptError(Exception):
@@ -51,3 +53,9 @@ class SolverFailure(HybridoptError):
 
 class VerificationFailure(HybridoptError):
     """A replay or check of a solution could not be carried out (exit 1)."""
+
+
+class UnverifiedSolution(HybridoptError):
+    """The solver converged but the solution failed its verification (exit 3; files are written)."""
+
+    exit_code = EXIT_VERIFY

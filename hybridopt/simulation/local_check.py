@@ -288,22 +288,21 @@ def linear_growth_rate(model: HybridModel, plan: Plan) -> float:
 
 
 def growth_rate(t: np.ndarray, dev: np.ndarray, floor: float = 1e-6) -> float:
-    """Return the largest rate λ with dev(t_j) ≈ dev(t_i) e^{λ (t_j − t_i)}, t_j − t_i ≥ T/10.
+    """Return the least-squares slope λ of ln dev(t) over the second half of the horizon.
 
     ``dev`` is a deviation's size (in units of its tolerance) at increasing times ``t``; values
-    below ``floor`` (integration and solver noise) are ignored.
-    A Lyapunov-like exponent of the replay's drift: positive when errors grow exponentially.
+    below ``floor`` (integration and solver noise) are ignored. A Lyapunov-like exponent of the
+    replay's drift: about λ when errors grow like e^{λt}, only ~1.4/T for a drift growing
+    linearly in t (a free flight started off), ≤ 0 when the drift stays or decays.
     """
     t, dev = np.asarray(t, float), np.asarray(dev, float)
-    keep = dev > floor
-    t, d = t[keep], np.log(dev[keep])
-    if len(t) < 2:
+    if len(t) < 3:
         return 0.0
-    span = max((t[-1] - t[0]) / 10.0, 1e-12)
-    dt = t[None, :] - t[:, None]
-    rate = np.where(dt >= span, (d[None, :] - d[:, None]) / np.where(dt > 0, dt, 1.0), -np.inf)
-    best = float(np.max(rate))
-    return best if np.isfinite(best) else 0.0
+    late = (t >= t[0] + 0.5 * (t[-1] - t[0])) & (dev > floor)
+    if np.count_nonzero(late) < 3 or np.ptp(t[late]) <= 0:
+        return 0.0
+    slope = np.polyfit(t[late], np.log(dev[late]), 1)[0]
+    return float(slope)
 
 
 __all__ = ["ESTIMATOR", "PhaseLocalError", "estimate_block", "growth_rate", "input_nodes",

@@ -1,9 +1,11 @@
-"""One solve pipeline for every method: transcribe → guess → solve → measure → verify.
+"""One solve pipeline for every method: transcribe → guess → solve (→ refine) → measure → verify.
 
 ``solve(problem)`` drives any transcription through the :class:`~hybridopt.transcription.base.Transcription`
 interface and any strategy (a direct Ipopt solve or a complementarity homotopy), builds the one
-summary both methods share, and attaches the verification replay. ``run(path)`` adds loading
-and writing around it.
+summary both methods share (with the discretization error estimate of a hybrid solution and
+the diagnosis of the returned point: largest violations by constraint group, variables on
+bounds), refines the mesh when the file asks (``transcription.refine``) and attaches the
+verification. ``run(path)`` adds loading and writing around it.
 """
 
 from __future__ import annotations
@@ -11,7 +13,11 @@ from __future__ import annotations
 import time
 from typing import TYPE_CHECKING, Any
 
-from hybridopt.simulation.verify import attach_verification
+from hybridopt.models import HybridModel
+from hybridopt.simulation.local_check import estimate_block, local_errors
+from hybridopt.simulation.verify import VerifyOptions, attach_verification
+from hybridopt.solve import refine as mesh
+from hybridopt.solve.diagnose import diagnose
 from hybridopt.solve.guess import initial_point
 from hybridopt.solve.ipopt import SUCCESS_STATUSES
 from hybridopt.solve.solution import Solution
@@ -22,22 +28,41 @@ if TYPE_CHECKING:  # the Problem imports this module; a type only
     from hybridopt.solve.problem import Problem
 
 
+def verify_options(problem: Problem, tolerances: dict[str, float] | None = None) -> VerifyOptions:
+    """Return the verification's options: the defaults, the file's ``verify:``, then ``tolerances``."""
+    given = {**(problem.sections.get("verify") or {}),
+             **{k: v for k, v in (tolerances or {}).items() if v is not None}}
+    return VerifyOptions(**given)
+
+
 def solve(problem: Problem, verbose: bool = False, verify: bool = True,
-          tr: Transcription | None = None) -> Solution:
+          tr: Transcription | None = None, tolerances: dict[str, float] | None = None) -> Solution:
     """Build the problem's NLP (or take ``tr``, built already), run its strategy, unpack,
-    measure (and replay, ``verify``)."""
+    measure (and replay, ``verify``, with the file's tolerances updated by ``tolerances``)."""
     start = time.perf_counter()
     tr = tr or problem.transcribe()
     w0 = initial_point(tr, problem.guess, problem.source)
     build = time.perf_counter() - start
     outcome = problem.strategy().run(tr, w0, problem.solver, verbose=verbose)
+    refinement = None
+    if problem.refine is not None and isinstance(tr, mesh.HybridTranscription):
+        first = tr
+        tr, outcome, refinement = mesh.refine(problem, tr, outcome, problem.refine, verbose=verbose)
+        if tr is not first:
+            w0 = None  # the last round started from the previous round's solution
     traj = tr.unpack(outcome.w)
     residuals = tr.residuals(traj)
     summary = _summary(problem, tr, traj, outcome, residuals, build)
+    if refinement is not None:
+        summary["refinement"] = refinement
     solution = Solution(problem.name, list(problem.model.state_names), list(problem.model.input_names),
                         tr.phase_arrays(traj), summary, scheme=tr.scheme_name, problem=problem)
-    if verify:
-        attach_verification(solution)  # the replay never raises; its verdict goes in the summary
+    if isinstance(problem.model, HybridModel):
+        plan = mesh.plan_of(tr, traj)
+        summary["discretization_error"] = estimate_block(problem.model, local_errors(problem.model, plan))
+    summary["diagnosis"] = diagnose(tr, outcome.w, outcome.status, w0, outcome.lam_x)
+    if verify:  # the replay never raises; its verdict goes in the summary
+        attach_verification(solution, verify_options(problem, tolerances))
     return solution
 
 

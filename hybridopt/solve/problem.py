@@ -58,6 +58,8 @@ class Problem:
     #: the complementarity strategy (contact-implicit), from ``hybridopt.solve.complementarity``
     complementarity: Any = None
     sections: dict[str, Any] = field(default_factory=dict)  # further sections (e.g. tracking)
+    #: mesh refinement (``transcription.refine``), a ``spec.accuracy.RefineOptions``, or None
+    refine: Any = None
 
     def transcribe(self) -> Transcription:
         """Return the NLP of this problem (the transcription of its method)."""
@@ -70,9 +72,10 @@ class Problem:
         return Direct(warm=self.guess != "linear")
 
     def solve(self, verbose: bool = False, verify: bool = True,
-              tr: Transcription | None = None) -> Solution:
-        """Build the NLP, run Ipopt, unpack and measure the answer (and replay it, ``verify``)."""
-        return pipeline.solve(self, verbose=verbose, verify=verify, tr=tr)
+              tr: Transcription | None = None, tolerances: dict[str, float] | None = None) -> Solution:
+        """Build the NLP, run Ipopt, unpack and measure the answer (and replay it, ``verify``,
+        with the file's ``verify:`` tolerances updated by ``tolerances``)."""
+        return pipeline.solve(self, verbose=verbose, verify=verify, tr=tr, tolerances=tolerances)
 
     # -- reporting ---------------------------------------------------------------------------
     def describe(self, tr: Transcription | None = None) -> str:

@@ -22,13 +22,14 @@ class Run:
 
 
 def run(path: str | Path, *, out: str | None = None, force: bool = False, animate: bool = False,
-        verbose: bool = False, verify: bool = True,
+        verbose: bool = False, verify: bool = True, tolerances: dict[str, float] | None = None,
         report: Callable[[str], None] | None = None) -> Run:
     """Solve the problem file ``path`` and write its outputs.
 
     The output directory is checked before the solve (a user's file there is refused before any
     solve time is spent); the NLP is built once, for ``report`` (the problem's description,
-    when given) and for the solve.
+    when given) and for the solve. ``tolerances`` (``atol``, ``rtol``) override the file's
+    ``verify:`` section.
     """
     problem = load_problem(path, out_override=out)
     opts = problem.output
@@ -39,6 +40,6 @@ def run(path: str | Path, *, out: str | None = None, force: bool = False, animat
     tr = problem.transcribe()
     if report is not None:
         report(problem.describe(tr) + "\n")
-    solution = problem.solve(verbose=verbose, verify=verify, tr=tr)
+    solution = problem.solve(verbose=verbose, verify=verify, tr=tr, tolerances=tolerances)
     files = solution.write(opts.dir, csv=opts.csv, plot=opts.plot, animate=opts.animate, force=force)
     return Run(problem, solution, files)

@@ -53,6 +53,7 @@ class Outcome:
     solve_seconds: float
     tol: float | None = None
     stages: list[Stage] = field(default_factory=list)
+    lam_x: np.ndarray | None = None  # the bound multipliers of the last solve, when known
 
 
 @dataclass(frozen=True)
@@ -77,4 +78,4 @@ class Direct:
         build = time.perf_counter() - start
         res = solve_nlp(solver, w0, tr.lbw, tr.ubw, nlp.lbg, nlp.ubg)
         return Outcome(self.name, res.w, res.objective, res.status, res.success, res.iterations,
-                       build, res.solve_seconds)
+                       build, res.solve_seconds, lam_x=res.lam_x)

@@ -24,6 +24,7 @@ from hybridopt.solve.complementarity import DEFAULT_STRATEGY, STRATEGIES, option
 from hybridopt.solve.ipopt import refused_options
 from hybridopt.solve.problem import OutputOptions, Problem
 from hybridopt.spec import inline
+from hybridopt.spec.accuracy import check_refine, check_verify
 from hybridopt.spec.diagnostics import (
     ConfigError,
     Report,
@@ -53,6 +54,7 @@ DEFAULT_KNOTS = 20
 #: further top-level sections: name -> check(report, value, model) returning the parsed value
 SECTION_CHECKS: dict[str, Callable[[Report, Any, Any], Any]] = {}
 SECTION_CHECKS["tracking"] = check_tracking  # `hybridopt track`: reference, perturb, Q, R, ...
+SECTION_CHECKS["verify"] = check_verify  # tolerances of the verification: {atol, rtol}
 
 
 def _read(path: Path, report: Report) -> Document | None:
@@ -426,8 +428,9 @@ def load_problem(path: str | Path, out_override: str | None = None) -> Problem:
         method = "hybrid"
 
     tr = data.get("transcription", {}) or {}
-    scheme_name, default_knots, degree = "hermite-simpson", DEFAULT_KNOTS, 3
-    if check_mapping(report, ("transcription",), tr, {"scheme", "knots", "degree"}) is not None:
+    scheme_name, default_knots, degree, refine = "hermite-simpson", DEFAULT_KNOTS, 3, None
+    if check_mapping(report, ("transcription",), tr, {"scheme", "knots", "degree", "refine"}) is not None:
+        refine = check_refine(report, tr.get("refine"))
         scheme_name = tr.get("scheme", scheme_name)
         if scheme_name not in SCHEMES:
             report.expected(("transcription", "scheme"), f"one of {', '.join(SCHEMES)}", scheme_name)
@@ -523,6 +526,6 @@ def load_problem(path: str | Path, out_override: str | None = None) -> Problem:
         state_bounds=state_bounds, input_bounds=input_bounds, constraints=constraints,
         running=running, terminal=terminal, T_symbol=T_sym, time_weight=time_weight,
         guess=guess, solver=solver, output=output, horizon=horizon,
-        complementarity=complementarity, sections=sections,
+        complementarity=complementarity, sections=sections, refine=refine,
     )
 

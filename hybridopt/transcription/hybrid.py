@@ -42,6 +42,8 @@ class PhaseSpec:
     mode: str
     knots: int
     duration: float | tuple[float, float]
+    #: interval boundaries as fractions of the duration (0 = m_0 < … < m_N = 1); None: uniform
+    mesh: tuple[float, ...] | None = None
 
     @property
     def free(self) -> bool:
@@ -55,6 +57,16 @@ class PhaseSpec:
     def duration_guess(self) -> float:
         lo, hi = self.duration_bounds()
         return 0.5 * (lo + hi)
+
+
+@dataclass
+class GroupIndex:
+    """Where each entry of a constraint group sits: its knot (interval, for defects; -1: none)
+    and its row (a state for defects and jumps, a constraint for path groups, ``names``)."""
+
+    knots: np.ndarray
+    rows: np.ndarray
+    names: list[str] | None = None
 
 
 @dataclass
@@ -149,16 +161,22 @@ class HybridTranscription:
                 offset += 1
             self.layouts.append(Layout(xs, us, T, M))
         self.n_variables = offset
-        # fractions of the phase duration at each point, shared by all phases with equal knots
+        # fractions of the phase duration at each point, shared by all phases with equal meshes
         self._fractions = {}
         for ph in self.phases:
-            if ph.knots not in self._fractions:
-                k = np.arange(ph.knots)[:, None] + self.scheme.tau[None, :-1]
-                self._fractions[ph.knots] = np.concatenate([k.ravel(), [ph.knots]]) / ph.knots
+            key = (ph.knots, ph.mesh)
+            if key not in self._fractions:
+                if ph.mesh is None:
+                    k = np.arange(ph.knots)[:, None] + self.scheme.tau[None, :-1]
+                    self._fractions[key] = np.concatenate([k.ravel(), [ph.knots]]) / ph.knots
+                else:
+                    m = np.asarray(ph.mesh, float)
+                    k = m[:-1, None] + np.diff(m)[:, None] * self.scheme.tau[None, :-1]
+                    self._fractions[key] = np.concatenate([k.ravel(), [1.0]])
 
     def fractions(self, phase: PhaseSpec) -> np.ndarray:
         """Return each point's position in its phase as a fraction of the duration."""
-        return self._fractions[phase.knots]
+        return self._fractions[(phase.knots, phase.mesh)]
 
     # -- building ----------------------------------------------------------------------------
     def _build(self) -> None:
@@ -168,12 +186,17 @@ class HybridTranscription:
         ubw = np.full(self.n_variables, np.inf)
         g_parts, lbg_parts, ubg_parts = [], [], []
         self.constraint_groups: list[tuple[str, int, int]] = []  # (label, start, stop)
+        self.constraint_index: list[GroupIndex] = []  # per group: the knot and row of each entry
 
-        def add(label: str, expr: ca.SX, lo, hi) -> None:
+        def add(label: str, expr: ca.SX, lo, hi, knots=None, rows: list[str] | None = None) -> None:
+            r = max(expr.size1(), 1)
+            cols = np.asarray(knots if knots is not None else np.full(expr.size2(), -1), int)
             expr = ca.vec(expr)
             n = expr.numel()
             if n == 0:
                 return
+            self.constraint_index.append(GroupIndex(np.repeat(cols, r)[:n], np.tile(np.arange(r), n // r),
+                                                    rows))
             start = self.constraint_groups[-1][2] if self.constraint_groups else 0
             g_parts.append(expr)
             lbg_parts.append(np.broadcast_to(np.asarray(lo, float), (n,)))
@@ -207,19 +230,22 @@ class HybridTranscription:
             Xs.append(X)
             Us.append(U)
             Ts.append(T)
-            h = T / ph.knots
             N = ph.knots
+            h = T / N if ph.mesh is None else ca.repmat(T * ca.DM(np.diff(ph.mesh)).T, self.nx, 1)
+            hq = h if ph.mesh is None else h[0, :]  # the quadrature's interval lengths (1 × N)
             needs_t = running_fn is not None or bool(self.constraints) or bool(model.constraints)
             tpts = t0 + T * ca.DM(self.fractions(ph)).T if needs_t else None  # 1 × M
 
             # dynamics: one Function mapped over all points of the phase
             f = model.mapped(model.dynamics_function(ph.mode), M)
             F = f(X, U)
+            names_x, intervals = list(model.state_names), np.arange(N)
             for k, d in enumerate(scheme.defects(h, point_blocks(X, s, N), point_blocks(F, s, N))):
-                add(f"phase {ph.index} ({ph.mode}) defects[{k}]", d, 0.0, 0.0)
+                add(f"phase {ph.index} ({ph.mode}) defects[{k}]", d, 0.0, 0.0, intervals, names_x)
 
             if scheme.first_input_free and self.nu:
-                add(f"phase {ph.index} ({ph.mode}) first input", U[:, 0] - U[:, 1], 0.0, 0.0)
+                add(f"phase {ph.index} ({ph.mode}) first input", U[:, 0] - U[:, 1], 0.0, 0.0, [0],
+                    list(model.input_names))
 
             # guards at every knot
             knots = X[:, ::s]
@@ -227,20 +253,22 @@ class HybridTranscription:
             for gname in model.guards:
                 phi = model.mapped(model.guard_function(gname), N + 1)(knots)
                 if gname in contact:
-                    add(f"phase {ph.index} ({ph.mode}) guard {gname} == 0", phi, 0.0, 0.0)
+                    add(f"phase {ph.index} ({ph.mode}) guard {gname} == 0", phi, 0.0, 0.0, np.arange(N + 1))
                 else:
-                    add(f"phase {ph.index} ({ph.mode}) guard {gname} >= 0", phi, 0.0, np.inf)
+                    add(f"phase {ph.index} ({ph.mode}) guard {gname} >= 0", phi, 0.0, np.inf,
+                        np.arange(N + 1))
 
             # path constraints of the model and the file that apply in this mode
             cons = model.constraints_for(ph.mode, self.constraints)
             if cons:
                 cf, lo, hi = model.path_function(cons)
                 vals = cf.map(N + 1)(knots, U[:, ::s], tpts[:, ::s])
-                add(f"phase {ph.index} ({ph.mode}) path", vals, np.tile(lo, N + 1), np.tile(hi, N + 1))
+                add(f"phase {ph.index} ({ph.mode}) path", vals, np.tile(lo, N + 1), np.tile(hi, N + 1),
+                    np.arange(N + 1), [c.label or "constraint" for c in cons])
 
             if running_fn is not None:
                 Lv = running_fn.map(M)(X, U, tpts)
-                cost = cost + ca.sum2(scheme.quadrature(h, point_blocks(Lv, s, N)))
+                cost = cost + ca.sum2(scheme.quadrature(hq, point_blocks(Lv, s, N)))
             t0 = t0 + T
 
         # switches between consecutive phases
@@ -248,9 +276,12 @@ class HybridTranscription:
             a, b = self.phases[p].mode, self.phases[p + 1].mode
             tr = model.transitions[(a, b)]
             xm = Xs[p][:, -1]
+            end = [self.phases[p].knots]  # the last knot of phase p
             if tr.guard is not None:
-                add(f"switch {p}->{p + 1} guard {tr.guard}", model.guard_function(tr.guard)(xm), 0.0, 0.0)
-            add(f"switch {p}->{p + 1} jump", Xs[p + 1][:, 0] - model.jump_function(a, b)(xm), 0.0, 0.0)
+                add(f"switch {p}->{p + 1} guard {tr.guard}", model.guard_function(tr.guard)(xm), 0.0, 0.0,
+                    end)
+            add(f"switch {p}->{p + 1} jump", Xs[p + 1][:, 0] - model.jump_function(a, b)(xm), 0.0, 0.0,
+                end, list(model.state_names))
 
         # boundary conditions: fixed values and bounds go on the variables themselves
         first, last = self.layouts[0], self.layouts[-1]
@@ -266,7 +297,7 @@ class HybridTranscription:
         if self.periodic:
             idx = [model.state_names.index(n) for n in self.periodic]
             off = np.array(list(self.periodic.values()))
-            add("periodic", Xs[-1][idx, -1] - Xs[0][idx, 0], off, off)
+            add("periodic", Xs[-1][idx, -1] - Xs[0][idx, 0], off, off, None, list(self.periodic))
 
         T_total = t0
         if self.terminal is not None:

@@ -62,7 +62,8 @@ def measure_hybrid(
     for tr in trajs:
         M = tr.X.shape[1]
         N = (M - 1) // s
-        h = tr.duration / N
+        kt = tr.t[::s]
+        h = np.diff(kt) if N and np.ptp(np.diff(kt)) > 1e-12 * max(1.0, tr.duration) else tr.duration / N
         F = _numeric(model.mapped(model.dynamics_function(tr.mode), M), tr.X, tr.U)
         for d in scheme.defects(h, point_blocks(tr.X, s, N), point_blocks(F, s, N)):
             res.max_defect = max(res.max_defect, float(np.max(np.abs(d))) if d.size else 0.0)
