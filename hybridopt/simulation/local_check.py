@@ -4,7 +4,7 @@ replayed from its own first knot.
 **Local errors.** Interval k of a phase runs from knot k (time t_k, state X_k) to knot k+1 over
 h_k. With the inputs interpolated exactly as the scheme did (the polynomial through the inputs
 at ``Scheme.input_points``, the same interpolant as :class:`~hybridopt.simulation.plans.PlanInput`),
-``x' = f_m(x, u(t))`` is integrated from X_k by CVODES (BDF, adaptive; rtol 1e-10, atol 1e-12)
+``x' = f_m(x, u(t))`` is integrated from X_k by CVODES (BDF, adaptive; rtol 1e-12, atol 1e-14)
 in the interval's own time τ = (t − t_k)/h_k ∈ [0, 1], all intervals of a phase in one mapped
 CasADi call. The local error is
 
@@ -39,9 +39,9 @@ from hybridopt.simulation.plans import Plan, PlannedPhase
 from hybridopt.transcription.schemes import Scheme, scheme_of_points
 
 #: the integrator of the local re-integration and its tolerances
-LOCAL_INTEGRATOR = {"solver": "cvodes", "reltol": 1e-10, "abstol": 1e-12}
+LOCAL_INTEGRATOR = {"solver": "cvodes", "reltol": 1e-12, "abstol": 1e-14}
 ESTIMATOR = ("local re-integration: each interval integrated from its own knot by CVODES "
-             "(rtol 1e-10, atol 1e-12) with the scheme's input interpolation, compared with the "
+             "(rtol 1e-12, atol 1e-14) with the scheme's input interpolation, compared with the "
              "next knot")
 
 

@@ -1,0 +1,120 @@
+"""The local check: each interval re-integrated from its own knot, against closed forms."""
+
+from __future__ import annotations
+
+import copy
+import math
+
+import numpy as np
+import pytest
+from conftest import DATA, write_variant
+
+import hybridopt
+from hybridopt.simulation.local_check import growth_rate, local_errors
+from hybridopt.simulation.plans import Plan
+from hybridopt.simulation.verify import verify_solution
+
+ORDERS = {"trapezoidal": 2, "hermite-simpson": 4, "radau": 5}
+RADAU3 = np.array([(4 - math.sqrt(6)) / 10, (4 + math.sqrt(6)) / 10, 1.0])
+#: where each scheme's input interpolant passes, as (point offsets in the interval, τ): linear
+#: through the knots, quadratic through knot-midpoint-knot, and for Radau through the three
+#: collocation points (not the interval's start, whose input no defect uses)
+INPUT_POINTS = {"trapezoidal": ([0, 1], np.array([0.0, 1.0])),
+                "hermite-simpson": ([0, 1, 2], np.array([0.0, 0.5, 1.0])),
+                "radau": ([1, 2, 3], RADAU3)}
+
+
+def _exact_interval(x0: float, h: float, nodes: np.ndarray, u: np.ndarray) -> float:
+    """x(h) of x' = -x + p(t) from x(0) = x0, p the polynomial through (nodes·h, u), in closed form.
+
+    A polynomial particular solution q = p - p' + p'' - ... solves q' + q = p, so
+    x(t) = q(t) + (x0 - q(0)) e^{-t}.
+    """
+    p = np.polynomial.Polynomial.fit(nodes * h, u, len(nodes) - 1, domain=[0, h], window=[0, h])
+    q, d = p.copy(), p.deriv()
+    sign = -1.0
+    while d.degree() > 0 or abs(d.coef[0]) > 0:
+        q = q + sign * d
+        if d.degree() == 0:
+            break
+        d, sign = d.deriv(), -sign
+    return float(q(h) + (x0 - q(0.0)) * math.exp(-h))
+
+
+def _solve(tmp_path, scheme: str, knots: int):
+    path = write_variant(DATA / "hypersensitive.yaml", tmp_path, scheme, knots)
+    problem = hybridopt.load(path)
+    sol = problem.solve(verify=False)
+    assert sol.success
+    return problem, sol
+
+
+@pytest.mark.parametrize("scheme", sorted(ORDERS))
+def test_local_error_matches_the_closed_form_and_falls_at_the_order(tmp_path, scheme):
+    # x' = -x + u: on each interval the replay with the scheme's input polynomial has a closed form
+    summed = []
+    for knots in (20, 40, 80):
+        problem, sol = _solve(tmp_path, scheme, knots)
+        plan = Plan.from_solution(sol)
+        (pe,) = local_errors(problem.model, plan)
+        ph = plan.phases[0]
+        s = ph.stride
+        offsets, nodes = INPUT_POINTS[scheme]
+        kt = ph.points_t[::s]
+        true = np.empty(knots)
+        for k in range(knots):
+            h = kt[k + 1] - kt[k]
+            u = ph.points_U[0, [k * s + j for j in offsets]]
+            true[k] = ph.points_X[0, (k + 1) * s] - _exact_interval(ph.points_X[0, k * s], h, nodes, u)
+        est = pe.errors[0]
+        big = np.abs(true) > 1e-11  # above the NLP's own tolerance
+        assert big.sum() >= knots // 2
+        ratio = est[big] / true[big]
+        assert np.all((ratio > 1 / 3) & (ratio < 3)), ratio
+        assert np.max(np.abs(est - true)) < 1e-2 * np.max(np.abs(true)) + 5e-11  # CVODES floor
+        summed.append(float(np.sum(np.abs(est))))
+        block = sol.summary["discretization_error"]
+        assert block["phases"][0]["max_local_error"] == pytest.approx(np.max(np.abs(est)), rel=1e-9)
+        assert "local re-integration" in block["estimator"]
+    observed = [math.log2(a / b) for a, b in zip(summed, summed[1:])]
+    assert abs(observed[-1] - ORDERS[scheme]) < 0.4, observed
+
+
+def test_growth_rate_tells_exponential_from_linear_drift():
+    t = np.linspace(0, 4, 200)
+    assert growth_rate(t, 1e-4 * np.exp(3.0 * t)) == pytest.approx(3.0, rel=1e-6)
+    assert growth_rate(t, 1e-3 * t) < 1.5 / 4 * 1.1  # ~ln 2 / (T/2) for a linear drift
+    assert growth_rate(t, np.full_like(t, 1e-9)) == 0.0  # below the noise floor
+
+
+@pytest.fixture(scope="module")
+def acrobot():
+    sol = hybridopt.load(DATA / "acrobot.yaml").solve()
+    assert sol.success, sol.summary["status"]
+    return sol
+
+
+def test_acrobot_passes_with_the_global_drift_informational(acrobot):
+    block = acrobot.summary["verification"]
+    assert block["ok"], block["message"]
+    assert block["local"]["ok"] and block["phase_replay"]["ok"]
+    glob = block["global"]
+    # the open-loop replay leaves tolerance (the upright is unstable) and that is explained
+    assert glob["status"] == "informational" and not glob["ok"]
+    assert glob["leaves_tolerance_at"] is not None and glob["growth_rate"] > 1.0
+    assert glob["linearization_growth_rate"] > 1.0
+    assert "informational" in block["message"]
+
+
+def test_acrobot_with_inputs_perturbed_5_percent_fails_the_local_check(acrobot):
+    bad = copy.copy(acrobot)
+    bad.summary = dict(acrobot.summary)
+    bad.phases = [copy.copy(p) for p in acrobot.phases]
+    for p in bad.phases:
+        p.points_U = p.points_U * 1.05
+    block = verify_solution(bad)
+    assert not block["ok"] and not block["local"]["ok"]
+    f = block["local"]["failures"][0]
+    assert f["summed_error"] > 2 * f["tolerance"]
+    assert "local error too large in phase 0 (swing)" in block["message"]
+    assert f"interval {f['interval']}" in block["message"]
