@@ -438,6 +438,9 @@ def load_problem(path: str | Path, out_override: str | None = None) -> Problem:
         default_knots = check_int(report, ("transcription", "knots"), tr.get("knots", DEFAULT_KNOTS),
                                   1, MAX_KNOTS) or DEFAULT_KNOTS
         degree = check_int(report, ("transcription", "degree"), tr.get("degree", 3), 1, 9) or 3
+        if refine is not None and method != "hybrid":
+            report.error(("transcription", "refine"), "mesh refinement needs method 'hybrid' (a "
+                         "contact-implicit horizon has one fixed step)")
 
     output = _output(report, data.get("output"), name, out_override)
     solver = _solver(report, data.get("solver"))
