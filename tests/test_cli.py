@@ -79,3 +79,44 @@ def test_a_users_collocation_csv_is_refused_before_the_solve(tmp_path, capsys, m
     assert main(["solve", str(src), "--out", str(out), "--quiet"]) == 2
     assert "collocation.csv" in capsys.readouterr().err
     assert not (out / "summary.json").exists()
+
+
+def _coarse(tmp_path, **top):
+    # the hyper-sensitive problem on 6 trapezoidal intervals: Ipopt converges, but each interval's
+    # local error (~0.1) is far outside a tight verify tolerance
+    return write_variant(DATA / "hypersensitive.yaml", tmp_path, "trapezoidal", 6, **top)
+
+
+def test_exit_code_3_from_the_process_when_verification_fails(tmp_path):
+    import subprocess
+    import sys
+
+    strict = _coarse(tmp_path, verify={"atol": 1e-4, "rtol": 1e-4})
+    cmd = [sys.executable, "-m", "hybridopt.cli", "solve", str(strict), "--quiet"]
+    done = subprocess.run([*cmd, "--out", str(tmp_path / "a")], capture_output=True, text=True, timeout=300)
+    assert done.returncode == 3, done.stderr
+    assert "converged" in done.stdout and "verification FAILED" in done.stdout
+    assert "failed its verification: local error too large in phase 0 (run): x off by" in done.stderr
+    assert "interval" in done.stderr and "Traceback" not in done.stderr
+    summary = json.loads((tmp_path / "a" / "summary.json").read_text())
+    assert summary["success"] is True and summary["verification"]["ok"] is False
+    # the file's own mesh (Hermite–Simpson, 20 intervals) verifies with the default tolerances: 0
+    fine = DATA / "hypersensitive.yaml"
+    done = subprocess.run([sys.executable, "-m", "hybridopt.cli", "solve", str(fine), "--quiet",
+                           "--out", str(tmp_path / "c")], capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stdout + done.stderr
+    assert "verification         ok" in done.stdout
+
+
+def test_verify_tolerances_from_the_command_line_and_no_verify(tmp_path, capsys):
+    strict = _coarse(tmp_path, verify={"atol": 1e-4, "rtol": 1e-4})
+    assert main(["solve", str(strict), "--out", str(tmp_path / "a"), "--quiet"]) == 3
+    assert main(["solve", str(strict), "--out", str(tmp_path / "b"), "--quiet", "--atol", "1",
+                 "--rtol", "1"]) == 0
+    assert main(["solve", str(strict), "--out", str(tmp_path / "c"), "--quiet", "--no-verify"]) == 0
+    summary = json.loads((tmp_path / "c" / "summary.json").read_text())
+    assert "verification" not in summary and "discretization_error" in summary
+    bad = write_variant(DATA / "hypersensitive.yaml", tmp_path, verify={"atol": "x", "tol": 1})
+    assert main(["check", str(bad)]) == 2
+    err = capsys.readouterr().err
+    assert "verify.atol" in err and "unknown key 'tol'" in err

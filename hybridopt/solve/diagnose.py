@@ -125,7 +125,7 @@ def diagnose(tr: Transcription, w: np.ndarray, status: str, w0: np.ndarray | Non
 def format_diagnosis(block: dict[str, Any], shown: int = SHOWN) -> str:
     """Return the few lines the terminal shows for a failed solve."""
     lines = []
-    viol = block.get("largest_violations", [])
+    viol = [g for g in block.get("largest_violations", []) if g["violation"] > 1e-9]
     if viol:
         lines.append("largest constraint violations:")
         lines += [f"  {g['text']}" for g in viol[:shown]]
