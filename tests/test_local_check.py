@@ -118,3 +118,39 @@ def test_acrobot_with_inputs_perturbed_5_percent_fails_the_local_check(acrobot):
     assert f["summed_error"] > 2 * f["tolerance"]
     assert "local error too large in phase 0 (swing)" in block["message"]
     assert f"interval {f['interval']}" in block["message"]
+
+
+@pytest.fixture(scope="module")
+def ball():
+    sol = hybridopt.load(DATA.parent.parent / "configs" / "ball.yaml").solve()
+    assert sol.success and sol.summary["verification"]["phase_replay"]["ok"]
+    return sol
+
+
+def _scaled_start(sol, phase: int, state: str, factor: float):
+    bad = copy.copy(sol)
+    bad.summary = dict(sol.summary)
+    bad.phases = [copy.copy(p) for p in sol.phases]
+    j = sol.state_names.index(state)
+    bad.phases[phase].points_X = sol.phases[phase].points_X.copy()
+    bad.phases[phase].points_X[j, 0] *= factor
+    return verify_solution(bad)
+
+
+def test_a_phase_replay_that_lands_late_fails(ball):
+    # the second arc started 50 % faster upwards lands far later than its planned impact
+    block = _scaled_start(ball, 1, "vz", 1.5)
+    rep = block["phase_replay"]
+    assert not rep["ok"] and not block["ok"]
+    (bad,) = [p for p in rep["phases"] if not p["ok"]]
+    assert bad["phase"] == 1 and bad["kind"] == "guard"
+    assert bad["reason"].startswith("guard ground crossed at t = ") or "not crossed" in bad["reason"]
+    assert "phase 1 (flight) replayed from its first knot" in block["message"]
+
+
+def test_a_guard_crossed_before_the_end_fails_the_last_phase(ball):
+    # the last arc started at half its speed hits the ground well before the planned end
+    block = _scaled_start(ball, 2, "vz", 0.5)
+    (bad,) = [p for p in block["phase_replay"]["phases"] if not p["ok"]]
+    assert bad["phase"] == 2 and bad["kind"] == "end"
+    assert "before the phase's planned end" in bad["reason"]

@@ -36,6 +36,7 @@ class Round:
     knots: int  # intervals, summed over the phases
     phase_knots: list[int]
     estimate: float  # the largest e_k
+    phase_estimates: list[float]  # the largest e_k of each phase
     iterations: int
     objective: float
     status: str
@@ -97,9 +98,10 @@ def refine(problem: Problem, tr: HybridTranscription, outcome: Outcome, options:
         trajs = tr.unpack(outcome.w)
         plan = plan_of(tr, trajs)
         estimates = interval_estimates(local_errors(model, plan), state_scale(plan))
-        worst = max((float(np.max(e)) for e in estimates if e.size), default=0.0)
+        per_phase = [float(np.max(e)) if e.size else 0.0 for e in estimates]
+        worst = max(per_phase, default=0.0)
         rounds.append(Round(r, sum(ph.knots for ph in tr.phases), [ph.knots for ph in tr.phases],
-                            worst, outcome.iterations, outcome.objective, outcome.status))
+                            worst, per_phase, outcome.iterations, outcome.objective, outcome.status))
         converged = worst <= options.tol
         if not outcome.success or converged or r == options.max_rounds:
             break
