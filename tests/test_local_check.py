@@ -83,7 +83,10 @@ def test_local_error_matches_the_closed_form_and_falls_at_the_order(tmp_path, sc
 def test_growth_rate_tells_exponential_from_linear_drift():
     t = np.linspace(0, 4, 200)
     assert growth_rate(t, 1e-4 * np.exp(3.0 * t)) == pytest.approx(3.0, rel=1e-6)
-    assert growth_rate(t, 1e-3 * t) < 1.5 / 4 * 1.1  # ~ln 2 / (T/2) for a linear drift
+    assert growth_rate(t, 1e-3 * t) < 1.7 / 4  # ln 1.5 / (T/4) for a linear drift
+    # an instability that sets in at the end: the largest window sees its rate
+    late = 1e-4 * np.exp(np.maximum(0.0, 5.0 * (t - 3.0)))
+    assert growth_rate(t, late) == pytest.approx(5.0, rel=1e-6)
     assert growth_rate(t, np.full_like(t, 1e-9)) == 0.0  # below the noise floor
 
 
@@ -154,3 +157,26 @@ def test_a_guard_crossed_before_the_end_fails_the_last_phase(ball):
     (bad,) = [p for p in block["phase_replay"]["phases"] if not p["ok"]]
     assert bad["phase"] == 2 and bad["kind"] == "end"
     assert "before the phase's planned end" in bad["reason"]
+
+
+@pytest.mark.parametrize("scheme", sorted(ORDERS))
+def test_integrator_chains_have_no_local_error_with_the_schemes_interpolant(tmp_path, scheme):
+    # x' = u (lq_decay): every scheme integrates its own input polynomial exactly (trapezoid on a
+    # line, Simpson on a parabola, Radau quadrature on degree d-1), so the local error is the
+    # NLP tolerance only — and it is not, if the inputs are interpolated otherwise (knots only)
+    from hybridopt.simulation.plans import PlannedPhase
+
+    path = write_variant(DATA / "lq_decay.yaml", tmp_path, scheme, 10)
+    problem = hybridopt.load(path)
+    sol = problem.solve(verify=False)
+    plan = Plan.from_solution(sol)
+    (pe,) = local_errors(problem.model, plan)
+    exact = np.max(np.abs(pe.errors))
+    assert exact < 1e-9
+    if scheme != "trapezoidal":
+        s = plan.phases[0].stride
+        knots_only = Plan(plan.state_names, plan.input_names, "knots", [
+            PlannedPhase(p.index, p.mode, p.points_t[::s], p.points_X[:, ::s], p.points_U[:, ::s], 1)
+            for p in plan.phases])
+        (linear,) = local_errors(problem.model, knots_only)
+        assert np.max(np.abs(linear.errors)) > max(1e-7, 100 * exact)

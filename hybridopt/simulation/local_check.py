@@ -288,21 +288,24 @@ def linear_growth_rate(model: HybridModel, plan: Plan) -> float:
 
 
 def growth_rate(t: np.ndarray, dev: np.ndarray, floor: float = 1e-6) -> float:
-    """Return the least-squares slope λ of ln dev(t) over the second half of the horizon.
+    """Return the largest least-squares slope λ of ln dev(t) over windows of a quarter of the
+    horizon within its second half.
 
     ``dev`` is a deviation's size (in units of its tolerance) at increasing times ``t``; values
     below ``floor`` (integration and solver noise) are ignored. A Lyapunov-like exponent of the
-    replay's drift: about λ when errors grow like e^{λt}, only ~1.4/T for a drift growing
+    replay's drift: about λ when errors grow like e^{λt}, at most ~1.6/T for a drift growing
     linearly in t (a free flight started off), ≤ 0 when the drift stays or decays.
     """
     t, dev = np.asarray(t, float), np.asarray(dev, float)
-    if len(t) < 3:
+    if len(t) < 3 or t[-1] <= t[0]:
         return 0.0
-    late = (t >= t[0] + 0.5 * (t[-1] - t[0])) & (dev > floor)
-    if np.count_nonzero(late) < 3 or np.ptp(t[late]) <= 0:
-        return 0.0
-    slope = np.polyfit(t[late], np.log(dev[late]), 1)[0]
-    return float(slope)
+    T = t[-1] - t[0]
+    best = -np.inf
+    for start in t[0] + T * np.linspace(0.5, 0.75, 5):
+        win = (t >= start - 1e-12 * T) & (t <= start + 0.25 * T + 1e-12 * T) & (dev > floor)
+        if np.count_nonzero(win) >= 3 and np.ptp(t[win]) > 0:
+            best = max(best, float(np.polyfit(t[win], np.log(dev[win]), 1)[0]))
+    return best if np.isfinite(best) else 0.0
 
 
 __all__ = ["ESTIMATOR", "PhaseLocalError", "estimate_block", "growth_rate", "input_nodes",
