@@ -270,6 +270,10 @@ def test_contact_implicit_corrupted_inputs_fail():
     block = verify_solution(bad)
     assert not block["ok"] and "diverges" in block["message"]
     assert block["max_state_deviation"] > 0.02
+    # each step from its own knot: the QP step agrees with the NLP's to solver precision on the
+    # plan, and not with the scaled inputs
+    assert sol.summary["verification"]["local"]["max_local_error"] < 1e-6
+    assert not block["local"]["ok"] and block["local"]["max_local_error"] > 1e-2
 
 
 @pytest.mark.skipif(not HAVE_HOPPER, reason="hopper model not there yet")

@@ -284,12 +284,30 @@ def verify_contact(model: ContactModel, t: np.ndarray, X: np.ndarray, U: np.ndar
         key = f"{c}.normal"
         if forces and key in forces:
             force_dev[key] = float(np.max(np.abs(np.asarray(forces[key])[:N] - imp[i] / h)))
-    ok = first is None and not mismatched
+    # local: every step from the plan's own knot (the NLP's step and the QP's are the same equations)
+    local_err = np.empty((X.shape[0], N))
+    for n in range(N):
+        res = stepper.step(X[:nq, n], X[nq:, n], U[:, n] if U.size else np.zeros(0))
+        local_err[:, n] = X[:, n + 1] - np.concatenate([res.q, res.v])
+    summed = np.sum(np.abs(local_err), axis=1)
+    bad_local = np.flatnonzero(summed > tol)
+    local = {"ok": not bad_local.size, "criterion": "per state, the sum of the steps' local errors "
+             "<= atol + rtol * max|x|", "max_local_error": float(np.max(np.abs(local_err), initial=0.0)),
+             "summed_local_error": dict(zip(model.state_names, map(float, summed)))}
+    if bad_local.size:
+        j = int(bad_local[np.argmax(summed[bad_local] / tol[bad_local])])
+        k = int(np.argmax(np.abs(local_err[j])))
+        local["message"] = (f"local error too large: {model.state_names[j]} off by "
+                            f"{abs(local_err[j, k]):.3g} over step {k} (t = {t[k]:.6g}); summed "
+                            f"{summed[j]:.3g} > tolerance {tol[j]:.3g}")
+    else:
+        local["message"] = f"local errors within tolerance: largest {local['max_local_error']:.2e}"
+    ok = first is None and not mismatched and local["ok"]
     if ok:
         message = (f"time-stepping replay follows the plan: largest state deviation {worst:.2e} "
-                   f"({worst_state} at t = {worst_t:.6g}), contact schedule matches")
+                   f"({worst_state} at t = {worst_t:.6g}), contact schedule matches; {local['message']}")
     else:
-        parts = []
+        parts = [] if local["ok"] else [local["message"]]
         if first is not None:
             parts.append(f"the replay diverges: {first['state']} leaves its tolerance at "
                          f"t = {first['t']:.6g} (off by {first['deviation']:.3g}); largest deviation "
@@ -314,6 +332,7 @@ def verify_contact(model: ContactModel, t: np.ndarray, X: np.ndarray, U: np.ndar
         "final_state_deviation": {n: float(dev[i, -1]) for i, n in enumerate(model.state_names)},
         "max_final_deviation": float(np.max(dev[:, -1])),
         "max_normal_force_deviation": force_dev,
+        "local": local,
         "tolerance": {"atol": opt.atol, "rtol": opt.rtol,
                       "per_state": dict(zip(model.state_names, map(float, tol)))},
         "first_exceeded": first,
@@ -354,7 +373,7 @@ def format_block(block: dict[str, Any]) -> str:
     local = block.get("local")
     if local is not None:
         lines.append(f"  local   {'ok' if local['ok'] else 'FAILED'}: {local['message']}")
-        for f in local["failures"][1:4]:
+        for f in local.get("failures", [])[1:4]:
             lines.append(f"          phase {f['phase']} ({f['mode']}) {f['state']}: summed local error "
                          f"{f['summed_error']:.3g} > {f['tolerance']:.3g} (worst interval {f['interval']}, "
                          f"{abs(f['interval_error']):.3g})")
