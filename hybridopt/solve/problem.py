@@ -103,6 +103,9 @@ class Problem:
                 f"{a}->{b}" + (f" on {t.guard}" if t.guard else "") for (a, b), t in m.transitions.items())
                 if m.transitions else "transitions (none)")
             lines.append(f"scheme    {self.scheme.describe()}")
+            if self.refine is not None:
+                lines.append(f"refine    to local error {self.refine.tol:g}, at most "
+                             f"{self.refine.max_rounds} round(s)")
             lines.append(f"phases    {len(self.phases)}")
             for ph in self.phases:
                 lines.append(f"  [{ph.index}] {ph.mode:<12} knots {ph.knots:<4} duration "
