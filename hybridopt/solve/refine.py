@@ -24,6 +24,9 @@ from hybridopt.solve.strategies import Direct, Outcome
 from hybridopt.spec.accuracy import RefineOptions
 from hybridopt.transcription.hybrid import HybridTranscription, PhaseSpec, PhaseTrajectory
 
+#: the most intervals refinement gives one phase (the problem file's own limit)
+MAX_KNOTS = 10_000
+
 if TYPE_CHECKING:  # the Problem imports the pipeline, which imports this module; a type only
     from hybridopt.solve.problem import Problem
 
@@ -93,7 +96,7 @@ def refine(problem: Problem, tr: HybridTranscription, outcome: Outcome, options:
     """Refine the mesh of a solved hybrid problem; return the last NLP, its outcome and the record."""
     rounds: list[Round] = []
     model, order = tr.model, tr.scheme.order
-    converged = False
+    converged, stopped = False, None
     for r in range(options.max_rounds + 1):
         trajs = tr.unpack(outcome.w)
         plan = plan_of(tr, trajs)
@@ -108,11 +111,14 @@ def refine(problem: Problem, tr: HybridTranscription, outcome: Outcome, options:
         phases = refined_phases(tr.phases, estimates, options.tol, order, options.max_split)
         if phases is None:
             break
+        if max(ph.knots for ph in phases) > MAX_KNOTS:
+            stopped = f"a phase would get more than {MAX_KNOTS} intervals"
+            break
         tr = replace(problem, phases=phases).transcribe()
         outcome = Direct(warm=True).run(tr, warm_start(tr, trajs), problem.solver, verbose=verbose)
     record = {"tol": options.tol, "max_rounds": options.max_rounds, "estimator": ESTIMATOR,
               "measure": "max over states of |local error| / max(1, max|x|), per interval",
-              "converged": converged, "rounds": [x.as_dict() for x in rounds],
+              "converged": converged, "stopped": stopped, "rounds": [x.as_dict() for x in rounds],
               "mesh": [list(ph.mesh) if ph.mesh is not None else None for ph in tr.phases]}
     return tr, outcome, record
 
