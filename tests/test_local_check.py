@@ -77,6 +77,7 @@ def test_local_error_matches_the_closed_form_and_falls_at_the_order(tmp_path, sc
         assert block["phases"][0]["max_local_error"] == pytest.approx(np.max(np.abs(est)), rel=1e-9)
         assert "local re-integration" in block["estimator"]
     observed = [math.log2(a / b) for a, b in zip(summed, summed[1:])]
+    print(scheme, "summed local error", summed, "observed orders", observed)
     assert abs(observed[-1] - ORDERS[scheme]) < 0.4, observed
 
 
