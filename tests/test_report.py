@@ -63,7 +63,7 @@ def test_summary_verification_and_phase_tables(dirs, capsys):
     assert f'<td class="num">{summary["objective"]:.6g}</td>' in page
     assert f'<th>iterations</th><td class="num">{summary["iterations"]}</td>' in page
     assert "<th>max defect</th>" in page and "<th>max jump violation</th>" in page
-    assert '<span class="ok">passed</span>: replay follows the plan' in page
+    assert '<span class="ok">passed</span>: local error' in page and 'global replay within tolerance' in page
     for p in summary["phases"]:                                  # the phase table, one row per phase
         assert f'<td class="num">{p["phase"]}</td><td>{p["mode"]}</td>' in page
     for fig in ("fig-series", "fig-xz"):

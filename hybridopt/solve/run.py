@@ -23,13 +23,13 @@ class Run:
 
 def run(path: str | Path, *, out: str | None = None, force: bool = False, animate: bool = False,
         report: bool = False, verbose: bool = False, verify: bool = True,
-        show: Callable[[str], None] | None = None) -> Run:
+        tolerances: dict[str, float] | None = None, show: Callable[[str], None] | None = None) -> Run:
     """Solve the problem file ``path`` and write its outputs (``animate``, ``report``: also the
     animation and report.html, whatever the file's ``output`` says).
 
     The output directory is checked before the solve (a user's file there is refused before any
     solve time is spent); the NLP is built once, for ``show`` (given the problem's description)
-    and for the solve.
+    and for the solve. ``tolerances`` (``atol``, ``rtol``) override the file's ``verify:`` section.
     """
     problem = load_problem(path, out_override=out)
     opts = problem.output
@@ -40,7 +40,7 @@ def run(path: str | Path, *, out: str | None = None, force: bool = False, animat
     tr = problem.transcribe()
     if show is not None:
         show(problem.describe(tr) + "\n")
-    solution = problem.solve(verbose=verbose, verify=verify, tr=tr)
+    solution = problem.solve(verbose=verbose, verify=verify, tr=tr, tolerances=tolerances)
     files = solution.write(opts.dir, csv=opts.csv, plot=opts.plot, animate=opts.animate, force=force,
                            report=opts.report)
     return Run(problem, solution, files)
