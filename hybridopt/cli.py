@@ -1,6 +1,7 @@
 """The ``hybridopt`` command: parse, call the library, print, set the exit code.
 
-Exit codes: 0 converged, 1 solver failure, 2 bad file or bad arguments.
+Exit codes: 0 converged, 1 solver failure (a sweep: some point failed, or it was interrupted),
+2 bad file or bad arguments.
 """
 
 from __future__ import annotations
@@ -48,10 +49,19 @@ def _run(fn: Callable[[argparse.Namespace], int], args: argparse.Namespace) -> i
         return EXIT_SOLVER
 
 
-def _load(args: argparse.Namespace):
-    from hybridopt.spec.problem_file import load_problem
+def _overrides(args: argparse.Namespace) -> list:
+    from hybridopt.study.overrides import OverrideError, parse_set
 
-    return load_problem(args.file, out_override=getattr(args, "out", None))
+    try:
+        return [parse_set(text) for text in getattr(args, "set", None) or []]
+    except OverrideError as exc:
+        raise InputError(str(exc)) from None
+
+
+def _load(args: argparse.Namespace):
+    from hybridopt.study.overrides import load_with_overrides
+
+    return load_with_overrides(args.file, _overrides(args), out_override=getattr(args, "out", None))
 
 
 def _summary_table(summary: dict) -> str:
@@ -105,6 +115,8 @@ def cmd_solve(args: argparse.Namespace) -> int:
             raise InputError(f"{problem.source}: solver: Ipopt refused the options: "
                              f"{text.splitlines()[-1] if text else text}") from None
         raise
+    if args.set:
+        solution.summary["overrides"] = [o.origin for o in _overrides(args)]
     files = solution.write(out.dir, csv=out.csv, plot=out.plot, animate=out.animate, force=args.force)
     print()
     print(f"{problem.name}: {'converged' if solution.success else 'NOT CONVERGED'}")
@@ -227,6 +239,38 @@ def cmd_schedule(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def cmd_sweep(args: argparse.Namespace) -> int:
+    from hybridopt.study.executors import ExecutorError
+    from hybridopt.study.grid import parse_vary
+    from hybridopt.study.overrides import OverrideError
+    from hybridopt.study.sweep import SweepSpec, run_sweep
+
+    try:
+        spec = SweepSpec(file=args.file, axes=[parse_vary(v) for v in args.vary or []],
+                         sets=_overrides(args), out=args.out, workers=args.workers,
+                         scheduler=args.scheduler, continuation=args.continuation,
+                         multistart=args.multistart, seed=args.seed, plot=args.plot or [],
+                         force=args.force)
+        report = run_sweep(spec, progress=not args.quiet and sys.stdout.isatty())
+    except (OverrideError, ExecutorError) as exc:
+        raise InputError(str(exc)) from None
+    print(f"{report.done} of {report.total} point(s) done ({report.resumed} from an earlier run, "
+          f"{report.solved} solved now in {report.seconds:.1f} s): {report.converged} converged, "
+          f"{report.failed} failed")
+    print("wrote " + ", ".join(str(f) for f in report.files))
+    if report.interrupted:
+        print(f"interrupted: {report.total - report.done} point(s) left; run the same command "
+              "again to resume", file=sys.stderr)
+        return EXIT_SOLVER
+    return EXIT_OK if report.failed == 0 else EXIT_SOLVER
+
+
+def _add_set(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--set", action="append", metavar="PATH=VALUE",
+                        help="override a field of the file (value read as YAML), e.g. params.k=16000, "
+                        "sequence[0].knots=40; repeatable")
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="hybridopt", description=__doc__.splitlines()[0])
     from hybridopt import __version__
@@ -240,11 +284,36 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--animate", action="store_true", help="also write animation.gif")
     s.add_argument("--force", action="store_true", help="overwrite files hybridopt did not write")
     s.add_argument("--quiet", action="store_true", help="no Ipopt progress")
+    _add_set(s)
     s.set_defaults(func=cmd_solve)
 
     c = sub.add_parser("check", help="validate a problem file and print what it would build")
     c.add_argument("file", type=Path)
+    _add_set(c)
     c.set_defaults(func=cmd_check)
+
+    w = sub.add_parser("sweep", help="solve a grid of variants of a problem file (in parallel, "
+                       "on a Dask cluster, or as a continuation) and tabulate them")
+    w.add_argument("file", type=Path, help="problem file (YAML)")
+    w.add_argument("--vary", action="append", metavar="PATH=LO:HI:N",
+                   help="a grid axis: N values from LO to HI, or PATH=v1,v2,...; P1,P2=... sets "
+                   "several fields to each value; repeatable (the grid is their product)")
+    _add_set(w)
+    w.add_argument("--out", type=Path, help="sweep directory (default: <output.dir>_sweep)")
+    w.add_argument("--workers", type=int, help="local worker processes (default: the CPU count)")
+    w.add_argument("--scheduler", metavar="ADDRESS",
+                   help="run the points on the Dask cluster at ADDRESS (e.g. tcp://127.0.0.1:8786)")
+    w.add_argument("--continuation", action="store_true",
+                   help="solve the points in order, each warm-started from the last converged one")
+    w.add_argument("--multistart", type=int, default=1, metavar="N",
+                   help="per point, N solves (the file's guess and N-1 perturbed ones); keep the best")
+    w.add_argument("--seed", type=int, default=0, help="random seed of the multi-start guesses")
+    w.add_argument("--plot", action="append", metavar="FIELD",
+                   help="also plot this sweep.csv column or summary.json field (e.g. "
+                   "total_duration, phases[1].duration); repeatable")
+    w.add_argument("--force", action="store_true", help="overwrite files hybridopt did not write")
+    w.add_argument("--quiet", action="store_true", help="no progress bar")
+    w.set_defaults(func=cmd_sweep)
 
     k = sub.add_parser("schedule", help="write a contact-implicit solve's contact schedule as a "
                        "hybrid 'sequence:' (from its summary.json, or solving the file)")

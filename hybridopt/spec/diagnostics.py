@@ -47,6 +47,9 @@ class Report:
         self.messages: list[str] = []
 
     def where(self, path: Path) -> str:
+        origin = self.doc.origin(path) if self.doc is not None else None
+        if origin:
+            return f"{self.file}: {format_path(path)} (from {origin})"
         line = self.doc.line(path) if self.doc is not None else None
         at = f" (line {line})" if line else ""
         return f"{self.file}: {format_path(path)}{at}"

@@ -402,13 +402,21 @@ def _horizon(report: Report, value: Any) -> dict:
     return {"knots": knots, "duration": duration}
 
 
-def load_problem(path: str | Path, out_override: str | None = None) -> Problem:
-    """Read, check and build the problem in ``path``; raise :class:`ConfigError` on any error."""
+def load_problem(path: str | Path, out_override: str | None = None,
+                 edit: Callable[[Document, Report], None] | None = None) -> Problem:
+    """Read, check and build the problem in ``path``; raise :class:`ConfigError` on any error.
+
+    ``edit`` changes the parsed document before any check (``--set`` overrides), so an edited
+    field is checked exactly like one in the file.
+    """
     path = Path(path)
     report = Report(str(path))
     doc = _read(path, report)
     report.raise_if_any()
     report.doc = doc
+    if edit is not None:
+        edit(doc, report)
+        report.raise_if_any()
     data = doc.data
     report.unknown_keys((), data, TOP_KEYS | set(SECTION_CHECKS))
 

@@ -44,10 +44,21 @@ class YAMLProblem(ValueError):
 
 @dataclass
 class Document:
-    """Plain data and the source line of each field path."""
+    """Plain data and the source line of each field path (``origins``: fields set elsewhere)."""
 
     data: Any
     lines: dict[Path, int] = field(default_factory=dict)
+    #: field path -> where its value came from instead of the file (e.g. ``--set params.k=16000``)
+    origins: dict[Path, str] = field(default_factory=dict)
+
+    def origin(self, path: Path) -> str | None:
+        """Return where ``path`` (or a field enclosing it) was set, if not in the file."""
+        p = tuple(path)
+        while p:
+            if p in self.origins:
+                return self.origins[p]
+            p = p[:-1]
+        return None
 
     def line(self, path: Path) -> int | None:
         """Return the line of ``path``, or of its nearest enclosing field."""
