@@ -1,17 +1,18 @@
 """Where a sweep's points run: local worker processes or a Dask cluster, both as a
 :class:`concurrent.futures.Executor` (``submit`` returning futures), plus a way to stop at once.
 
-Local workers are processes (Ipopt's MUMPS is not thread-safe), forked from a server that has
-imported hybridopt once, and each imports it at most once more; a Dask worker imports it with
-the first point it runs and keeps it for the rest.
+Local workers are processes (Ipopt's MUMPS is not thread-safe), started fresh ("spawn": no
+copy of the parent's threads) and importing hybridopt once, at start-up, for all their points;
+a Dask worker imports it with the first point it runs and keeps it for the rest.
 """
 
 from __future__ import annotations
 
 import concurrent.futures as cf
 import multiprocessing
+import os
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 INSTALL_DASK = "pip install 'hybridopt[distributed]' (or: pip install 'dask[distributed]')"
 CONNECT_TIMEOUT = 10.0  # seconds to reach a scheduler
@@ -31,19 +32,12 @@ class Workers:
     close: Callable[[], None]  # wait for nothing more and release the workers
 
 
-def _context():
-    if "forkserver" in multiprocessing.get_all_start_methods():
-        ctx = multiprocessing.get_context("forkserver")
-        ctx.set_forkserver_preload(["hybridopt.study.worker"])
-        return ctx
-    return multiprocessing.get_context("spawn")
-
-
 def local_workers(n: int) -> Workers:
     """Return a pool of ``n`` worker processes."""
     from hybridopt.study.worker import init_worker
 
-    pool = cf.ProcessPoolExecutor(max_workers=n, mp_context=_context(), initializer=init_worker)
+    pool = cf.ProcessPoolExecutor(max_workers=n, mp_context=multiprocessing.get_context("spawn"),
+                                  initializer=init_worker, initargs=(os.getpid(),))
 
     def stop() -> None:
         processes = list((getattr(pool, "_processes", None) or {}).values())
@@ -58,8 +52,9 @@ def local_workers(n: int) -> Workers:
                    lambda: pool.shutdown(wait=True))
 
 
-def dask_workers(address: str, timeout: float = CONNECT_TIMEOUT) -> Workers:
+def dask_workers(address: str, timeout: float | None = None) -> Workers:
     """Return the executor of a Dask ``distributed`` client connected to the scheduler at ``address``."""
+    timeout = CONNECT_TIMEOUT if timeout is None else timeout
     try:
         from distributed import Client
     except ImportError:

@@ -22,6 +22,7 @@ import hybridopt.output.plots  # noqa: F401 - matplotlib, for each point's solut
 import hybridopt.transcription.contact  # noqa: F401
 from hybridopt.output.files import OutputDir, write_json
 from hybridopt.simulation.verify import attach_verification
+from hybridopt.solve.solution import output_files
 from hybridopt.spec.diagnostics import ConfigError
 from hybridopt.study.overrides import Override, load_with_overrides
 from hybridopt.study.starts import perturbed_guess, start_problem, start_rng
@@ -49,10 +50,10 @@ class PointTask:
     extra: dict[str, Any] = field(default_factory=dict)
 
 
-def init_worker() -> None:
-    """Start-up of a local worker process: leave Ctrl-C to the parent, exit if the parent dies."""
+def init_worker(parent: int) -> None:
+    """Start-up of a local worker process: leave Ctrl-C to the parent (pid ``parent``), and exit
+    when it is gone (killed: its queued points must not be solved behind a re-run's back)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    parent = os.getppid()
 
     def watch() -> None:
         while os.getppid() == parent:
@@ -129,6 +130,12 @@ def solve_point(task: PointTask) -> dict[str, Any]:
             attach_verification(solution)
             solution.summary["overrides"] = [o.origin for o in task.overrides]
             solution.summary["sweep"] = _record(task, start)
+            # claim the files before writing them: a worker killed halfway leaves files a re-run
+            # may replace, not "files hybridopt did not write"
+            guard = OutputDir(out.dir)
+            names = output_files(csv=out.csv, plot=out.plot, animate=out.animate)
+            guard.check(names)
+            guard.record([Path(out.dir) / n for n in names])
             solution.write(out.dir, csv=out.csv, plot=out.plot, animate=out.animate)
     except Exception as exc:  # noqa: BLE001 - one bad point never stops a sweep
         return _write_failure(task, f"error: {type(exc).__name__}: {exc}", start)
