@@ -46,7 +46,8 @@ def test_an_override_changes_the_known_answer():
 
 
 def test_missing_mappings_are_created():
-    problem = load_with_overrides(BLOCK, [parse_set("bounds.inputs.u=[-5, 5]"), parse_set("solver.max_iter=7")])
+    problem = load_with_overrides(BLOCK, [parse_set("bounds.inputs.u=[-5, 5]"),
+                                          parse_set("solver.max_iter=7")])
     assert problem.input_bounds["u"] == (-5.0, 5.0) and problem.solver["max_iter"] == 7
 
 

@@ -65,8 +65,9 @@ def test_block_move_grid_matches_the_closed_form_with_local_workers(local_block_
     assert code == 0
     check_block_closed_form(out)
     rows = rows_of(out)
-    assert all(int(r["iterations"]) >= 1 and float(r["phases[0].duration"]) == float(r["sequence[0].duration"])
-               for r in rows)
+    for r in rows:  # the --plot fields are columns too
+        assert int(r["iterations"]) >= 1
+        assert float(r["phases[0].duration"]) == float(r["sequence[0].duration"])
     workers = {s["sweep"]["worker"] for s in summaries_of(out).values()}
     assert 1 <= len(workers) <= 2  # 12 points on at most 2 processes: imports paid per worker
     assert all(s["overrides"][-2:] == [f"--vary final.x=0.5:2:4 (value {s['sweep']['values']['final.x']!r})",
@@ -177,7 +178,7 @@ def _quiet(out: Path, seconds: float = 2.0) -> None:
     """Wait until no point's summary changes for ``seconds`` (workers of a killed sweep end)."""
     last = None
     while True:
-        now = {k: p.stat().st_mtime_ns for k, p in ((p.parent.name, p) for p in (out / "points").glob("*/summary.json"))}
+        now = {p.parent.name: p.stat().st_mtime_ns for p in (out / "points").glob("*/summary.json")}
         if now == last:
             return
         last = now
@@ -224,7 +225,8 @@ def test_an_interrupted_sweep_resumes_and_solves_each_point_once(how, tmp_path, 
     second = {s["sweep"]["run"] for k, s in after.items() if k not in before}
     assert len(second) == 1 and not second & first_runs
     rows = rows_of(out)
-    assert sorted(int(r["index"]) for r in rows) == list(range(16)) and all(r["success"] == "true" for r in rows)
+    assert sorted(int(r["index"]) for r in rows) == list(range(16))
+    assert all(r["success"] == "true" for r in rows)
 
 
 def _closed_port() -> int:
