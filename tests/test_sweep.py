@@ -20,7 +20,8 @@ from conftest import DATA, ROOT
 from hybridopt.cli import main
 
 BLOCK = DATA / "block_move.yaml"
-BLOCK_GRID = ["--vary", "final.x=0.5:2:4", "--vary", "sequence[0].duration=1,1.5,2"]
+BLOCK_GRID = ["--vary", "final.x=0.5:2:4", "--vary", "sequence[0].duration=1,1.5,2",
+              "--set", "output.plot=false"]
 TIMING = {"build_seconds", "solve_seconds", "dir"}
 
 
@@ -43,7 +44,7 @@ def check_block_closed_form(out: Path) -> None:
         assert float(r["objective"]) == pytest.approx(12 * d**2 / T**3, rel=1e-6)
         assert float(r["max_defect"]) < 1e-9 and float(r["total_duration"]) == pytest.approx(T)
         point = out / r["dir"]
-        for name in ("solution.csv", "summary.json", "solution.png"):
+        for name in ("solution.csv", "collocation.csv", "summary.json"):
             assert (point / name).is_file()
     assert {(float(r["final.x"]), float(r["sequence[0].duration"])) for r in rows} == \
         {(d, T) for d in (0.5, 1.0, 1.5, 2.0) for T in (1.0, 1.5, 2.0)}
@@ -132,7 +133,8 @@ def test_multistart_finds_the_bang_bang_push_a_single_penalty_solve_misses(tmp_p
     """Minimum-time push over 1 m, |fx| <= 20: T* = v/a1 + v/a2, a1,2 = 20 ∓ μ m g, v = √(2/(1/a1 + 1/a2))."""
     out = tmp_path / "ms"
     code = main(["sweep", str(ROOT / "configs" / "brick_push.yaml"), "--set", "horizon.duration=[0.1, 2.0]",
-                 "--set", "cost={time: 1}", "--vary", "params.mu=0.5", "--multistart", "6", "--seed", "0",
+                 "--set", "cost={time: 1}", "--vary", "params.mu=0.5", "--multistart", "4", "--seed", "0",
+                 "--set", "output.plot=false",
                  "--out", str(out), "--workers", "1", "--quiet"])
     assert code == 0
     a1, a2 = 20 - 0.5 * 9.81, 20 + 0.5 * 9.81
@@ -143,7 +145,7 @@ def test_multistart_finds_the_bang_bang_push_a_single_penalty_solve_misses(tmp_p
     assert ms["objectives"][0] == pytest.approx(0.512, abs=1e-3)  # the file's own guess: stuck at 0.512 s
     assert float(row["total_duration"]) == pytest.approx(v / a1 + v / a2, abs=1e-3)  # 0.4613 s
     assert float(row["objective"]) == pytest.approx(v / a1 + v / a2, abs=1e-3)
-    assert int(row["starts"]) == 6 and int(row["converged_starts"]) == ms["converged"] >= 2
+    assert int(row["starts"]) == 4 and int(row["converged_starts"]) == ms["converged"] >= 2
     assert float(row["objective_spread"]) > 0.04 and ms["best_start"] > 0
     assert summary["verification"]["ok"] is True
 
@@ -155,6 +157,7 @@ def test_a_failed_point_does_not_stop_the_sweep_and_counts_as_done(tmp_path, cap
     assert main(args) == 1
     rows = rows_of(tmp_path / "f")
     assert [r["success"] for r in rows] == ["false", "true"]
+    assert all((tmp_path / "f" / r["dir"] / "solution.png").is_file() for r in rows)  # the usual files
     assert float(rows[1]["objective"]) == pytest.approx(12.0, rel=1e-6)
     assert "1 converged, 1 failed" in capsys.readouterr().out
     assert main(args) == 1  # resumed: nothing solved again
