@@ -192,13 +192,16 @@ def run_sweep(spec: SweepSpec, progress: bool = False,
         accept(p, summary)
         tables(False)
         if bar is not None:
-            bar.update(1)
             ok = sum(r["success"] for r in rows.values())
-            bar.set_postfix(converged=ok, failed=len(rows) - ok)
+            bar.set_postfix(converged=ok, failed=len(rows) - ok, refresh=False)
+            bar.update(1)
         return summary
 
     try:
         bar = _progress(len(points), resumed, progress and bool(todo))
+        if bar is not None:
+            ok = sum(r["success"] for r in rows.values())
+            bar.set_postfix(converged=ok, failed=len(rows) - ok)
         if todo and spec.continuation:
             last_good: Path | None = None
             for p in snake(points, axes):
