@@ -13,7 +13,7 @@ import signal
 import tempfile
 import threading
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -47,7 +47,6 @@ class PointTask:
     multistart: int = 1
     seed: int = 0
     need_csv: bool = False
-    extra: dict[str, Any] = field(default_factory=dict)
 
 
 def init_worker(parent: int) -> None:
