@@ -182,7 +182,8 @@ def run_sweep(spec: SweepSpec, progress: bool = False,
         return PointTask(file=str(Path(spec.file).resolve()), index=p.index, label=p.label(axes),
                          overrides=[*spec.sets, *p.overrides(axes)], out=str(plan.dirs[p.index].resolve()),
                          key=plan.keys[p.index], run=run_id, guess=str(guess) if guess else None,
-                         multistart=spec.multistart, seed=spec.seed, need_csv=spec.continuation)
+                         multistart=spec.multistart, seed=spec.seed, need_csv=spec.continuation,
+                         force=spec.force)
 
     def finished(p: Point, fut: cf.Future) -> dict[str, Any]:
         try:

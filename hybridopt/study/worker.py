@@ -47,6 +47,7 @@ class PointTask:
     multistart: int = 1
     seed: int = 0
     need_csv: bool = False
+    force: bool = False  # --force: replace files hybridopt did not write
 
 
 def init_worker(parent: int) -> None:
@@ -74,7 +75,7 @@ def _write_failure(task: PointTask, status: str, start: float, errors: list[str]
     if errors:
         summary["errors"] = errors
     summary["sweep"] = _record(task, start)
-    out = OutputDir(task.out)
+    out = OutputDir(task.out, force=task.force)
     try:
         out.check(["summary.json"])
         path = write_json(Path(task.out) / "summary.json", summary)
@@ -131,11 +132,11 @@ def solve_point(task: PointTask) -> dict[str, Any]:
             solution.summary["sweep"] = _record(task, start)
             # claim the files before writing them: a worker killed halfway leaves files a re-run
             # may replace, not "files hybridopt did not write"
-            guard = OutputDir(out.dir)
+            guard = OutputDir(out.dir, force=task.force)
             names = output_files(csv=out.csv, plot=out.plot, animate=out.animate)
             guard.check(names)
             guard.record([Path(out.dir) / n for n in names])
-            solution.write(out.dir, csv=out.csv, plot=out.plot, animate=out.animate)
+            solution.write(out.dir, csv=out.csv, plot=out.plot, animate=out.animate, force=task.force)
     except Exception as exc:  # noqa: BLE001 - one bad point never stops a sweep
         return _write_failure(task, f"error: {type(exc).__name__}: {exc}", start)
     return solution.summary
