@@ -228,7 +228,7 @@ def run_sweep(spec: SweepSpec, progress: bool = False,
     files = tables(interrupted)
     if rows:
         files.append(plot_sweep(out / "sweep.png", list(rows.values()), axes,
-                                ["objective", *[f for f, _ in plan.fields]]))
+                                list(dict.fromkeys(["objective", *[f for f, _ in plan.fields]]))))
     ok = sum(r["success"] for r in rows.values())
     return SweepReport(out=out, total=len(points), resumed=resumed, solved=len(rows) - resumed,
                        converged=ok, failed=len(rows) - ok, interrupted=interrupted,
