@@ -220,6 +220,10 @@ def run_sweep(spec: SweepSpec, progress: bool = False,
         if workers is not None:
             workers.stop()
             workers = None
+        by_index = {p.index: p for p in points}
+        for index, summary in _done(plan).items():  # finished while the interrupt was handled
+            if index not in rows:
+                accept(by_index[index], summary)
     finally:
         if bar is not None:
             bar.close()
