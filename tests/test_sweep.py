@@ -164,6 +164,40 @@ def test_a_failed_point_does_not_stop_the_sweep_and_counts_as_done(tmp_path, cap
     assert "2 from an earlier run, 0 solved now" in capsys.readouterr().out
 
 
+CRASHING_MODEL = """import multiprocessing
+import os
+
+from hybridopt.models import HybridModel
+
+
+def build():
+    if CRASH and multiprocessing.parent_process() is not None:  # in a sweep's worker process
+        os._exit(1)  # dies as a segfault in a solver would
+    m = HybridModel("block")
+    v, u = m.state("v"), m.input("u")
+    m.state("x")
+    m.add_mode("move", {"x": v, "v": u})
+    return m
+"""
+
+
+def test_a_point_that_kills_its_worker_process_fails_alone(tmp_path, capsys):
+    for name, crash in (("crash.py", True), ("ok.py", False), ("ok2.py", False)):
+        (tmp_path / name).write_text(f"CRASH = {crash}\n" + CRASHING_MODEL)
+    path = tmp_path / "p.yaml"
+    path.write_text(BLOCK.read_text().replace("model:\n  states: [x, v]\n  inputs: [u]\n  modes:\n    move:\n"
+                                              "      dynamics: {x: v, v: u}\n", "model: ok.py\n"))
+    assert "model: ok.py" in path.read_text()
+    out = tmp_path / "o"
+    assert main(["sweep", str(path), "--vary", "model=ok.py,crash.py,ok2.py", "--set", "output.plot=false",
+                 "--out", str(out), "--workers", "2", "--quiet"]) == 1
+    rows = rows_of(out)
+    assert [r["success"] for r in rows] == ["true", "false", "true"]
+    assert "worker process died" in rows[1]["status"]
+    assert all(float(rows[k]["objective"]) == pytest.approx(12.0, rel=1e-8) for k in (0, 2))
+    assert not (out / "points" / "1" / "summary.json").exists()  # not done: a re-run tries it again
+
+
 def _wait_for_rows(out: Path, n: int, proc: subprocess.Popen, timeout: float = 120) -> None:
     end = time.monotonic() + timeout
     while time.monotonic() < end:

@@ -164,15 +164,14 @@ def run_sweep(spec: SweepSpec, progress: bool = False,
         return write_tables(out, list(rows.values()), meta)
 
     tables(False)
-    workers: Workers | None = None
+    n_local = 1 if spec.continuation else min(spec.workers or os.cpu_count() or 1, max(1, len(todo)))
+
+    def start_workers() -> Workers:
+        return dask_workers(spec.scheduler) if spec.scheduler else local_workers(n_local)
+
+    workers: Workers | None = start_workers() if todo else None
     interrupted = False
     bar = None
-    if todo:
-        if spec.scheduler:
-            workers = dask_workers(spec.scheduler)
-        else:
-            n = 1 if spec.continuation else min(spec.workers or os.cpu_count() or 1, len(todo))
-            workers = local_workers(n)
     described = workers.description if workers else "no workers (all points done)"
     echo(f"sweep {plan.problem_name}: {len(points)} point(s) over {', '.join(a.name for a in axes)}"
          + (f"; {resumed} already done, resuming" if resumed else "")
@@ -185,8 +184,10 @@ def run_sweep(spec: SweepSpec, progress: bool = False,
                          multistart=spec.multistart, seed=spec.seed, need_csv=spec.continuation,
                          force=spec.force)
 
-    def finished(p: Point, fut: cf.Future) -> dict[str, Any]:
+    def finished(p: Point, fut: cf.Future | None) -> dict[str, Any]:
         try:
+            if fut is None:
+                raise cf.BrokenExecutor("its worker process died while solving it")
             summary = fut.result()
         except Exception as exc:  # noqa: BLE001 - a lost worker fails its point, not the sweep
             summary = {"status": f"error: the worker failed: {type(exc).__name__}: {exc}", "success": False}
@@ -212,9 +213,29 @@ def run_sweep(spec: SweepSpec, progress: bool = False,
                 if summary.get("success") and (plan.dirs[p.index] / "solution.csv").is_file():
                     last_good = (plan.dirs[p.index] / "solution.csv").resolve()
         elif todo:
-            futures = {workers.executor.submit(solve_point, task(p)): p for p in todo}
-            for fut in cf.as_completed(futures):
-                finished(futures[fut], fut)
+            pending = todo
+            while pending:  # a point that kills its worker process breaks the local pool: find it
+                futures = {workers.executor.submit(solve_point, task(p)): p for p in pending}
+                broken = []
+                for fut in cf.as_completed(futures):
+                    if isinstance(fut.exception(), cf.BrokenExecutor):
+                        broken.append(futures[fut])
+                    else:
+                        finished(futures[fut], fut)
+                pending = []
+                broken.sort(key=lambda p: p.index)
+                if broken:
+                    workers.close()
+                    workers = start_workers()
+                for i, p in enumerate(broken):  # one at a time in fresh workers, up to the culprit
+                    fut = workers.executor.submit(solve_point, task(p))
+                    if isinstance(fut.exception(), cf.BrokenExecutor):
+                        finished(p, None)
+                        workers.close()
+                        workers = start_workers()
+                        pending = broken[i + 1:]
+                        break
+                    finished(p, fut)
     except KeyboardInterrupt:
         interrupted = True
         if workers is not None:
