@@ -12,9 +12,11 @@ from __future__ import annotations
 
 import concurrent.futures as cf
 import hashlib
+import importlib
 import json
 import os
 import sys
+import threading
 import time
 import uuid
 from collections.abc import Callable
@@ -170,6 +172,9 @@ def run_sweep(spec: SweepSpec, progress: bool = False,
         return dask_workers(spec.scheduler) if spec.scheduler else local_workers(n_local)
 
     workers: Workers | None = start_workers() if todo else None
+    if todo:  # import matplotlib for sweep.png while the workers solve, not after them
+        threading.Thread(target=importlib.import_module, args=("hybridopt.output.plots",),
+                         daemon=True).start()
     interrupted = False
     bar = None
     described = workers.description if workers else "no workers (all points done)"
