@@ -114,7 +114,7 @@ def _cycle(graph: dict[str, set[str]]) -> list[str] | None:
 def test_the_graph_sees_imports():
     g = _graph()
     assert "hybridopt.solve.pipeline" in g["hybridopt.solve.problem"]
-    assert "hybridopt.spec.problem_file" in g["hybridopt.cli"]  # a function-level import counts
+    assert "hybridopt.study.overrides" in g["hybridopt.cli"]  # a function-level import counts
 
 
 @pytest.mark.unit
