@@ -141,125 +141,154 @@ def _progress(total: int, initial: int, enabled: bool):
 def run_sweep(spec: SweepSpec, progress: bool = False,
               echo: Callable[[str], None] = print) -> SweepReport:
     """Solve every point of the grid not already done; write the tables and the plot."""
-    start = time.perf_counter()
-    plan = _plan(spec)
-    out, axes, points = plan.out, spec.axes, plan.points
-    summaries = _done(plan)
-    resumed = len(summaries)
-    todo = [p for p in points if p.index not in summaries]
-    OutputDir(out).record([out / n for n in SWEEP_FILES])  # ours from now on, for a re-run
-    run_id = uuid.uuid4().hex[:12]
-    rows: dict[int, dict[str, Any]] = {}
+    return _SweepRun(spec, echo).run(progress)
 
-    def accept(point: Point, summary: dict[str, Any]) -> None:
-        summaries[point.index] = summary
-        rows[point.index] = row_of(point, axes, summary, str(plan.dirs[point.index].relative_to(out)),
-                                   plan.free_phases, plan.fields)
 
-    for p in points:
-        if p.index in summaries:
-            accept(p, summaries[p.index])
+class _SweepRun:
+    """One run of a sweep: the points already done, the workers, the rows written as points finish."""
 
-    def tables(interrupted: bool) -> list[Path]:
-        meta = {**plan.meta, "done": len(rows), "interrupted": interrupted,
-                "converged": sum(r["success"] for r in rows.values())}
-        return write_tables(out, list(rows.values()), meta)
+    def __init__(self, spec: SweepSpec, echo: Callable[[str], None]):
+        self.start = time.perf_counter()
+        self.spec, self.echo = spec, echo
+        self.plan = _plan(spec)
+        self.summaries = _done(self.plan)
+        self.resumed = len(self.summaries)
+        self.todo = [p for p in self.plan.points if p.index not in self.summaries]
+        self.run_id = uuid.uuid4().hex[:12]
+        self.rows: dict[int, dict[str, Any]] = {}
+        self.bar = None
+        self.workers: Workers | None = None
+        self.n_local = 1 if spec.continuation else min(spec.workers or os.cpu_count() or 1,
+                                                       max(1, len(self.todo)))
 
-    tables(False)
-    n_local = 1 if spec.continuation else min(spec.workers or os.cpu_count() or 1, max(1, len(todo)))
+    # -- rows and tables ---------------------------------------------------------------------
+    def accept(self, point: Point, summary: dict[str, Any]) -> None:
+        plan = self.plan
+        self.summaries[point.index] = summary
+        self.rows[point.index] = row_of(point, self.spec.axes, summary,
+                                        str(plan.dirs[point.index].relative_to(plan.out)),
+                                        plan.free_phases, plan.fields)
 
-    def start_workers() -> Workers:
-        return dask_workers(spec.scheduler) if spec.scheduler else local_workers(n_local)
+    def tables(self, interrupted: bool) -> list[Path]:
+        meta = {**self.plan.meta, "done": len(self.rows), "interrupted": interrupted,
+                "converged": sum(r["success"] for r in self.rows.values())}
+        return write_tables(self.plan.out, list(self.rows.values()), meta)
 
-    workers: Workers | None = start_workers() if todo else None
-    if todo:  # import matplotlib for sweep.png while the workers solve, not after them
-        threading.Thread(target=importlib.import_module, args=("hybridopt.output.plots",),
-                         daemon=True).start()
-    interrupted = False
-    bar = None
-    described = workers.description if workers else "no workers (all points done)"
-    echo(f"sweep {plan.problem_name}: {len(points)} point(s) over {', '.join(a.name for a in axes)}"
-         + (f"; {resumed} already done, resuming" if resumed else "")
-         + (f"; {len(todo)} to solve on {described}" if todo else "; nothing to solve"))
+    def tally(self) -> None:
+        if self.bar is not None:
+            ok = sum(r["success"] for r in self.rows.values())
+            self.bar.set_postfix(converged=ok, failed=len(self.rows) - ok, refresh=False)
 
-    def task(p: Point, guess: Path | None = None) -> PointTask:
-        return PointTask(file=str(Path(spec.file).resolve()), index=p.index, label=p.label(axes),
-                         overrides=[*spec.sets, *p.overrides(axes)], out=str(plan.dirs[p.index].resolve()),
-                         key=plan.keys[p.index], run=run_id, guess=str(guess) if guess else None,
-                         multistart=spec.multistart, seed=spec.seed, need_csv=spec.continuation,
-                         force=spec.force)
+    # -- workers -----------------------------------------------------------------------------
+    def start_workers(self) -> Workers:
+        spec = self.spec
+        return dask_workers(spec.scheduler) if spec.scheduler else local_workers(self.n_local)
 
-    def finished(p: Point, fut: cf.Future | None) -> dict[str, Any]:
+    def task(self, p: Point, guess: Path | None = None) -> PointTask:
+        spec, plan = self.spec, self.plan
+        return PointTask(file=str(Path(spec.file).resolve()), index=p.index, label=p.label(spec.axes),
+                         overrides=[*spec.sets, *p.overrides(spec.axes)],
+                         out=str(plan.dirs[p.index].resolve()), key=plan.keys[p.index], run=self.run_id,
+                         guess=str(guess) if guess else None, multistart=spec.multistart,
+                         seed=spec.seed, need_csv=spec.continuation, force=spec.force)
+
+    def finished(self, p: Point, fut: cf.Future | None) -> dict[str, Any]:
         try:
             if fut is None:
                 raise cf.BrokenExecutor("its worker process died while solving it")
             summary = fut.result()
         except Exception as exc:  # noqa: BLE001 - a lost worker fails its point, not the sweep
             summary = {"status": f"error: the worker failed: {type(exc).__name__}: {exc}", "success": False}
-        accept(p, summary)
-        tables(False)
-        if bar is not None:
-            ok = sum(r["success"] for r in rows.values())
-            bar.set_postfix(converged=ok, failed=len(rows) - ok, refresh=False)
-            bar.update(1)
+        self.accept(p, summary)
+        self.tables(False)
+        self.tally()
+        if self.bar is not None:
+            self.bar.update(1)
         return summary
 
-    try:
-        bar = _progress(len(points), resumed, progress and bool(todo))
-        if bar is not None:
-            ok = sum(r["success"] for r in rows.values())
-            bar.set_postfix(converged=ok, failed=len(rows) - ok)
-        if todo and spec.continuation:
-            last_good: Path | None = None
-            for p in snake(points, axes):
-                summary = summaries.get(p.index)
-                if summary is None:
-                    summary = finished(p, workers.executor.submit(solve_point, task(p, last_good)))
-                if summary.get("success") and (plan.dirs[p.index] / "solution.csv").is_file():
-                    last_good = (plan.dirs[p.index] / "solution.csv").resolve()
-        elif todo:
-            pending = todo
-            while pending:  # a point that kills its worker process breaks the local pool: find it
-                futures = {workers.executor.submit(solve_point, task(p)): p for p in pending}
-                broken = []
-                for fut in cf.as_completed(futures):
-                    if isinstance(fut.exception(), cf.BrokenExecutor):
-                        broken.append(futures[fut])
-                    else:
-                        finished(futures[fut], fut)
-                pending = []
-                broken.sort(key=lambda p: p.index)
-                if broken:
-                    workers.close()
-                    workers = start_workers()
-                for i, p in enumerate(broken):  # one at a time in fresh workers, up to the culprit
-                    fut = workers.executor.submit(solve_point, task(p))
-                    if isinstance(fut.exception(), cf.BrokenExecutor):
-                        finished(p, None)
-                        workers.close()
-                        workers = start_workers()
-                        pending = broken[i + 1:]
-                        break
-                    finished(p, fut)
-    except KeyboardInterrupt:
-        interrupted = True
-        if workers is not None:
-            workers.stop()
-            workers = None
-        by_index = {p.index: p for p in points}
-        for index, summary in _done(plan).items():  # finished while the interrupt was handled
-            if index not in rows:
-                accept(by_index[index], summary)
-    finally:
-        if bar is not None:
-            bar.close()
-        if workers is not None:
-            workers.close()
-    files = tables(interrupted)
-    if rows:
-        files.append(plot_sweep(out / "sweep.png", list(rows.values()), axes,
-                                list(dict.fromkeys(["objective", *[f for f, _ in plan.fields]]))))
-    ok = sum(r["success"] for r in rows.values())
-    return SweepReport(out=out, total=len(points), resumed=resumed, solved=len(rows) - resumed,
-                       converged=ok, failed=len(rows) - ok, interrupted=interrupted,
-                       seconds=time.perf_counter() - start, workers=described, files=files)
+    def continuation(self) -> None:
+        """Solve the points along the grid, each from the last converged one's solution."""
+        last_good: Path | None = None
+        for p in snake(self.plan.points, self.spec.axes):
+            summary = self.summaries.get(p.index)
+            if summary is None:
+                summary = self.finished(p, self.workers.executor.submit(solve_point, self.task(p, last_good)))
+            if summary.get("success") and (self.plan.dirs[p.index] / "solution.csv").is_file():
+                last_good = (self.plan.dirs[p.index] / "solution.csv").resolve()
+
+    def in_parallel(self) -> None:
+        """Solve the points independently; a point that kills its worker process is found and failed."""
+        pending = self.todo
+        while pending:
+            futures = {self.workers.executor.submit(solve_point, self.task(p)): p for p in pending}
+            broken = []
+            for fut in cf.as_completed(futures):
+                if isinstance(fut.exception(), cf.BrokenExecutor):
+                    broken.append(futures[fut])
+                else:
+                    self.finished(futures[fut], fut)
+            pending = []
+            broken.sort(key=lambda p: p.index)
+            if broken:
+                self.restart_workers()
+            for i, p in enumerate(broken):  # one at a time in fresh workers, up to the culprit
+                fut = self.workers.executor.submit(solve_point, self.task(p))
+                if isinstance(fut.exception(), cf.BrokenExecutor):
+                    self.finished(p, None)
+                    self.restart_workers()
+                    pending = broken[i + 1:]
+                    break
+                self.finished(p, fut)
+
+    def restart_workers(self) -> None:
+        self.workers.close()
+        self.workers = self.start_workers()
+
+    # -- the run -----------------------------------------------------------------------------
+    def run(self, progress: bool) -> SweepReport:
+        spec, plan = self.spec, self.plan
+        out, axes, points, todo = plan.out, spec.axes, plan.points, self.todo
+        OutputDir(out).record([out / n for n in SWEEP_FILES])  # ours from now on, for a re-run
+        for p in points:
+            if p.index in self.summaries:
+                self.accept(p, self.summaries[p.index])
+        self.tables(False)
+        self.workers = self.start_workers() if todo else None
+        if todo:  # import matplotlib for sweep.png while the workers solve, not after them
+            threading.Thread(target=importlib.import_module, args=("hybridopt.output.plots",),
+                             daemon=True).start()
+        interrupted = False
+        described = self.workers.description if self.workers else "no workers (all points done)"
+        self.echo(f"sweep {plan.problem_name}: {len(points)} point(s) over {', '.join(a.name for a in axes)}"
+                  + (f"; {self.resumed} already done, resuming" if self.resumed else "")
+                  + (f"; {len(todo)} to solve on {described}" if todo else "; nothing to solve"))
+        try:
+            self.bar = _progress(len(points), self.resumed, progress and bool(todo))
+            self.tally()
+            if todo and spec.continuation:
+                self.continuation()
+            elif todo:
+                self.in_parallel()
+        except KeyboardInterrupt:
+            interrupted = True
+            if self.workers is not None:
+                self.workers.stop()
+                self.workers = None
+            by_index = {p.index: p for p in points}
+            for index, summary in _done(plan).items():  # finished while the interrupt was handled
+                if index not in self.rows:
+                    self.accept(by_index[index], summary)
+        finally:
+            if self.bar is not None:
+                self.bar.close()
+            if self.workers is not None:
+                self.workers.close()
+        files = self.tables(interrupted)
+        rows = self.rows
+        if rows:
+            files.append(plot_sweep(out / "sweep.png", list(rows.values()), axes,
+                                    list(dict.fromkeys(["objective", *[f for f, _ in plan.fields]]))))
+        ok = sum(r["success"] for r in rows.values())
+        return SweepReport(out=out, total=len(points), resumed=self.resumed, solved=len(rows) - self.resumed,
+                           converged=ok, failed=len(rows) - ok, interrupted=interrupted,
+                           seconds=time.perf_counter() - self.start, workers=described, files=files)
