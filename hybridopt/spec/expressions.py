@@ -78,6 +78,8 @@ class _Walker:
         if isinstance(node, ast.Constant):
             if isinstance(node.value, bool) or not isinstance(node.value, (int, float)):
                 raise self.fail(node, f"only numbers are allowed as constants, found {node.value!r}")
+            if abs(node.value) > 1.7976931348623157e308:  # an integer literal beyond float range
+                raise self.fail(node, "a number beyond the float range (about 1.8e308)")
             return ca.SX(float(node.value))
         if isinstance(node, ast.Name):
             if node.id in self.names:
@@ -162,8 +164,13 @@ def parse_expression(text: str | int | float, names: Mapping[str, object]) -> ca
     if isinstance(text, (int, float)):
         return ca.SX(float(text))
     if not isinstance(text, str):
-        raise ExpressionError(f"expected an expression string, found {type(text).__name__}")
-    return _walk(text, _parse_tree(text), names)
+        found = "a list" if isinstance(text, list) else "a mapping" if isinstance(text, dict) else \
+            "nothing (null)" if text is None else "a value that is not text"
+        raise ExpressionError(f"expected an expression string, found {found}")
+    expr = _walk(text, _parse_tree(text), names)
+    if expr.is_constant() and not math.isfinite(float(ca.evalf(expr))):
+        raise ExpressionError(f"{text!r} evaluates to {float(ca.evalf(expr))}, not a finite number")
+    return expr
 
 
 def _constant_value(expr: ca.SX) -> float | None:

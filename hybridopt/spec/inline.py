@@ -13,7 +13,6 @@ from hybridopt.spec.diagnostics import (
     check_mapping,
     check_names,
     check_number,
-    describe,
 )
 from hybridopt.spec.expressions import ExpressionError, parse_constraint, parse_expression
 from hybridopt.spec.yaml_lines import Path
@@ -102,18 +101,27 @@ def _drawing(report: Report, path: Path, value: Any, states: list[str]) -> Drawi
     if check_mapping(report, path, value, {"bodies", "links", "ground"}) is None:
         return None
     drawing = Drawing()
-    for i, body in enumerate(value.get("bodies", []) or []):
+    bodies, links = value.get("bodies", []) or [], value.get("links", []) or []
+    for key, items in (("bodies", bodies), ("links", links)):
+        if not isinstance(items, list):
+            report.expected(path + (key,), f"a list of {key}", items)
+    for i, body in enumerate(bodies if isinstance(bodies, list) else []):
         p = path + ("bodies", i)
         if check_mapping(report, p, body, {"name", "x", "z", "radius", "color"}) is None:
             continue
         for key in ("x", "z"):
-            if body.get(key) not in states:
+            if not isinstance(body.get(key), str) or body.get(key) not in states:
                 report.expected(p + (key,), f"a state name ({', '.join(states)})", body.get(key))
+        radius = check_number(report, p + ("radius",), body.get("radius", 0.05), positive=True)
+        for key in ("name", "color"):
+            if key in body and not isinstance(body[key], str):
+                report.expected(p + (key,), f"a {key} (text)", body[key])
         drawing.bodies.append(DrawingBody(str(body.get("name", f"body{i}")), body.get("x"), body.get("z"),
-                                          float(body.get("radius", 0.05)), str(body.get("color", f"C{i}"))))
+                                          radius or 0.05, str(body.get("color", f"C{i}"))))
     names = {b.name for b in drawing.bodies}
-    for i, link in enumerate(value.get("links", []) or []):
-        if not (isinstance(link, list) and len(link) == 2 and all(x in names for x in link)):
+    for i, link in enumerate(links if isinstance(links, list) else []):
+        if not (isinstance(link, list) and len(link) == 2
+                and all(isinstance(x, str) and x in names for x in link)):
             report.expected(path + ("links", i), "[body, body] naming two bodies", link)
         else:
             drawing.links.append((link[0], link[1]))
@@ -193,19 +201,29 @@ def build_hybrid(report: Report, path: Path, spec: dict, name: str) -> HybridMod
         if check_mapping(report, p, tr, {"from", "to", "guard", "jump"}) is None:
             continue
         ok = True
+        declared_modes = modes if isinstance(modes, dict) else {}
         for key in ("from", "to"):
-            if tr.get(key) not in model.modes:
-                if tr.get(key) is None:
-                    report.error(p, f"missing {key!r}")
-                elif report.ok or isinstance(tr.get(key), str):
-                    report.error(p + (key,), f"unknown mode {tr.get(key)!r}; modes are: "
-                                 f"{', '.join(modes) if isinstance(modes, dict) else ''}")
-                ok = False
-        guard = tr.get("guard")
-        if guard is not None and guard not in model.guards:
-            report.error(p + ("guard",), f"unknown guard {describe(guard)}; guards are: "
-                         f"{', '.join(model.guards) or '(none)'}")
+            v = tr.get(key)
+            if isinstance(v, str) and v in model.modes:
+                continue
             ok = False
+            if v is None:
+                report.error(p, f"missing {key!r}")
+            elif not isinstance(v, str):
+                report.expected(p + (key,), f"a mode name ({', '.join(map(str, declared_modes))})", v)
+            elif v not in declared_modes:  # a declared mode that failed to build has its own error
+                report.error(p + (key,), f"unknown mode {v!r}; modes are: "
+                             f"{', '.join(map(str, declared_modes)) or '(none)'}")
+        guard = tr.get("guard")
+        declared_guards = guards if isinstance(guards, dict) else {}
+        if guard is not None and not (isinstance(guard, str) and guard in model.guards):
+            ok = False
+            if not isinstance(guard, str):
+                report.expected(p + ("guard",), f"a guard name ({', '.join(model.guards) or 'none'})",
+                                guard)
+            elif guard not in declared_guards:
+                report.error(p + ("guard",), f"unknown guard {guard!r}; guards are: "
+                             f"{', '.join(model.guards) or '(none)'}")
         jump = tr.get("jump", {}) or {}
         parsed = {}
         if check_mapping(report, p + ("jump",), jump) is not None:

@@ -34,6 +34,8 @@ from hybridopt.spec.diagnostics import (
     check_number,
     is_number,
 )
+from hybridopt.spec.numbers import check_finite, check_inside_bounds
+from hybridopt.spec.solver_options import check_solver
 from hybridopt.spec.tracking import check_tracking
 from hybridopt.spec.yaml_lines import Document, YAMLProblem, load_text
 from hybridopt.transcription.hybrid import PhaseSpec
@@ -210,6 +212,8 @@ def _expand_sequence(report: Report, value: Any, path: tuple, default_knots: int
         mode = item.get("mode")
         if mode is None:
             report.error(p, "missing key 'mode'")
+        elif not isinstance(mode, str):
+            report.expected(p + ("mode",), f"a mode name ({', '.join(modes)})", mode)
         elif mode not in modes:
             report.error(p + ("mode",), f"unknown mode {mode!r}; the model's modes are: "
                          f"{', '.join(modes)}")
@@ -314,26 +318,9 @@ def _cost(report: Report, value: Any, model, T_sym) -> tuple[Any, Any, float]:
 
 
 def _solver(report: Report, value: Any) -> dict:
-    out: dict[str, Any] = {}
-    if value is None or check_mapping(report, ("solver",), value) is None:
-        return out
-    for k, v in value.items():
-        if isinstance(v, bool):
-            out[k] = "yes" if v else "no"
-        elif isinstance(v, (int, float)):
-            out[k] = v
-        elif isinstance(v, str):
-            try:  # a quoted number is still meant as a number
-                out[k] = float(v)
-            except ValueError:
-                out[k] = v
-        else:
-            report.expected(("solver", k), "a number or a word (an Ipopt option value)", v)
-    if out and refused_options(out):  # one probe for all; find the culprits only on failure
-        for k, v in out.items():
-            problem = refused_options({k: v})
-            if problem:
-                report.error(("solver", k), f"Ipopt does not accept {k} = {v!r}: {problem}")
+    out = check_solver(report, value)  # the allow-list, types and ranges: spec/solver_options.py
+    if out and report.ok and refused_options(out):  # Ipopt's own word, for what the list misses
+        report.error(("solver",), f"Ipopt does not accept these options: {refused_options(out)}")
     return out
 
 
@@ -414,6 +401,8 @@ def load_problem(path: str | Path, out_override: str | None = None) -> Problem:
     report.raise_if_any()
     report.doc = doc
     data = doc.data
+    check_finite(report, data)  # no .nan, .inf or out-of-range integer anywhere (spec/numbers.py)
+    report.raise_if_any()
     report.unknown_keys((), data, TOP_KEYS | set(SECTION_CHECKS))
 
     name = data.get("name", path.stem)
@@ -496,6 +485,8 @@ def load_problem(path: str | Path, out_override: str | None = None) -> Problem:
     final = _boundary(report, "final", data.get("final"), states)
     periodic = _periodic(report, data.get("periodic"), states)
     state_bounds, input_bounds = _bounds(report, data.get("bounds"), model)
+    check_inside_bounds(report, "initial", initial, state_bounds)
+    check_inside_bounds(report, "final", final, state_bounds)
     names = model.symbols()
     modes = list(model.modes) if isinstance(model, HybridModel) else None
     constraints = [PathConstraint(c.expr, c.lo, c.hi, only, text) for c, only, text in

@@ -77,7 +77,11 @@ def _scalar(node: yaml.ScalarNode, constructor: yaml.constructor.SafeConstructor
         raise YAMLProblem(
             f"YAML tag {node.tag!r} is not allowed (only plain values, lists and mappings)",
             node.start_mark.line + 1, path)
-    value = constructor.construct_object(node)
+    try:
+        value = constructor.construct_object(node)
+    except ValueError:  # an integer of more digits than Python converts
+        raise YAMLProblem(f"expected a number, found one of {len(node.value)} characters "
+                          "(too long to read)", node.start_mark.line + 1, path) from None
     # YAML 1.1 reads 1e-8 (no dot) as text; a person writing a tolerance means a number
     if node.tag == "tag:yaml.org,2002:str" and not node.style and _EXPONENT.match(value):
         return float(value)
@@ -128,6 +132,10 @@ def load_text(text: str) -> Document:
         line = mark.line + 1 if mark else None
         what = exc.problem or exc.context or "syntax error"
         raise YAMLProblem(f"YAML syntax error: {what}", line) from None
+    except yaml.reader.ReaderError as exc:  # a control character: say where, by line
+        line = text[: exc.position].count("\n") + 1
+        raise YAMLProblem(f"control character U+{exc.character:04X} is not allowed in a problem file",
+                          line) from None
     except yaml.YAMLError as exc:
         raise YAMLProblem(f"YAML error: {exc}") from None
     if root is None:
