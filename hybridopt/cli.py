@@ -107,8 +107,10 @@ def cmd_track(args: argparse.Namespace) -> int:
             print(f"error: the solver did not converge ({solution.summary.get('status')}); "
                   "nothing to track", file=sys.stderr)
             return EXIT_SOLVER
+    guard = OutputDir(out.dir, force=args.force)
+    guard.begin(OUTPUT_FILES, replace=False)  # beside the solution files just written
     files = write_outputs(result, out.dir, solution.summary if solution is not None else None)
-    OutputDir(out.dir).record(files)
+    guard.commit(files)
     print(f"{problem.name}: tracking")
     print(describe(result))
     print("wrote " + ", ".join(dict.fromkeys(str(f) for f in [*written, *files])))
@@ -134,7 +136,8 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 
     problem = _load(args)
     out = Path(problem.output.dir) if args.out else Path(problem.output.dir) / "simulation"
-    OutputDir(out, force=args.force).check(["simulation.csv", "summary.json"])
+    guard = OutputDir(out, force=args.force)
+    guard.check(["simulation.csv", "summary.json"])
     if args.duration is not None and not args.duration > 0:
         raise InputError(f"--duration must be positive, found {args.duration}")
     if args.step is not None and not args.step > 0:
@@ -148,9 +151,10 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     run = simulate_problem(problem, args.inputs, args.duration, args.method,
                            _parse_assignments(args.initial, "--initial"), options, qp,
                            _parse_assignments(args.input, "--input"))
+    guard.begin(["simulation.csv", "summary.json"])
     files = [run.trajectory.to_csv(out / "simulation.csv"),
              write_json(out / "summary.json", {"problem": problem.name, **run.summary()})]
-    OutputDir(out).record(files)
+    guard.commit(files)
     print(format_run(run))
     print("wrote " + ", ".join(str(f) for f in files))
     return EXIT_OK if run.trajectory.stopped is None else EXIT_SOLVER
@@ -167,13 +171,16 @@ def cmd_verify(args: argparse.Namespace) -> int:
 
 
 def cmd_schedule(args: argparse.Namespace) -> int:
-    from hybridopt.output.files import write_text
+    from hybridopt.output.files import OutputDir, write_text
     from hybridopt.solve.schedule import schedule_from, sequence_yaml
 
     intervals = schedule_from(args.file)
     text = sequence_yaml(intervals, slack=args.slack)
-    if args.out:
-        write_text(args.out, text)
+    if args.out:  # the output rules of a solve: never over a user's file, journaled, locked
+        out = Path(args.out)
+        guard = OutputDir(out.parent, force=args.force)
+        guard.begin([out.name], replace=False)
+        guard.commit([write_text(out, text)])
         print(f"wrote {args.out}")
     else:
         print(text, end="")
@@ -203,6 +210,7 @@ def build_parser() -> argparse.ArgumentParser:
                        "hybrid 'sequence:' (from its summary.json, or solving the file)")
     k.add_argument("file", type=Path, help="summary.json of a contact-implicit solve, or its YAML file")
     k.add_argument("--out", help="write the snippet here instead of printing it")
+    k.add_argument("--force", action="store_true", help="overwrite a file hybridopt did not write")
     k.add_argument("--slack", type=float, default=0.5,
                    help="each phase's duration is free in [(1-slack) d, (1+slack) d] (default 0.5)")
     k.set_defaults(func=cmd_schedule)

@@ -34,11 +34,14 @@ def run(path: str | Path, *, out: str | None = None, force: bool = False, animat
     opts = problem.output
     if animate:
         opts.animate = True
-    OutputDir(opts.dir, force=force).check(output_files(csv=opts.csv, plot=opts.plot,
-                                                        animate=opts.animate))
-    tr = problem.transcribe()
-    if report is not None:
-        report(problem.describe(tr) + "\n")
-    solution = problem.solve(verbose=verbose, verify=verify, tr=tr)
-    files = solution.write(opts.dir, csv=opts.csv, plot=opts.plot, animate=opts.animate, force=force)
+    guard = OutputDir(opts.dir, force=force)  # refused, unwritable or locked: before any solve time
+    guard.check(output_files(csv=opts.csv, plot=opts.plot, animate=opts.animate))
+    try:
+        tr = problem.transcribe()
+        if report is not None:
+            report(problem.describe(tr) + "\n")
+        solution = problem.solve(verbose=verbose, verify=verify, tr=tr)
+        files = solution.write(opts.dir, csv=opts.csv, plot=opts.plot, animate=opts.animate, force=force)
+    finally:
+        guard.release()
     return Run(problem, solution, files)

@@ -93,7 +93,7 @@ class Solution:
         """Write the outputs into ``out_dir``; return the files written."""
         out = Path(out_dir)
         guard = files.OutputDir(out, force=force)
-        guard.check(output_files(csv=csv, plot=plot, animate=animate))
+        guard.begin(output_files(csv=csv, plot=plot, animate=animate))  # journal first: output/files.py
         written = []
         if csv:
             written.append(self.to_csv(out / "solution.csv"))
@@ -112,5 +112,5 @@ class Solution:
             if path is not None:
                 written.append(path)
         written.append(files.write_json(out / "summary.json", self.summary))
-        guard.record(written)
+        guard.commit(written)
         return written

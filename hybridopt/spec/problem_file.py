@@ -11,7 +11,6 @@ import importlib
 import importlib.util
 import math
 import pkgutil
-import sys
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -20,6 +19,7 @@ import casadi as ca
 
 import hybridopt.problems as pkg
 from hybridopt.models import ContactModel, HybridModel, ModelError, PathConstraint
+from hybridopt.output.files import ReadError, plain_name_problem, read_regular
 from hybridopt.solve.complementarity import DEFAULT_STRATEGY, STRATEGIES, option_names
 from hybridopt.solve.ipopt import refused_options
 from hybridopt.solve.problem import OutputOptions, Problem
@@ -34,10 +34,11 @@ from hybridopt.spec.diagnostics import (
     check_number,
     is_number,
 )
+from hybridopt.spec.model_files import build_model, import_model_file
 from hybridopt.spec.numbers import check_finite, check_inside_bounds
 from hybridopt.spec.solver_options import check_solver
 from hybridopt.spec.tracking import check_tracking
-from hybridopt.spec.yaml_lines import Document, YAMLProblem, load_text
+from hybridopt.spec.yaml_lines import MAX_BYTES, Document, YAMLProblem, load_text
 from hybridopt.transcription.hybrid import PhaseSpec
 from hybridopt.transcription.schemes import SCHEMES, make_scheme
 
@@ -58,13 +59,10 @@ SECTION_CHECKS["tracking"] = check_tracking  # `hybridopt track`: reference, per
 
 
 def _read(path: Path, report: Report) -> Document | None:
-    try:
-        raw = path.read_bytes()
-    except FileNotFoundError:
-        report.error((), "file not found")
-        return None
-    except OSError as exc:
-        report.error((), f"cannot read the file ({exc.strerror})")
+    try:  # a regular file of at most MAX_BYTES: a FIFO or /dev/zero is refused, not read
+        raw = read_regular(path, MAX_BYTES, "a problem file")
+    except ReadError as exc:
+        report.error((), exc.reason)
         return None
     try:
         text = raw.decode("utf-8")
@@ -93,20 +91,16 @@ def _builtin_names() -> list[str]:
 
 
 def _model_from_module(report: Report, value: str, base: Path) -> HybridModel | ContactModel | None:
-    path = ("model",)
+    path, label = ("model",), repr(value)
     if value.endswith(".py"):
         file = (base / value).resolve()
+        label = str(file)
         if not file.is_file():
             report.error(path, f"expected a Python model file, found no file at {file}")
             return None
-        mod_name = f"hybridopt_user_model_{abs(hash(str(file)))}"
-        spec = importlib.util.spec_from_file_location(mod_name, file)
-        module = importlib.util.module_from_spec(spec)
-        sys.modules[mod_name] = module
-        try:
-            spec.loader.exec_module(module)
-        except Exception as exc:  # noqa: BLE001 - a user's module may fail in any way
-            report.error(path, f"importing {file} failed: {type(exc).__name__}: {exc}")
+        module, why = import_model_file(file)  # runs the file: spec/model_files.py
+        if why:
+            report.error(path, why)
             return None
     else:
         if not value.isidentifier():
@@ -120,21 +114,9 @@ def _model_from_module(report: Report, value: str, base: Path) -> HybridModel | 
             report.error(path, f"unknown built-in model {value!r}; built-in models are: "
                          f"{', '.join(_builtin_names()) or '(none)'}")
             return None
-    build = getattr(module, "build", None)
-    if not callable(build):
-        report.error(path, f"model module {value!r} has no build() function")
-        return None
-    try:
-        model = build()
-    except ModelError as exc:
-        report.error(path, f"building model {value!r} failed: {exc}")
-        return None
-    except Exception as exc:  # noqa: BLE001 - a user's build() may fail in any way
-        report.error(path, f"build() of model {value!r} raised {type(exc).__name__}: {exc}")
-        return None
-    if not isinstance(model, (HybridModel, ContactModel)):
-        report.error(path, f"build() of {value!r} returned {type(model).__name__}, "
-                     "expected a HybridModel or ContactModel")
+    model, why = build_model(module, label, (HybridModel, ContactModel))
+    if why:
+        report.error(path, why)
         return None
     return model
 
@@ -408,6 +390,9 @@ def load_problem(path: str | Path, out_override: str | None = None) -> Problem:
     name = data.get("name", path.stem)
     if not isinstance(name, str) or not name:
         report.expected(("name",), "a non-empty name", name)
+        name = path.stem
+    elif "name" in data and plain_name_problem(name):  # it names results/<name>: output/files.py
+        report.error(("name",), plain_name_problem(name))
         name = path.stem
     method = data.get("method", "hybrid")
     if method not in METHODS:
