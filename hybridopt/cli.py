@@ -6,6 +6,7 @@ Exit codes: 0 converged, 1 solver failure, 2 bad file or bad arguments.
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import sys
 import traceback
@@ -138,10 +139,9 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     out = Path(problem.output.dir) if args.out else Path(problem.output.dir) / "simulation"
     guard = OutputDir(out, force=args.force)
     guard.check(["simulation.csv", "summary.json"])
-    if args.duration is not None and not args.duration > 0:
-        raise InputError(f"--duration must be positive, found {args.duration}")
-    if args.step is not None and not args.step > 0:
-        raise InputError(f"--step must be positive, found {args.step}")
+    for flag, v in (("--duration", args.duration), ("--step", args.step)):
+        if v is not None and not (math.isfinite(v) and v > 0):
+            raise InputError(f"{flag} must be a positive finite number of seconds, found {v}")
     options = SimOptions(method=args.integrator, **({"step": args.step} if args.step else {}))
     qp = None
     if args.step and args.method == "time-stepping":
@@ -164,6 +164,9 @@ def cmd_verify(args: argparse.Namespace) -> int:
     from hybridopt.simulation.verify import VerifyOptions, format_block
     from hybridopt.simulation.verify_results import verify_directory
 
+    for flag, v in (("--atol", args.atol), ("--rtol", args.rtol)):
+        if v is not None and not (math.isfinite(v) and v >= 0):
+            raise InputError(f"{flag} must be a finite number >= 0, found {v}")
     opts = VerifyOptions(**{k: v for k, v in (("atol", args.atol), ("rtol", args.rtol)) if v is not None})
     block = verify_directory(args.dir, args.problem, opts)
     print(format_block(block))

@@ -142,6 +142,9 @@ class Plan:
         except ValueError as exc:
             raise PlanError(str(exc)) from None
         header = table.header
+        if len(table) < 2:
+            raise PlanError(f"{source}: {len(table)} row(s); a plan needs at least two (a trajectory "
+                            "over time)")
         for col in ("phase", "mode", "t"):
             if col not in header:
                 raise PlanError(f"{source}: column {col!r} is missing (the header is {', '.join(header)})")
@@ -318,6 +321,20 @@ def default_duration(problem: Any) -> float:
     return total
 
 
+#: the longest simulation, and the most fixed steps one may take (each QP step costs ~1 ms)
+MAX_DURATION = 1e5
+MAX_QP_STEPS = 20_000
+MAX_RK4_STEPS = 50_000
+
+
+def _step_budget(duration: float, step: float, limit: int, what: str) -> None:
+    """Refuse a simulation of more than ``limit`` fixed steps (it would run for minutes)."""
+    n = duration / step
+    if n > limit:
+        raise PlanError(f"{duration:g} s in steps of {step:g} s is {n:.3g} {what}, more than the "
+                        f"{limit} a simulation takes; pass a larger --step or a shorter --duration")
+
+
 def simulate_problem(
     problem: Any,
     inputs_path: str | Path | None = None,
@@ -378,14 +395,20 @@ def simulate_problem(
             if model.nu:
                 notes.append("no --inputs: inputs held at zero")
         start_mode = problem.phases[0].mode if not is_contact else "contact"
-    if not T > 0:
-        raise PlanError(f"duration must be positive, found {T}")
+    if not (math.isfinite(T) and T > 0):
+        raise PlanError(f"duration must be a positive finite number of seconds, found {T}")
+    if T > MAX_DURATION:
+        raise PlanError(f"duration {T:g} s is longer than the {MAX_DURATION:g} s a simulation runs; "
+                        "pass a shorter --duration")
     if is_contact:
         qp = qp_options or QPOptions()
         if qp_options is None and problem.horizon.get("knots") and problem.horizon.get("duration"):
             d = problem.horizon["duration"]
             d = d[1] if isinstance(d, (tuple, list)) else d
             qp.h = float(d) / int(problem.horizon["knots"])
+        _step_budget(T, qp.h, MAX_QP_STEPS, "time steps")
+    elif options is not None and options.method == "rk4":
+        _step_budget(T, options.step, MAX_RK4_STEPS, "RK4 steps")
         nq = model.nq
         traj = simulate_time_stepping(model, x0[:nq], x0[nq:], T, inputs=_TimeOnly(signal), options=qp, t0=t0)
         start_mode = traj.modes[0]
