@@ -151,16 +151,17 @@ def test_cli_verify_directory(tmp_path, capsys):
     assert "verification ok" in capsys.readouterr().out
     summary = json.loads((out / "summary.json").read_text())
     assert summary["verification"]["ok"] is True
-    # corrupt the written collocation points' vz: the same command now fails, exit 1
+    # corrupt the first knot's vz in both CSVs (they stay consistent): the replay fails, exit 1
     bad = tmp_path / "bad"
     shutil.copytree(out, bad)
-    lines = (bad / "collocation.csv").read_text().splitlines()
-    header = lines[0].split(",")
-    j = header.index("vz")
-    first = lines[1].split(",")
-    first[j] = repr(float(first[j]) * 1.1)
-    lines[1] = ",".join(first)
-    (bad / "collocation.csv").write_text("\n".join(lines) + "\n")
+    for name in ("collocation.csv", "solution.csv"):
+        lines = (bad / name).read_text().splitlines()
+        header = lines[0].split(",")
+        j = header.index("vz")
+        first = lines[1].split(",")
+        first[j] = repr(float(first[j]) * 1.1)
+        lines[1] = ",".join(first)
+        (bad / name).write_text("\n".join(lines) + "\n")
     assert main(["verify", str(bad)]) == 1
     assert "diverges" in capsys.readouterr().out
     assert json.loads((bad / "summary.json").read_text())["verification"]["ok"] is False

@@ -106,6 +106,27 @@ class ContactModel(_Symbols):
             raise ModelError(f"mass matrix has shape {mass.shape}, expected ({self.nq}, {self.nq})")
         self.mass = mass
 
+    def mass_problem(self, overrides: Mapping[str, Number] | None = None) -> str | None:
+        """Return why M(q) is not symmetric positive definite (checked at q = 0 and one more point),
+        or None. A mass matrix singular at every sampled q makes every solve meaningless."""
+        if self.mass is None or self.nq == 0:
+            return None
+        M = ca.Function("M", [self.q], [self._substitute(self.mass, self.resolved_params(overrides))])
+        seen = []
+        for q in (np.zeros(self.nq), 0.3 + 0.1 * np.arange(self.nq)):
+            m = np.array(M(q), dtype=float)
+            if not np.all(np.isfinite(m)):
+                seen.append(f"not finite at q = {q.tolist()}")
+                continue
+            if not np.allclose(m, m.T, rtol=1e-9, atol=1e-12):
+                return f"the mass matrix is not symmetric at q = {q.tolist()}: {m.tolist()}"
+            low = float(np.min(np.linalg.eigvalsh(m)))
+            if low > 1e-12 * max(1.0, float(np.max(np.abs(m)))):
+                return None
+            seen.append(f"singular or not positive definite at q = {q.tolist()} (smallest "
+                        f"eigenvalue {low:.3g})")
+        return "the mass matrix is " + "; ".join(seen)
+
     def set_forces(self, forces: Mapping[str, Any] | ca.SX | Sequence[Any]) -> None:
         """Set the non-contact generalized forces (mapping velocity name -> expression, or a vector)."""
         if isinstance(forces, Mapping):

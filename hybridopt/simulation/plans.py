@@ -407,12 +407,12 @@ def simulate_problem(
             d = d[1] if isinstance(d, (tuple, list)) else d
             qp.h = float(d) / int(problem.horizon["knots"])
         _step_budget(T, qp.h, MAX_QP_STEPS, "time steps")
-    elif options is not None and options.method == "rk4":
-        _step_budget(T, options.step, MAX_RK4_STEPS, "RK4 steps")
         nq = model.nq
         traj = simulate_time_stepping(model, x0[:nq], x0[nq:], T, inputs=_TimeOnly(signal), options=qp, t0=t0)
         start_mode = traj.modes[0]
     else:
+        if options is not None and options.method == "rk4":
+            _step_budget(T, options.step, MAX_RK4_STEPS, "RK4 steps")
         schedule = plan.schedule(model) if plan is not None else []
         traj = simulate_hybrid(model, x0, start_mode, T, inputs=signal, schedule=schedule,
                                options=options, t0=t0)

@@ -17,6 +17,16 @@ def initial_point(tr: Transcription, guess: str | Path, source: Path | None = No
         return tr.linear_guess()
     path = Path(guess)
     try:
-        return tr.guess_from_table(read_csv(path), path)
+        table = read_csv(path)
+        model = getattr(tr, "model", None)
+        used = ["t", *getattr(model, "state_names", []), *getattr(model, "input_names", [])]
+        bad = [c for c in used if c in table.columns and not np.all(np.isfinite(table.columns[c]))]
+        if bad:  # a blank, truncated or NaN cell: say which, before Ipopt sees an invalid number
+            raise GuessError(f"{path}: column(s) {', '.join(bad)} hold empty or non-finite values "
+                             "(a truncated or edited file?)")
+        w0 = tr.guess_from_table(table, path)
     except (GuessError, ValueError) as exc:
         raise GuessError(f"{source}: guess.csv: cannot seed this problem: {exc}") from None
+    if not np.all(np.isfinite(w0)):
+        raise GuessError(f"{source}: guess.csv: {path} gives a start point with non-finite values")
+    return w0

@@ -282,6 +282,9 @@ def build_contact(report: Report, path: Path, spec: dict, name: str) -> ContactM
                 for i, r in enumerate(mass)]
         if report.ok:
             model.set_mass(rows)
+            why = model.mass_problem()
+            if why:
+                report.error(path + ("mass",), f"expected a symmetric positive definite matrix: {why}")
 
     forces = spec["forces"]
     if check_mapping(report, path + ("forces",), forces) is not None:
