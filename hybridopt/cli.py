@@ -13,7 +13,7 @@ import traceback
 from collections.abc import Callable
 from pathlib import Path
 
-from hybridopt.errors import EXIT_OK, EXIT_SOLVER, HybridoptError, InputError
+from hybridopt.errors import EXIT_OK, EXIT_SOLVER, HybridoptError, InputError, plain_text
 
 
 def _run(fn: Callable[[argparse.Namespace], int], args: argparse.Namespace) -> int:
@@ -30,7 +30,7 @@ def _run(fn: Callable[[argparse.Namespace], int], args: argparse.Namespace) -> i
     except Exception as exc:  # noqa: BLE001 - the last line of defence against a traceback
         if os.environ.get("HYBRIDOPT_DEBUG"):
             traceback.print_exc()
-        print(f"error: internal failure: {type(exc).__name__}: {exc} "
+        print(f"error: internal failure: {type(exc).__name__}: {plain_text(str(exc))} "
               "(set HYBRIDOPT_DEBUG=1 for the traceback)", file=sys.stderr)
         return EXIT_SOLVER
 

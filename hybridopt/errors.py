@@ -7,6 +7,15 @@ Every error carries one or more self-contained messages in the words of the prob
 
 from __future__ import annotations
 
+import re
+
+_SOURCE = re.compile(r"\S*\.(?:cpp|hpp|c|h):\d+:\s*")
+
+
+def plain_text(message: str) -> str:
+    """Return ``message`` without the C++ source locations (``.../function.cpp:123:``) CasADi adds."""
+    return _SOURCE.sub("", message).strip()
+
 EXIT_OK = 0
 EXIT_SOLVER = 1
 EXIT_INPUT = 2

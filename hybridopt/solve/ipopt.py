@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import re
 import time
 from dataclasses import dataclass, field
 from typing import Any
@@ -10,13 +9,11 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from hybridopt.errors import InputError
+from hybridopt.errors import InputError, plain_text
 from hybridopt.transcription.base import NLP
 
 #: Ipopt statuses that count as a converged solve
 SUCCESS_STATUSES = {"Solve_Succeeded", "Solved_To_Acceptable_Level"}
-
-_CPP = re.compile(r"\S*\.(cpp|hpp):\d+:\s*")  # CasADi's source locations, not the user's words
 
 DEFAULT_IPOPT = {
     "sb": "yes",  # no banner
@@ -59,7 +56,7 @@ def refused_options(options: dict[str, Any]) -> str | None:
                        "print_time": False})
         s(x0=0)
     except RuntimeError as exc:
-        lines = [_CPP.sub("", ln).strip() for ln in str(exc).splitlines() if _CPP.sub("", ln).strip()]
+        lines = [plain_text(ln) for ln in str(exc).splitlines() if plain_text(ln)]
         return lines[-1] if lines else "unknown option or wrong value type"
     return None
 

@@ -62,6 +62,24 @@ def _known_list(names: Mapping[str, object]) -> str:
     return ", ".join(known) if known else "(none)"
 
 
+_SYMBOLS = {"Mod": "%", "FloorDiv": "//", "BitAnd": "&", "BitOr": "|", "BitXor": "xor", "LShift": "<<",
+            "RShift": ">>", "MatMult": "@", "Invert": "~", "Not": "not", "NotEq": "!=", "Is": "is",
+            "IsNot": "is not", "In": "in", "NotIn": "not in", "And": "and", "Or": "or"}
+
+
+def _symbol(op: ast.AST) -> str:
+    """Return how the file wrote an operator (``%``, ``!=``), not the parser's name for it."""
+    return repr(_SYMBOLS.get(type(op).__name__, "?"))
+
+
+def _found(value: object) -> str:
+    if isinstance(value, list):
+        return "a list"
+    if isinstance(value, dict):
+        return "a mapping"
+    return "nothing (null)" if value is None else "a value that is not text"
+
+
 class _Walker:
     def __init__(self, names: Mapping[str, object], text: str):
         self.names = names
@@ -105,14 +123,14 @@ class _Walker:
                 return a / b
             if isinstance(op, ast.Pow):
                 return a**b
-            raise self.fail(node, f"operator {type(op).__name__} is not allowed")
+            raise self.fail(node, f"operator {_symbol(op)} is not allowed")
         if isinstance(node, ast.UnaryOp):
             a = self.visit(node.operand)
             if isinstance(node.op, ast.USub):
                 return -a
             if isinstance(node.op, ast.UAdd):
                 return a
-            raise self.fail(node, f"operator {type(node.op).__name__} is not allowed")
+            raise self.fail(node, f"operator {_symbol(node.op)} is not allowed")
         if isinstance(node, ast.Call):
             if not isinstance(node.func, ast.Name):
                 raise self.fail(node, "only calls of the built-in functions are allowed")
@@ -134,7 +152,9 @@ class _Walker:
             raise self.fail(node, "indexing is not allowed")
         if isinstance(node, ast.Compare):
             raise self.fail(node, "a comparison is only allowed as a whole constraint")
-        raise self.fail(node, f"{type(node).__name__} syntax is not allowed")
+        seg = ast.get_source_segment(self.text.strip().replace("^", "**"), node) or ""
+        raise self.fail(node, f"{seg!r} is not allowed (only numbers, names, + - * / ^ and functions)"
+                        if seg else "this syntax is not allowed")
 
 
 def _parse_tree(text: str) -> ast.Expression:
@@ -164,9 +184,7 @@ def parse_expression(text: str | int | float, names: Mapping[str, object]) -> ca
     if isinstance(text, (int, float)):
         return ca.SX(float(text))
     if not isinstance(text, str):
-        found = "a list" if isinstance(text, list) else "a mapping" if isinstance(text, dict) else \
-            "nothing (null)" if text is None else "a value that is not text"
-        raise ExpressionError(f"expected an expression string, found {found}")
+        raise ExpressionError(f"expected an expression string, found {_found(text)}")
     expr = _walk(text, _parse_tree(text), names)
     if expr.is_constant() and not math.isfinite(float(ca.evalf(expr))):
         raise ExpressionError(f"{text!r} evaluates to {float(ca.evalf(expr))}, not a finite number")
@@ -182,7 +200,7 @@ def _constant_value(expr: ca.SX) -> float | None:
 def parse_constraint(text: str, names: Mapping[str, object]) -> Constraint:
     """Return ``lo <= expr <= hi`` for ``A <= B``, ``A >= B``, ``A == B`` or ``lo <= A <= hi``."""
     if not isinstance(text, str):
-        raise ExpressionError(f"expected a constraint string, found {type(text).__name__}")
+        raise ExpressionError(f"expected a constraint string, found {_found(text)}")
     tree = _parse_tree(text)
     node = tree.body
     if not isinstance(node, ast.Compare):
@@ -192,7 +210,7 @@ def parse_constraint(text: str, names: Mapping[str, object]) -> Constraint:
         if isinstance(op, (ast.Lt, ast.Gt)):
             raise ExpressionError(f"strict < and > are not constraints; use <= or >= in {text!r}")
         if not isinstance(op, (ast.LtE, ast.GtE, ast.Eq)):
-            raise ExpressionError(f"comparison {type(op).__name__} not allowed in {text!r}")
+            raise ExpressionError(f"comparison {_symbol(op)} not allowed in {text!r}")
     sides = [_walk(text, node.left, names)] + [_walk(text, c, names) for c in node.comparators]
     if len(ops) == 1:
         a, b = sides

@@ -18,6 +18,8 @@ from pathlib import Path
 from types import ModuleType
 from typing import Any
 
+from hybridopt.errors import plain_text
+
 _REFUSED: ContextVar[str | None] = ContextVar("hybridopt_model_code_refused", default=None)
 
 
@@ -45,7 +47,7 @@ def _line_in(file: Path | None, exc: BaseException) -> str:
 def _what(exc: BaseException) -> str:
     if isinstance(exc, SystemExit):
         return f"called sys.exit({exc.code!r}); a model file must return its model from build(), not exit"
-    text = str(exc).strip()
+    text = plain_text(str(exc))
     return f"raised {type(exc).__name__}" + (f": {text}" if text else "")
 
 
