@@ -34,3 +34,19 @@ def solve_variant(tmp_path):
         path = write_variant(DATA / f"{name}.yaml", tmp_path, scheme, knots, **top)
         return hybridopt.load(path).solve()
     return run
+
+
+def run_cli(capsys, *argv) -> tuple[int, str, str]:
+    """Run ``hybridopt ARGV`` in-process; return (exit code, stdout, stderr)."""
+    from hybridopt.cli import main
+
+    capsys.readouterr()
+    rc = main([str(a) for a in argv])
+    out, err = capsys.readouterr()
+    return rc, out, err
+
+
+def no_internal_failure(err: str) -> bool:
+    """Whether stderr is free of the marks of an unplanned error."""
+    return not any(m in err for m in ("internal failure", "Traceback", "NoneType", ".cpp",
+                                      "set_int_max_str_digits", "<unicode string>"))

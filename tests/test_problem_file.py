@@ -114,3 +114,129 @@ def test_a_failing_python_model_is_a_file_error(tmp_path, capsys):
     assert main(["check", str(path)]) == 2
     err = capsys.readouterr().err
     assert "model" in err and "RuntimeError: no such thing" in err and "Traceback" not in err
+
+
+# -- reliability round 2 (issue 11): every bad value is a clear exit 2 ---------------------------
+
+BALL = (Path(__file__).parent.parent / "configs" / "ball.yaml").read_text()
+
+
+def _check(tmp_path, capsys, text: str, name: str = "p.yaml") -> tuple[int, str]:
+    from conftest import run_cli
+
+    path = tmp_path / name
+    path.write_text(text)
+    rc, _, err = run_cli(capsys, "check", path)
+    return rc, err
+
+
+def _ball(old: str, new: str) -> str:
+    assert old in BALL
+    return BALL.replace(old, new)
+
+
+@pytest.mark.parametrize("old, new, field", [
+    ("- {mode: flight,", "- {mode: [flight],", "sequence[0].phases[0].mode"),
+    ("- {mode: flight,", "- {mode: {a: 1},", "sequence[0].phases[0].mode"),
+    ("guard: ground,", "guard: [ground],", "model.transitions[0].guard"),
+    ("from: flight,", "from: {a: 1},", "model.transitions[0].from"),
+    ("to: flight,", "to: [flight],", "model.transitions[0].to"),
+])
+def test_a_list_or_map_where_a_name_belongs_is_exit_2(tmp_path, capsys, old, new, field):
+    from conftest import no_internal_failure
+
+    rc, err = _check(tmp_path, capsys, _ball(old, new))
+    assert rc == 2 and field in err and no_internal_failure(err)
+    assert "unhashable" not in err
+
+
+@pytest.mark.parametrize("old, new, field", [
+    ("radius: 0.08", "radius: big", "model.drawing.bodies[0].radius"),
+    ("radius: 0.08", "radius: [1]", "model.drawing.bodies[0].radius"),
+    ("bodies: [{name: ball, x: x, z: z, radius: 0.08, color: C3}]", "bodies: 5", "model.drawing.bodies"),
+    ("bodies: [{name: ball, x: x, z: z, radius: 0.08, color: C3}]", "bodies: {a: 1}",
+     "model.drawing.bodies"),
+    ("x: x, z: z, radius", "x: [x], z: z, radius", "model.drawing.bodies[0].x"),
+])
+def test_a_bad_drawing_value_is_exit_2(tmp_path, capsys, old, new, field):
+    from conftest import no_internal_failure
+
+    rc, err = _check(tmp_path, capsys, _ball(old, new))
+    assert rc == 2 and field in err and no_internal_failure(err)
+
+
+def test_one_root_cause_gives_one_message(tmp_path, capsys):
+    rc, err = _check(tmp_path, capsys, _ball('vz: "-g"', 'vz: "-gg"'))
+    assert rc == 2 and "unknown name 'gg'" in err
+    assert "unknown mode 'flight'" not in err
+    assert err.count("error:") == 1
+
+
+def test_a_control_character_is_reported_with_its_line(tmp_path, capsys):
+    rc, err = _check(tmp_path, capsys, _ball("name: ball", "name: ba\x07ll"))
+    assert rc == 2 and "line 4" in err and "U+0007" in err
+    assert "<unicode string>" not in err and "position" not in err
+
+
+@pytest.mark.parametrize("name", ["../../x", "/tmp/x", "a/b", ".hidden", "a" * 300])
+def test_a_name_that_is_not_a_plain_file_name_is_refused(tmp_path, capsys, name):
+    rc, err = _check(tmp_path, capsys, _ball("name: ball", f"name: {name!r}"))
+    assert rc == 2 and "name (line 4)" in err
+
+
+def _limit_memory():  # a reader that never stops must not take the machine with it
+    import resource
+
+    resource.setrlimit(resource.RLIMIT_AS, (3 << 30, 3 << 30))
+
+
+def test_check_of_dev_zero_is_refused_at_once():
+    proc = subprocess.run([sys.executable, "-m", "hybridopt.cli", "check", "/dev/zero"],
+                          capture_output=True, text=True, timeout=60, preexec_fn=_limit_memory)
+    assert proc.returncode == 2 and "device" in proc.stderr
+
+
+def test_check_of_a_fifo_is_refused_without_hanging(tmp_path):
+    import os
+
+    fifo = tmp_path / "p.yaml"
+    os.mkfifo(fifo)
+    proc = subprocess.run([sys.executable, "-m", "hybridopt.cli", "check", str(fifo)],
+                          capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 2 and "FIFO" in proc.stderr
+
+
+def test_a_problem_file_over_the_size_cap_is_refused_before_reading(tmp_path, capsys):
+    path = tmp_path / "big.yaml"
+    with open(path, "wb") as fh:
+        fh.truncate(50_000_000)  # sparse: costs no disk
+    from conftest import run_cli
+
+    rc, _, err = run_cli(capsys, "check", path)
+    assert rc == 2 and "at most" in err and "bytes" in err
+
+
+SINGULAR = """\
+name: singular
+method: contact-implicit
+model:
+  coordinates: [x, y]
+  velocities: [vx, vy]
+  params: {m: 1.0, g: 9.81}
+  mass: [[m, 0], [0, 0]]
+  forces: {vy: "-m*g"}
+  contacts:
+    ground: {distance: y, tangent: x, friction: 0.5}
+horizon: {knots: 10, duration: 1.0}
+initial: {x: 0, y: 0.5, vx: 0, vy: 0}
+"""
+
+
+def test_a_singular_mass_matrix_is_refused(tmp_path, capsys):
+    rc, err = _check(tmp_path, capsys, SINGULAR)
+    assert rc == 2 and "model.mass (line 7)" in err and "positive definite" in err
+
+
+def test_a_q_dependent_mass_matrix_singular_at_zero_only_is_fine(tmp_path, capsys):
+    rc, err = _check(tmp_path, capsys, SINGULAR.replace("[0, 0]]", "[0, x^2]]"))
+    assert rc == 0, err
