@@ -181,8 +181,15 @@ def test_a_csv_with_a_byte_order_mark_reads_its_first_column(tmp_path):
 def test_reading_a_fifo_or_device_is_refused(tmp_path):
     fifo = tmp_path / "f.csv"
     os.mkfifo(fifo)
-    code = ("import sys\nfrom hybridopt.errors import InputError\n"
-            "from hybridopt.output.files import read_csv\ntry:\n    read_csv(sys.argv[1])\nexcept InputError as exc:\n    print(exc)\n")
+    code = textwrap.dedent("""
+        import sys
+        from hybridopt.errors import InputError
+        from hybridopt.output.files import read_csv
+        try:
+            read_csv(sys.argv[1])
+        except InputError as exc:
+            print(exc)
+    """)
     for path, words in ((fifo, "FIFO"), ("/dev/zero", "device")):  # a child: the old reader hung
         proc = subprocess.run([sys.executable, "-c", code, str(path)], capture_output=True, text=True,
                               timeout=60)

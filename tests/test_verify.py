@@ -299,3 +299,126 @@ def test_replay_deviation_converges_at_the_scheme_order(tmp_path):
     assert 10 < devs[0] / devs[1] < 25
     assert 3 < linear[0] / linear[1] < 5.5
     assert linear[1] > 100 * devs[1]
+
+
+# -- reliability round 2 (issue 11): verify checks the files against each other --------------------
+
+
+@pytest.fixture(scope="module")
+def ball_dir(tmp_path_factory):
+    out = tmp_path_factory.mktemp("verify") / "ball"
+    assert main(["solve", str(BALL), "--out", str(out), "--quiet"]) == 0
+    return out
+
+
+def _copy_dir(ball_dir, tmp_path) -> Path:
+    bad = tmp_path / "bad"
+    shutil.copytree(ball_dir, bad)
+    return bad
+
+
+def _scale_column(path: Path, column: str, factor: float) -> None:
+    lines = path.read_text().splitlines()
+    j = lines[0].split(",").index(column)
+    for i in range(1, len(lines)):
+        cells = lines[i].split(",")
+        cells[j] = repr(float(cells[j]) * factor)
+        lines[i] = ",".join(cells)
+    path.write_text("\n".join(lines) + "\n")
+
+
+def test_a_tampered_solution_csv_does_not_verify(ball_dir, tmp_path, capsys):
+    bad = _copy_dir(ball_dir, tmp_path)
+    _scale_column(bad / "solution.csv", "vx", 2.0)
+    assert main(["verify", str(bad)]) == 1
+    err = capsys.readouterr().err
+    assert "solution.csv" in err and "collocation.csv" in err and "vx" in err
+
+
+def test_a_summary_that_disagrees_with_the_csv_does_not_verify(ball_dir, tmp_path, capsys):
+    bad = _copy_dir(ball_dir, tmp_path)
+    summary = json.loads((bad / "summary.json").read_text())
+    summary["total_duration"] *= 2
+    (bad / "summary.json").write_text(json.dumps(summary))
+    assert main(["verify", str(bad)]) == 1
+    assert "total_duration" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("flag", ["--atol", "--rtol"])
+def test_a_nan_tolerance_is_exit_2(ball_dir, tmp_path, capsys, flag):
+    bad = _copy_dir(ball_dir, tmp_path)
+    _scale_column(bad / "solution.csv", "vx", 2.0)
+    _scale_column(bad / "collocation.csv", "vx", 2.0)
+    assert main(["verify", str(bad), flag, "nan"]) == 2
+    assert flag in capsys.readouterr().err
+
+
+def test_verify_never_runs_model_code_named_inside_the_results(ball_dir, tmp_path, capsys):
+    marker = tmp_path / "RAN"
+    (tmp_path / "evil.py").write_text(f"open({str(marker)!r}, 'w').write('x')\n"
+                                      "from problems.ball import build\n")
+    (tmp_path / "evil.yaml").write_text(BALL.read_text().replace(
+        BALL.read_text()[BALL.read_text().index("model:"):BALL.read_text().index("sequence:")],
+        "model: evil.py\n"))
+    bad = _copy_dir(ball_dir, tmp_path)
+    summary = json.loads((bad / "summary.json").read_text())
+    summary["source"] = str(tmp_path / "evil.yaml")
+    (bad / "summary.json").write_text(json.dumps(summary))
+    assert main(["verify", str(bad)]) == 2
+    err = capsys.readouterr().err
+    assert "--problem" in err and "Python code" in err
+    assert not marker.exists()
+
+
+@pytest.mark.parametrize("damage, words", [
+    ("no point column", "point"),
+    ("header only", "no rows"),
+    ("one row", "row"),
+    ("summary is a list", "mapping"),
+])
+def test_a_damaged_result_is_exit_2(ball_dir, tmp_path, capsys, damage, words):
+    bad = _copy_dir(ball_dir, tmp_path)
+    col = bad / "collocation.csv"
+    lines = col.read_text().splitlines()
+    if damage == "no point column":
+        j = lines[0].split(",").index("point")
+        col.write_text("\n".join(",".join(c for i, c in enumerate(ln.split(",")) if i != j)
+                                 for ln in lines) + "\n")
+    elif damage == "header only":
+        for name in ("collocation.csv", "solution.csv"):
+            (bad / name).write_text((bad / name).read_text().splitlines()[0] + "\n")
+    elif damage == "one row":
+        for name in ("collocation.csv", "solution.csv"):
+            (bad / name).write_text("\n".join((bad / name).read_text().splitlines()[:2]) + "\n")
+        (bad / "summary.json").write_text(json.dumps({"source": str(BALL)}))
+    else:
+        (bad / "summary.json").write_text("[1, 2]\n")
+    assert main(["verify", str(bad), "--problem", str(BALL)]) == 2
+    err = capsys.readouterr().err
+    assert words in err and "internal failure" not in err
+
+
+@pytest.mark.parametrize("args, words", [
+    (["--duration", "inf"], "finite"),
+    (["--duration", "nan"], "finite"),
+    (["--duration", "1e308"], "longer than"),
+    (["--step", "1e-9", "--integrator", "rk4"], "RK4 steps"),
+])
+def test_simulate_duration_and_step_are_bounded(tmp_path, capsys, args, words):
+    assert main(["simulate", str(BALL), *args, "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert words in err and "internal failure" not in err and "NaN to integer" not in err
+
+
+def test_simulate_time_stepping_step_count_is_bounded(tmp_path, capsys):
+    cfg = ROOT / "configs" / "brick_drop.yaml"
+    assert main(["simulate", str(cfg), "--duration", "1000", "--out", str(tmp_path / "o")]) == 2
+    assert "time steps" in capsys.readouterr().err
+
+
+def test_simulate_inputs_from_a_header_only_csv_is_exit_2(ball_dir, tmp_path, capsys):
+    csv = tmp_path / "solution.csv"
+    csv.write_text((ball_dir / "solution.csv").read_text().splitlines()[0] + "\n")
+    assert main(["simulate", str(BALL), "--inputs", str(csv), "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert "row" in err and "internal failure" not in err
