@@ -40,3 +40,39 @@ def test_a_guess_csv_of_another_problem_is_refused_with_the_field(tmp_path, caps
     assert main(["solve", str(src), "--out", str(tmp_path / "o"), "--quiet"]) == 2
     err = capsys.readouterr().err
     assert "guess.csv" in err and "lacks column(s) phase, t, x, v, u" in err
+
+
+# -- reliability round 2 (issue 11): a bad warm start is named, not Invalid_Number_Detected ---------
+
+
+def _warm_from(tmp_path, capsys, edit) -> tuple[int, str]:
+    from conftest import run_cli
+
+    src = write_variant(DATA / "brachistochrone.yaml", tmp_path, "hermite-simpson")
+    cold = hybridopt.load(src).solve(verify=False)
+    lines = cold.to_csv(tmp_path / "b.csv").read_text().splitlines()
+    (tmp_path / "b.csv").write_text("\n".join(edit(lines)) + "\n")
+    warm = write_variant(DATA / "brachistochrone.yaml", tmp_path, "hermite-simpson",
+                         guess={"csv": str(tmp_path / "b.csv")})
+    rc, _, err = run_cli(capsys, "solve", warm, "--out", tmp_path / "o", "--quiet")
+    return rc, err
+
+
+def test_a_nan_in_the_guess_csv_is_named(tmp_path, capsys):
+    def nan_cell(lines):
+        cells = lines[3].split(",")
+        cells[-1] = "nan"
+        return [*lines[:3], ",".join(cells), *lines[4:]]
+
+    rc, err = _warm_from(tmp_path, capsys, nan_cell)
+    assert rc == 2 and "guess.csv" in err and "b.csv" in err and "non-finite" in err
+    assert "Invalid_Number" not in err
+
+
+def test_a_truncated_guess_csv_is_named(tmp_path, capsys):
+    def truncate(lines):
+        return [*lines[:5], ",".join(lines[5].split(",")[:3])]
+
+    rc, err = _warm_from(tmp_path, capsys, truncate)
+    assert rc == 2 and "guess.csv" in err and "b.csv" in err
+    assert "Invalid_Number" not in err
