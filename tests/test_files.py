@@ -148,8 +148,9 @@ def test_an_unwritable_output_directory_is_found_before_the_solve(tmp_path, caps
 
     monkeypatch.setattr(Problem, "solve", never)
     (tmp_path / "file").write_text("a file, not a directory")
-    rc, _, err = run_cli(capsys, "solve", BALL, "--out", tmp_path / "file" / "sub", "--quiet")
-    assert rc == 2 and "output directory" in err and no_internal_failure(err)
+    for out in (tmp_path / "file" / "sub", tmp_path / ("d" * 300)):
+        rc, _, err = run_cli(capsys, "solve", BALL, "--out", out, "--quiet")
+        assert rc == 2 and "output directory" in err and no_internal_failure(err)
 
 
 def _summary_with_schedule(tmp_path) -> Path:

@@ -46,6 +46,7 @@ def _paths(data: Any, prefix: tuple = ()) -> list[tuple]:
 
 
 def _mutate(data: Any, path: tuple, how: str, value: Any) -> Any:
+    value = copy.deepcopy(value)  # never share (and so never mutate) the pool's lists and maps
     parent = data
     for p in path[:-1]:
         parent = parent[p]

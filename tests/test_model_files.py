@@ -41,3 +41,24 @@ def test_a_wrong_return_type_is_named_in_plain_words(tmp_path, capsys, ret, word
     rc, _, err = run_cli(capsys, "check", tmp_path / "p.yaml")
     assert rc == 2 and words in err and "HybridModel" in err
     assert "NoneType" not in err
+
+
+def test_a_casadi_error_in_a_model_names_no_casadi_source_file(tmp_path, capsys):
+    (tmp_path / "m.py").write_text("import casadi as ca\n\ndef build():\n"
+                                   "    return ca.SX.sym('x', 2) + ca.SX.sym('y', 3)\n")
+    (tmp_path / "p.yaml").write_text("model: m.py\n" + SEQUENCE)
+    rc, _, err = run_cli(capsys, "check", tmp_path / "p.yaml")
+    assert rc == 2 and "line 4" in err and ".cpp" not in err
+
+
+def test_a_python_contact_model_with_a_singular_mass_matrix_is_refused(tmp_path, capsys):
+    (tmp_path / "m.py").write_text(
+        "from hybridopt.models import ContactModel\n\ndef build():\n"
+        "    m = ContactModel('s')\n    x, y = m.coordinate('x'), m.coordinate('y')\n"
+        "    m.velocity('vx'), m.velocity('vy')\n    m.set_mass([[1, 0], [0, 0]])\n"
+        "    m.set_forces({'vy': -9.81})\n    m.add_contact('ground', y, x, 0.5)\n    return m\n")
+    (tmp_path / "p.yaml").write_text("model: m.py\nmethod: contact-implicit\n"
+                                     "horizon: {knots: 5, duration: 1.0}\n"
+                                     "initial: {x: 0, y: 0.5, vx: 0, vy: 0}\n")
+    rc, _, err = run_cli(capsys, "check", tmp_path / "p.yaml")
+    assert rc == 2 and "positive definite" in err, err

@@ -296,9 +296,13 @@ class OutputDir:
     def check(self, names: Iterable[str]) -> None:
         """Raise :class:`OutputError` if a file to be written exists and is not ours; take the lock."""
         names = list(names)
-        if self.path.exists() and not self.path.is_dir():
+        try:
+            exists = self.path.exists()
+        except OSError as exc:  # a name too long, a loop of links
+            raise OutputError(f"cannot use the output directory {self.path}: {exc.strerror or exc}") from None
+        if exists and not self.path.is_dir():
             raise OutputError(f"output path {self.path} exists and is not a directory")
-        if self.path.exists():
+        if exists:
             owned = self._owned()
             foreign = [n for n in names if (self.path / n).exists() and n not in owned]
             if foreign and not self.force:

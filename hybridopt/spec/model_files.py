@@ -92,4 +92,8 @@ def build_model(module: ModuleType, label: str, kinds: tuple[type, ...]) -> tupl
         found = "None" if model is None else f"a {type(model).__name__} object"
         want = " or ".join(k.__name__ for k in kinds)
         return None, f"build() of model {label} returned {found}; expected a {want}"
+    mass_problem = getattr(model, "mass_problem", None)  # a contact model's M(q): invertible
+    why = mass_problem() if callable(mass_problem) else None
+    if why:
+        return None, f"model {label}: {why}"
     return model, None
