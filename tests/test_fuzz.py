@@ -88,7 +88,7 @@ def _run(capsys, argv: list[str]) -> tuple[int, str]:
     return rc, capsys.readouterr().err
 
 
-@settings(max_examples=120, deadline=None, derandomize=True, database=None,
+@settings(max_examples=300, deadline=None, derandomize=True, database=None,
           suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
 @given(case=mutated())
 def test_check_of_a_mutated_config_ends_in_a_planned_exit(case, tmp_path, capsys):
@@ -100,7 +100,7 @@ def test_check_of_a_mutated_config_ends_in_a_planned_exit(case, tmp_path, capsys
     assert not any(m in err for m in BAD_MARKS), err
 
 
-@settings(max_examples=6, deadline=None, derandomize=True, database=None,
+@settings(max_examples=8, deadline=None, derandomize=True, database=None,
           suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
 @given(case=mutated())
 def test_solve_of_a_mutated_config_ends_in_a_planned_exit(case, tmp_path, capsys):

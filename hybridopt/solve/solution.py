@@ -94,23 +94,27 @@ class Solution:
         out = Path(out_dir)
         guard = files.OutputDir(out, force=force)
         guard.begin(output_files(csv=csv, plot=plot, animate=animate))  # journal first: output/files.py
-        written = []
-        if csv:
-            written.append(self.to_csv(out / "solution.csv"))
-            header, rows = self.point_rows()
-            if rows:
-                written.append(files.write_csv(out / "collocation.csv", header, rows))
-        if plot:
-            # matplotlib loads only when a figure is written (it is most of the import time)
-            from hybridopt.output.plots import plot_solution
+        written: list[Path] = []
+        try:
+            if csv:
+                written.append(self.to_csv(out / "solution.csv"))
+                header, rows = self.point_rows()
+                if rows:
+                    written.append(files.write_csv(out / "collocation.csv", header, rows))
+            if plot:
+                # matplotlib loads only when a figure is written (it is most of the import time)
+                from hybridopt.output.plots import plot_solution
 
-            written.append(plot_solution(self, out / "solution.png"))
-        if animate:
-            from hybridopt.output.plots import animate_solution
+                written.append(plot_solution(self, out / "solution.png"))
+            if animate:
+                from hybridopt.output.plots import animate_solution
 
-            path = animate_solution(self, out / "animation.gif")
-            if path is not None:
-                written.append(path)
-        written.append(files.write_json(out / "summary.json", self.summary))
+                path = animate_solution(self, out / "animation.gif")
+                if path is not None:
+                    written.append(path)
+            written.append(files.write_json(out / "summary.json", self.summary))
+        except BaseException:
+            guard.release()  # the journal says "writing": a re-run may replace what got written
+            raise
         guard.commit(written)
         return written
