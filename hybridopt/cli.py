@@ -244,7 +244,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     v = sub.add_parser("verify", help="replay a results directory's inputs through the simulator")
     v.add_argument("dir", type=Path, help="output directory of a solve (solution.csv, summary.json)")
-    v.add_argument("--problem", type=Path, help="problem file (default: the one summary.json names)")
+    v.add_argument("--problem", type=Path, help="problem file (default: the one summary.json names, "
+                   "whose Python model code, if any, is not run)")
     v.add_argument("--atol", type=float, help="absolute state tolerance (default 1e-2)")
     v.add_argument("--rtol", type=float, help="tolerance relative to each state's largest magnitude "
                    "(default 5e-2)")
