@@ -128,6 +128,8 @@ def _parse_assignments(items: list[str] | None, what: str) -> dict[str, float]:
             out[name.strip()] = float(value)
         except ValueError:
             raise InputError(f"{what} {item!r}: expected NAME=NUMBER") from None
+        if not math.isfinite(out[name.strip()]):
+            raise InputError(f"{what} {item!r}: expected a finite number")
     return out
 
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 
+import pytest
 from conftest import DATA, write_variant
 
 from hybridopt.cli import main
@@ -79,3 +80,22 @@ def test_a_users_collocation_csv_is_refused_before_the_solve(tmp_path, capsys, m
     assert main(["solve", str(src), "--out", str(out), "--quiet"]) == 2
     assert "collocation.csv" in capsys.readouterr().err
     assert not (out / "summary.json").exists()
+
+
+# -- reliability round 2 (issue 11): arguments are checked like file values -------------------------
+
+
+@pytest.mark.parametrize("argv, words", [
+    (["simulate", "configs/ball.yaml", "--initial", "x=nan"], "finite"),
+    (["simulate", "configs/ball.yaml", "--initial", "x=1e400"], "finite"),
+    (["schedule", "configs"], "directory"),
+    (["check", "configs"], "directory"),
+])
+def test_bad_arguments_are_exit_2_with_a_message(tmp_path, capsys, monkeypatch, argv, words):
+    from conftest import ROOT, no_internal_failure
+
+    monkeypatch.chdir(ROOT)
+    argv = [*argv, "--out", str(tmp_path / "o")] if argv[0] == "simulate" else argv
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert words in err and no_internal_failure(err)

@@ -60,13 +60,14 @@ def read_regular(path: str | Path, limit: int, what: str = "file") -> bytes:
         raise ReadError(path, "file not found") from None
     except OSError as exc:
         raise ReadError(path, f"cannot read the file ({exc.strerror})") from None
-    with os.fdopen(fd, "rb") as fh:
-        info = os.fstat(fh.fileno())
+    info = os.fstat(fd)
+    if not stat.S_ISREG(info.st_mode):
+        os.close(fd)
         if stat.S_ISDIR(info.st_mode):
             raise ReadError(path, f"expected {what}, found a directory")
-        if not stat.S_ISREG(info.st_mode):
-            raise ReadError(path, f"expected {what}, found a FIFO, socket or device (only regular "
-                            "files are read)")
+        raise ReadError(path, f"expected {what}, found a FIFO, socket or device (only regular "
+                        "files are read)")
+    with os.fdopen(fd, "rb") as fh:
         if info.st_size > limit:
             raise ReadError(path, f"expected {what} of at most {limit} bytes, found {info.st_size} bytes")
         try:
