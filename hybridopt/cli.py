@@ -8,13 +8,14 @@ verification.
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import sys
 import traceback
 from collections.abc import Callable
 from pathlib import Path
 
-from hybridopt.errors import EXIT_OK, EXIT_SOLVER, HybridoptError, InputError, UnverifiedSolution
+from hybridopt.errors import EXIT_OK, EXIT_SOLVER, HybridoptError, InputError, UnverifiedSolution, plain_text
 
 
 def _run(fn: Callable[[argparse.Namespace], int], args: argparse.Namespace) -> int:
@@ -31,7 +32,7 @@ def _run(fn: Callable[[argparse.Namespace], int], args: argparse.Namespace) -> i
     except Exception as exc:  # noqa: BLE001 - the last line of defence against a traceback
         if os.environ.get("HYBRIDOPT_DEBUG"):
             traceback.print_exc()
-        print(f"error: internal failure: {type(exc).__name__}: {exc} "
+        print(f"error: internal failure: {type(exc).__name__}: {plain_text(str(exc))} "
               "(set HYBRIDOPT_DEBUG=1 for the traceback)", file=sys.stderr)
         return EXIT_SOLVER
 
@@ -146,8 +147,10 @@ def cmd_track(args: argparse.Namespace) -> int:
             print(f"error: the solver did not converge ({solution.summary.get('status')}); "
                   "nothing to track", file=sys.stderr)
             return EXIT_SOLVER
+    guard = OutputDir(out.dir, force=args.force)
+    guard.begin(OUTPUT_FILES, replace=False)  # beside the solution files just written
     files = write_outputs(result, out.dir, solution.summary if solution is not None else None)
-    OutputDir(out.dir).record(files)
+    guard.commit(files)
     print(f"{problem.name}: tracking")
     print(describe(result))
     print("wrote " + ", ".join(dict.fromkeys(str(f) for f in [*written, *files])))
@@ -164,6 +167,8 @@ def _parse_assignments(items: list[str] | None, what: str) -> dict[str, float]:
             out[name.strip()] = float(value)
         except ValueError:
             raise InputError(f"{what} {item!r}: expected NAME=NUMBER") from None
+        if not math.isfinite(out[name.strip()]):
+            raise InputError(f"{what} {item!r}: expected a finite number")
     return out
 
 
@@ -173,11 +178,11 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 
     problem = _load(args)
     out = Path(problem.output.dir) if args.out else Path(problem.output.dir) / "simulation"
-    OutputDir(out, force=args.force).check(["simulation.csv", "summary.json"])
-    if args.duration is not None and not args.duration > 0:
-        raise InputError(f"--duration must be positive, found {args.duration}")
-    if args.step is not None and not args.step > 0:
-        raise InputError(f"--step must be positive, found {args.step}")
+    guard = OutputDir(out, force=args.force)
+    guard.check(["simulation.csv", "summary.json"])
+    for flag, v in (("--duration", args.duration), ("--step", args.step)):
+        if v is not None and not (math.isfinite(v) and v > 0):
+            raise InputError(f"{flag} must be a positive finite number of seconds, found {v}")
     options = SimOptions(method=args.integrator, **({"step": args.step} if args.step else {}))
     qp = None
     if args.step and args.method == "time-stepping":
@@ -192,9 +197,10 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         if exc.argument is None:
             raise
         raise PlanError(f"--{exc.argument}: {exc}") from None
+    guard.begin(["simulation.csv", "summary.json"])
     files = [run.trajectory.to_csv(out / "simulation.csv"),
              write_json(out / "summary.json", {"problem": problem.name, **run.summary()})]
-    OutputDir(out).record(files)
+    guard.commit(files)
     print(format_run(run))
     print("wrote " + ", ".join(str(f) for f in files))
     return EXIT_OK if run.trajectory.stopped is None else EXIT_SOLVER
@@ -204,6 +210,9 @@ def cmd_verify(args: argparse.Namespace) -> int:
     from hybridopt.simulation.verify import VerifyOptions, format_block
     from hybridopt.simulation.verify_results import verify_directory
 
+    for flag, v in (("--atol", args.atol), ("--rtol", args.rtol)):
+        if v is not None and not (math.isfinite(v) and v >= 0):
+            raise InputError(f"{flag} must be a finite number >= 0, found {v}")
     opts = VerifyOptions(**{k: v for k, v in (("atol", args.atol), ("rtol", args.rtol)) if v is not None})
     block = verify_directory(args.dir, args.problem, opts)
     print(format_block(block))
@@ -211,13 +220,16 @@ def cmd_verify(args: argparse.Namespace) -> int:
 
 
 def cmd_schedule(args: argparse.Namespace) -> int:
-    from hybridopt.output.files import write_text
+    from hybridopt.output.files import OutputDir, write_text
     from hybridopt.solve.schedule import schedule_from, sequence_yaml
 
     intervals = schedule_from(args.file)
     text = sequence_yaml(intervals, slack=args.slack)
-    if args.out:
-        write_text(args.out, text)
+    if args.out:  # the output rules of a solve: never over a user's file, journaled, locked
+        out = Path(args.out)
+        guard = OutputDir(out.parent, force=args.force)
+        guard.begin([out.name], replace=False)
+        guard.commit([write_text(out, text)])
         print(f"wrote {args.out}")
     else:
         print(text, end="")
@@ -309,6 +321,9 @@ def cmd_report(args: argparse.Namespace) -> int:
     from hybridopt.output.files import OutputDir
     from hybridopt.output.results import report_directory
 
+    if not Path(args.dir).is_dir():  # before --out's directory is prepared
+        raise InputError(f"DIR: {args.dir}: not a directory (expected the output directory of a solve "
+                         "or sweep)")
     path = _target(args.out, Path(args.dir) / "report.html", ".html", args.force)
     try:
         written = report_directory(args.dir, out=path)
@@ -439,6 +454,7 @@ def build_parser() -> argparse.ArgumentParser:
              "  hybridopt schedule results/brick_push/summary.json --out sequence.yaml")
     k.add_argument("file", type=Path, help="summary.json of a contact-implicit solve, or its YAML file")
     k.add_argument("--out", help="write the snippet here instead of printing it")
+    k.add_argument("--force", action="store_true", help="overwrite a file hybridopt did not write")
     k.add_argument("--slack", type=float, default=0.5,
                    help="each phase's duration is free in [(1-slack) d, (1+slack) d] (default 0.5)")
     k.set_defaults(func=cmd_schedule)
@@ -474,7 +490,8 @@ def build_parser() -> argparse.ArgumentParser:
     v = _sub(sub, "verify", "replay a results directory's inputs through the simulator",
              "  hybridopt verify results/hopper --atol 1e-3")
     v.add_argument("dir", type=Path, help="output directory of a solve (solution.csv, summary.json)")
-    v.add_argument("--problem", type=Path, help="problem file (default: the one summary.json names)")
+    v.add_argument("--problem", type=Path, help="problem file (default: the one summary.json names, "
+                   "whose Python model code, if any, is not run)")
     v.add_argument("--atol", type=float, help="absolute state tolerance (default 1e-2)")
     v.add_argument("--rtol", type=float, help="tolerance relative to each state's largest magnitude "
                    "(default 5e-2)")

@@ -162,3 +162,23 @@ def test_verify_tolerances_from_the_command_line_and_no_verify(tmp_path, capsys)
     assert main(["check", str(bad)]) == 2
     err = capsys.readouterr().err
     assert "verify.atol" in err and "unknown key 'tol'" in err
+
+
+# -- reliability round 2 (issue 11): arguments are checked like file values -------------------------
+
+
+@pytest.mark.parametrize("argv, words", [
+    (["simulate", "configs/ball.yaml", "--initial", "x=nan"], "finite"),
+    (["simulate", "configs/ball.yaml", "--initial", "x=1e400"], "finite"),
+    (["schedule", "configs"], "directory"),
+    (["check", "configs"], "directory"),
+])
+@pytest.mark.solve
+def test_bad_arguments_are_exit_2_with_a_message(tmp_path, capsys, monkeypatch, argv, words):
+    from conftest import ROOT, no_internal_failure
+
+    monkeypatch.chdir(ROOT)
+    argv = [*argv, "--out", str(tmp_path / "o")] if argv[0] == "simulate" else argv
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert words in err and no_internal_failure(err)

@@ -9,7 +9,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from hybridopt.errors import InputError
+from hybridopt.errors import InputError, plain_text
 from hybridopt.transcription.base import NLP
 
 #: Ipopt statuses that count as a converged solve
@@ -56,7 +56,7 @@ def refused_options(options: dict[str, Any]) -> str | None:
                        "print_time": False})
         s(x0=0)
     except RuntimeError as exc:
-        lines = [ln.strip() for ln in str(exc).splitlines() if ln.strip()]
+        lines = [plain_text(ln) for ln in str(exc).splitlines() if plain_text(ln)]
         return lines[-1] if lines else "unknown option or wrong value type"
     return None
 

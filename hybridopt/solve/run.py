@@ -38,14 +38,17 @@ def run(path: str | Path | Problem, *, out: str | None = None, force: bool = Fal
     opts = problem.output
     opts.animate = opts.animate or animate
     opts.report = opts.report or report
-    OutputDir(opts.dir, force=force).check(output_files(csv=opts.csv, plot=opts.plot,
-                                                        animate=opts.animate, report=opts.report))
-    tr = problem.transcribe()
-    if show is not None:
-        show(problem.describe(tr) + "\n")
-    solution = problem.solve(verbose=verbose, verify=verify, tr=tr, tolerances=tolerances)
-    if overrides:
-        solution.summary["overrides"] = list(overrides)
-    files = solution.write(opts.dir, csv=opts.csv, plot=opts.plot, animate=opts.animate, force=force,
-                           report=opts.report)
+    guard = OutputDir(opts.dir, force=force)  # refused, unwritable or locked: before any solve time
+    guard.check(output_files(csv=opts.csv, plot=opts.plot, animate=opts.animate, report=opts.report))
+    try:
+        tr = problem.transcribe()
+        if show is not None:
+            show(problem.describe(tr) + "\n")
+        solution = problem.solve(verbose=verbose, verify=verify, tr=tr, tolerances=tolerances)
+        if overrides:
+            solution.summary["overrides"] = list(overrides)
+        files = solution.write(opts.dir, csv=opts.csv, plot=opts.plot, animate=opts.animate,
+                               force=force, report=opts.report)
+    finally:
+        guard.release()
     return Run(problem, solution, files)

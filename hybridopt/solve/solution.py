@@ -95,28 +95,33 @@ class Solution:
         """Write the outputs into ``out_dir``; return the files written."""
         out = Path(out_dir)
         guard = files.OutputDir(out, force=force)
-        guard.check(output_files(csv=csv, plot=plot, animate=animate, report=report))
-        written = []
-        if csv:
-            written.append(self.to_csv(out / "solution.csv"))
-            header, rows = self.point_rows()
-            if rows:
-                written.append(files.write_csv(out / "collocation.csv", header, rows))
-        if plot:
-            # matplotlib loads only when a figure is written (it is most of the import time)
-            from hybridopt.output.plots import plot_solution
+        # the journal first (output/files.py): what this run writes, before it writes it
+        guard.begin(output_files(csv=csv, plot=plot, animate=animate, report=report))
+        written: list[Path] = []
+        try:
+            if csv:
+                written.append(self.to_csv(out / "solution.csv"))
+                header, rows = self.point_rows()
+                if rows:
+                    written.append(files.write_csv(out / "collocation.csv", header, rows))
+            if plot:
+                # matplotlib loads only when a figure is written (it is most of the import time)
+                from hybridopt.output.plots import plot_solution
 
-            written.append(plot_solution(self, out / "solution.png"))
-        if animate:
-            from hybridopt.output.plots import animate_solution
+                written.append(plot_solution(self, out / "solution.png"))
+            if animate:
+                from hybridopt.output.plots import animate_solution
 
-            path = animate_solution(self, out / "animation.gif")
-            if path is not None:
-                written.append(path)
-        written.append(files.write_json(out / "summary.json", self.summary))
-        if report:
-            from hybridopt.output.report import write_report
+                path = animate_solution(self, out / "animation.gif")
+                if path is not None:
+                    written.append(path)
+            written.append(files.write_json(out / "summary.json", self.summary))
+            if report:
+                from hybridopt.output.report import write_report
 
-            written.append(write_report(out, self))
-        guard.record(written)
+                written.append(write_report(out, self))
+        except BaseException:
+            guard.release()  # the journal says "writing": a re-run may replace what got written
+            raise
+        guard.commit(written)
         return written
