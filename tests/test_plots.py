@@ -114,3 +114,22 @@ def test_plot_never_overwrites_a_users_file(hop, tmp_path, capsys):
     assert "--out: " in capsys.readouterr().err and mine.read_bytes() == b"my picture"
     assert main(["plot", str(hop / "out"), "--out", str(mine), "--force"]) == 0
     assert mine.read_bytes()[:4] == b"\x89PNG"
+
+
+def test_plot_never_runs_model_code_named_inside_the_results(tmp_path, capsys):
+    """A results directory whose summary.json names a problem file with a `.py` model: `plot`
+    draws from the CSVs without importing that model (its code would write a marker file)."""
+    import json
+
+    marker = tmp_path / "PWNED"
+    (tmp_path / "evil.py").write_text(f"open({str(marker)!r}, 'w').write('ran')\n"
+                                      "from hybridopt.problems.ball import build\n")
+    (tmp_path / "p.yaml").write_text("model: evil.py\nsequence: [{mode: flight, knots: 5, "
+                                     "duration: 0.3}]\ninitial: {x: 0, z: 1, vz: 0}\n")
+    res = tmp_path / "res"
+    res.mkdir()
+    (res / "solution.csv").write_text("phase,mode,t,z,vz\n0,flight,0.0,1.0,0.0\n0,flight,0.1,0.95,-0.98\n")
+    (res / "summary.json").write_text(json.dumps({"problem": "p", "source": str(tmp_path / "p.yaml")}))
+    assert main(["plot", str(res), "--out", str(tmp_path / "p.png")]) == 0, capsys.readouterr().err
+    assert not marker.exists()
+    assert (tmp_path / "p.png").stat().st_size > 0

@@ -19,6 +19,8 @@ from hybridopt.errors import ResultError
 from hybridopt.output.files import read_csv
 from hybridopt.output.report import write_report
 from hybridopt.solve.solution import PhaseSolution, Solution
+from hybridopt.spec.model_files import model_code_refused
+from hybridopt.spec.problem_file import ConfigError, load_problem
 
 _META = ("phase", "mode", "t", "point")
 
@@ -40,15 +42,16 @@ def _read_summary(directory: Path) -> dict[str, Any]:
 
 def _load_problem(summary: dict[str, Any], header: list[str]):
     """Return the problem that summary.json names, or None if it is gone or no longer fits."""
-    from hybridopt.spec.problem_file import ConfigError, load_problem
-
     source = summary.get("source")
-    if not source or not Path(source).is_file():
+    if not isinstance(source, str) or not Path(source).is_file():
         return None
     try:
-        problem = load_problem(source)
+        # a path read from the results: its YAML is read, but no model code it names is run
+        with model_code_refused("a results directory names this problem file; its model's code runs "
+                                "only from a file given on the command line"):
+            problem = load_problem(source)
     except (ConfigError, OSError, ValueError):
-        return None
+        return None  # drawn without the model (no drawing, default groups)
     m = problem.model
     if any(n not in header for n in [*m.state_names, *m.input_names]):
         return None
