@@ -11,7 +11,7 @@ problem file's ``params``); everything downstream works on a bound model.
 from __future__ import annotations
 
 from collections.abc import Iterable, Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import casadi as ca
@@ -21,21 +21,41 @@ from hybridopt.models.symbols import Bounds, ModelError, Number, PathConstraint,
 
 @dataclass
 class Mode:
-    """One continuous mode: ``x' = f(x, u)`` with the guards held at zero (its contact set)."""
+    """One continuous mode: ``x' = f(x, u)`` with the guards held at zero (its contact set).
+
+    Mechanical models (``hybridopt.models.mechanical_modes``) also give: ``outputs``, the mode's
+    value of each named output (contact forces λ, functions of x and u); ``entry``, functions of
+    x held at zero at the first point of a phase that starts the sequence (the contact holds
+    at position and velocity level; every transition into the mode establishes them);
+    ``held``, the contact points' distances (0) and tangents (constant) whose drift is measured.
+    """
 
     name: str
     rhs: ca.SX
     contact: tuple[str, ...] = ()
+    outputs: dict[str, ca.SX] = field(default_factory=dict)
+    entry: ca.SX | None = None
+    held_distances: ca.SX | None = None
+    held_tangents: ca.SX | None = None
 
 
 @dataclass
 class Transition:
-    """A switch ``source -> target``: optional guard φ(x⁻) = 0, jump map x⁺ = g(x⁻)."""
+    """A switch ``source -> target``: optional guard φ(x⁻) = 0, jump map x⁺ = g(x⁻).
+
+    ``checks`` (functions of x⁻ with bounds ``checks_lo`` ≤ · ≤ ``checks_hi``, e.g. an impact's
+    normal impulse ≥ 0) are imposed at the switch; ``outputs`` (e.g. impulses) are reported.
+    """
 
     source: str
     target: str
     guard: str | None
     jump: ca.SX
+    checks: ca.SX | None = None
+    checks_lo: tuple[float, ...] = ()
+    checks_hi: tuple[float, ...] = ()
+    check_labels: tuple[str, ...] = ()
+    outputs: dict[str, ca.SX] = field(default_factory=dict)
 
 
 class HybridModel(_Symbols):
@@ -55,6 +75,11 @@ class HybridModel(_Symbols):
         self.guards: dict[str, ca.SX] = {}
         self.transitions: dict[tuple[str, str], Transition] = {}
         self._functions: dict[tuple, ca.Function] = {}
+        #: named outputs (e.g. ``foot.normal``): a placeholder symbol each, replaced in every
+        #: mode by that mode's expression (see :meth:`in_mode`)
+        self.outputs: dict[str, ca.SX] = {}
+        #: checks of a start point's states (nx × points) returning a message or None
+        self.guess_checks: list = []
 
     # -- declaration -------------------------------------------------------------------------
     def state(self, name: str, bounds: Sequence[Number | None] | None = None) -> ca.SX:
@@ -90,8 +115,30 @@ class HybridModel(_Symbols):
             table.update(self.param_values)
         else:
             table.update(zip(self.param_names, self._param_syms))
+        table.update(self.outputs)
         table["t"] = self.t
         return table
+
+    def in_mode(self, expr: ca.SX, mode: str) -> ca.SX:
+        """Return ``expr`` with every output placeholder replaced by its value in ``mode``."""
+        if not self.outputs or not ca.depends_on(expr, ca.vertcat(*self.outputs.values())):
+            return expr
+        values = self.modes[mode].outputs
+        names = list(self.outputs)
+        return ca.substitute(expr, ca.vertcat(*[self.outputs[n] for n in names]),
+                             ca.vertcat(*[_as_sx(values.get(n, 0.0)) for n in names]))
+
+    def output_function(self, mode: str) -> ca.Function | None:
+        """Return ``y(x, u)`` stacking the mode's outputs in the order of :attr:`outputs` (None if none)."""
+        if not self.outputs:
+            return None
+        key = ("y", mode)
+        if key not in self._functions:
+            values = self.modes[mode].outputs
+            self._functions[key] = ca.Function(
+                f"y_{mode}", [self.x, self.u], [ca.vertcat(*[_as_sx(values.get(n, 0.0))
+                                                             for n in self.outputs])])
+        return self._functions[key]
 
     def add_guard(self, name: str, phi: ca.SX) -> None:
         """Add a guard function φ(x); a mode's contact set holds it at zero."""
@@ -173,10 +220,10 @@ class HybridModel(_Symbols):
         out._functions = {}
         out.param_values = values
         sub = lambda e: self._substitute(e, values)  # noqa: E731
-        out.modes = {k: Mode(m.name, sub(m.rhs), m.contact) for k, m in self.modes.items()}
+        out.modes = {k: replace(m, rhs=sub(m.rhs)) for k, m in self.modes.items()}
         out.guards = {k: sub(g) for k, g in self.guards.items()}
         out.transitions = {
-            k: Transition(t.source, t.target, t.guard, sub(t.jump)) for k, t in self.transitions.items()
+            k: replace(t, jump=sub(t.jump)) for k, t in self.transitions.items()
         }
         out.constraints = [
             PathConstraint(sub(c.expr), c.lo, c.hi, c.modes, c.label) for c in self.constraints
@@ -223,7 +270,9 @@ class HybridModel(_Symbols):
         return self._functions[key]
 
     def constraints_for(self, mode: str, also: Sequence[PathConstraint] = ()) -> list[PathConstraint]:
-        """Return the path constraints that apply in ``mode``: the model's, then those of ``also``."""
-        return [c for c in [*self.constraints, *also] if c.modes is None or mode in c.modes]
+        """Return the path constraints that apply in ``mode``: the model's, then those of ``also``
+        (named outputs replaced by their values in ``mode``)."""
+        return [replace(c, expr=self.in_mode(c.expr, mode)) for c in [*self.constraints, *also]
+                if c.modes is None or mode in c.modes]
 
 

@@ -11,6 +11,7 @@ from __future__ import annotations
 import time
 from typing import TYPE_CHECKING, Any
 
+from hybridopt.models.mechanical import check_start_point
 from hybridopt.simulation.verify import attach_verification
 from hybridopt.solve.guess import initial_point
 from hybridopt.solve.ipopt import SUCCESS_STATUSES
@@ -29,6 +30,7 @@ def solve(problem: Problem, verbose: bool = False, verify: bool = True,
     start = time.perf_counter()
     tr = tr or problem.transcribe()
     w0 = initial_point(tr, problem.guess, problem.source)
+    check_start_point(problem.model, tr.phase_arrays(tr.unpack(w0)), problem.source)
     build = time.perf_counter() - start
     outcome = problem.strategy().run(tr, w0, problem.solver, verbose=verbose)
     traj = tr.unpack(outcome.w)

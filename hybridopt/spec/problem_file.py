@@ -20,10 +20,11 @@ import casadi as ca
 
 import hybridopt.problems as pkg
 from hybridopt.models import ContactModel, HybridModel, ModelError, PathConstraint
+from hybridopt.models.mechanical import MechanicalModel
 from hybridopt.solve.complementarity import DEFAULT_STRATEGY, STRATEGIES, option_names
 from hybridopt.solve.ipopt import refused_options
 from hybridopt.solve.problem import OutputOptions, Problem
-from hybridopt.spec import inline
+from hybridopt.spec import inline, mechanics
 from hybridopt.spec.diagnostics import (
     ConfigError,
     Report,
@@ -130,9 +131,9 @@ def _model_from_module(report: Report, value: str, base: Path) -> HybridModel | 
     except Exception as exc:  # noqa: BLE001 - a user's build() may fail in any way
         report.error(path, f"build() of model {value!r} raised {type(exc).__name__}: {exc}")
         return None
-    if not isinstance(model, (HybridModel, ContactModel)):
+    if not isinstance(model, (HybridModel, ContactModel, MechanicalModel)):
         report.error(path, f"build() of {value!r} returned {type(model).__name__}, "
-                     "expected a HybridModel or ContactModel")
+                     "expected a HybridModel, ContactModel or MechanicalModel")
         return None
     return model
 
@@ -144,12 +145,16 @@ def _resolve_model(report: Report, data: dict, base: Path, name: str, method: st
     value = data["model"]
     if isinstance(value, str):
         model = _model_from_module(report, value, base)
+    elif isinstance(value, dict) and "mechanics" in value:
+        model = mechanics.build_mechanical(report, ("model",), value, name, method)
     elif isinstance(value, dict):
         builder = inline.build_contact if method == "contact-implicit" else inline.build_hybrid
         model = builder(report, ("model",), value, name)
     else:
         report.expected(("model",), "a built-in model name, a .py path or an inline mapping", value)
         return None
+    if isinstance(model, MechanicalModel):  # one description serves both methods
+        model = mechanics.for_method(report, model, method)
     if model is None:
         return None
     want = ContactModel if method == "contact-implicit" else HybridModel

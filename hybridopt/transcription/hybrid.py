@@ -30,6 +30,7 @@ from hybridopt.output.files import TableCSV
 from hybridopt.transcription.base import NLP, PhaseArrays
 from hybridopt.transcription.base import boundary_value as _boundary_value
 from hybridopt.transcription.base import midpoint as _midpoint
+from hybridopt.transcription.mechanical import entry_rows, switch_outputs
 from hybridopt.transcription.residuals import measure_hybrid
 from hybridopt.transcription.schemes import Scheme, point_blocks
 
@@ -188,9 +189,7 @@ class HybridTranscription:
         Xs, Us, Ts = [], [], []
         t0 = ca.SX(0)
         cost = ca.SX(0)
-        running_fn = None
-        if self.running is not None:
-            running_fn = ca.Function("L", [model.x, model.u, model.t], [self.running])
+        running_fns: dict[str, ca.Function] = {}  # per mode: named outputs take the mode's values
         for ph, lay in zip(self.phases, self.layouts):
             M = lay.points
             X = ca.reshape(w[lay.x], self.nx, M)
@@ -209,6 +208,12 @@ class HybridTranscription:
             Ts.append(T)
             h = T / ph.knots
             N = ph.knots
+            running_fn = None
+            if self.running is not None:
+                if ph.mode not in running_fns:
+                    running_fns[ph.mode] = ca.Function("L", [model.x, model.u, model.t],
+                                                       [model.in_mode(self.running, ph.mode)])
+                running_fn = running_fns[ph.mode]
             needs_t = running_fn is not None or bool(self.constraints) or bool(model.constraints)
             tpts = t0 + T * ca.DM(self.fractions(ph)).T if needs_t else None  # 1 × M
 
@@ -224,7 +229,10 @@ class HybridTranscription:
             # guards at every knot
             knots = X[:, ::s]
             contact = set(model.modes[ph.mode].contact)
+            domain = getattr(model.modes[ph.mode], "domain", None)
             for gname in model.guards:
+                if domain is not None and gname not in domain and gname not in contact:
+                    continue
                 phi = model.mapped(model.guard_function(gname), N + 1)(knots)
                 if gname in contact:
                     add(f"phase {ph.index} ({ph.mode}) guard {gname} == 0", phi, 0.0, 0.0)
@@ -251,6 +259,14 @@ class HybridTranscription:
             if tr.guard is not None:
                 add(f"switch {p}->{p + 1} guard {tr.guard}", model.guard_function(tr.guard)(xm), 0.0, 0.0)
             add(f"switch {p}->{p + 1} jump", Xs[p + 1][:, 0] - model.jump_function(a, b)(xm), 0.0, 0.0)
+            if tr.checks is not None:  # e.g. an impact's normal impulse >= 0
+                chk = ca.Function("chk", [model.x], [tr.checks])
+                add(f"switch {p}->{p + 1} checks", chk(xm), np.array(tr.checks_lo), np.array(tr.checks_hi))
+
+        # a mechanical mode's contact holds (position, velocity) where the sequence starts
+        entry = entry_rows(model, self.phases[0].mode, self.initial)
+        if entry is not None:
+            add(f"phase 0 ({self.phases[0].mode}) contact holds", entry(Xs[0][:, 0]), 0.0, 0.0)
 
         # boundary conditions: fixed values and bounds go on the variables themselves
         first, last = self.layouts[0], self.layouts[-1]
@@ -270,7 +286,8 @@ class HybridTranscription:
 
         T_total = t0
         if self.terminal is not None:
-            phi_T = ca.Function("Phi", [model.x, self.T_symbol], [self.terminal])
+            phi_T = ca.Function("Phi", [model.x, self.T_symbol],
+                                [model.in_mode(self.terminal, self.phases[-1].mode)])
             cost = cost + phi_T(Xs[-1][:, -1], T_total)
         if self.time_weight:
             cost = cost + self.time_weight * T_total
@@ -394,19 +411,29 @@ class HybridTranscription:
         return [f"NLP       {self.n_variables} variables, {self.n_constraints} constraints"]
 
     def summary_fields(self, trajs: list[PhaseTrajectory]) -> dict[str, Any]:
-        return {"phases": [{"phase": t.index, "mode": t.mode, "t0": float(t.t[0]),
-                            "duration": t.duration, "knots": (len(t.t) - 1) // t.stride}
-                           for t in trajs],
-                "total_duration": float(sum(t.duration for t in trajs))}
+        out: dict[str, Any] = {
+            "phases": [{"phase": t.index, "mode": t.mode, "t0": float(t.t[0]),
+                        "duration": t.duration, "knots": (len(t.t) - 1) // t.stride} for t in trajs],
+            "total_duration": float(sum(t.duration for t in trajs))}
+        impacts = switch_outputs(self.model, trajs)
+        if impacts:
+            out["impacts"] = impacts
+        return out
 
     def phase_arrays(self, trajs: list[PhaseTrajectory]) -> list[PhaseArrays]:
         names_x, names_u = self.model.state_names, self.model.input_names
         out = []
         for t in trajs:
             k = t.knot_slice
+            y = self.model.output_function(t.mode)
+            extra = {}
+            if y is not None:
+                Y = np.asarray(y.map(t.X[:, k].shape[1])(t.X[:, k], t.U[:, k]), float)
+                extra = {n: Y[i] for i, n in enumerate(self.model.outputs)}
             out.append(PhaseArrays(
                 index=t.index, mode=t.mode, t=t.t[k],
                 states={n: t.X[i, k] for i, n in enumerate(names_x)},
                 inputs={n: t.U[i, k] for i, n in enumerate(names_u)},
-                duration=t.duration, points_t=t.t, points_X=t.X, points_U=t.U, stride=t.stride))
+                duration=t.duration, points_t=t.t, points_X=t.X, points_U=t.U, stride=t.stride,
+                extra=extra))
         return out

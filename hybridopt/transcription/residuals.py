@@ -14,6 +14,7 @@ import casadi as ca
 import numpy as np
 
 from hybridopt.models import HybridModel, PathConstraint
+from hybridopt.transcription.mechanical import contact_drift, switch_check_violation
 from hybridopt.transcription.schemes import Scheme, point_blocks
 
 if TYPE_CHECKING:  # hybrid.py imports this module; a type only
@@ -30,6 +31,8 @@ class Residuals:
     max_jump_violation: float = 0.0
     max_boundary_violation: float = 0.0
     max_complementarity: float = 0.0
+    #: mechanical modes: largest |φ| of an active contact, or motion of its tangent point [m]
+    max_contact_drift: float = 0.0
 
     def as_dict(self) -> dict[str, float]:
         return {k: float(v) for k, v in asdict(self).items()}
@@ -68,7 +71,11 @@ def measure_hybrid(
             res.max_defect = max(res.max_defect, float(np.max(np.abs(d))) if d.size else 0.0)
         knots = tr.X[:, ::s]
         contact = set(model.modes[tr.mode].contact)
+        domain = getattr(model.modes[tr.mode], "domain", None)
+        res.max_contact_drift = max(res.max_contact_drift, contact_drift(model, tr.mode, knots))
         for g in model.guards:
+            if domain is not None and g not in domain and g not in contact:
+                continue
             phi = _numeric(model.mapped(model.guard_function(g), N + 1), knots).ravel()
             v = np.max(np.abs(phi)) if g in contact else max(0.0, -np.min(phi))
             res.max_guard_violation = max(res.max_guard_violation, float(v))
@@ -91,6 +98,8 @@ def measure_hybrid(
         if t.guard is not None:
             res.max_guard_violation = max(res.max_guard_violation,
                                           abs(float(_numeric(model.guard_function(t.guard), xm).item())))
+        res.max_guard_violation = max(res.max_guard_violation,
+                                      switch_check_violation(model, a.mode, b.mode, xm))
         xp = _numeric(model.jump_function(a.mode, b.mode), xm).ravel()
         res.max_jump_violation = max(res.max_jump_violation, float(np.max(np.abs(b.X[:, 0] - xp))))
     x0, xf = trajs[0].X[:, 0], trajs[-1].X[:, -1]
