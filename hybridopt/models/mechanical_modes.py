@@ -90,6 +90,7 @@ def hybrid_model(mech: MechanicalModel) -> HybridModel:
         raise ModelError(f"mechanical model {mech.name!r} declares no modes (contact sets)")
     bound = mech.param_values is not None or not mech.param_names
     hm = MechanicalHybridModel(mech) if not bound else HybridModel(mech.name)
+    hm.mechanics = mech  # type: ignore[attr-defined]  # the description it was derived from
     _adopt(hm, mech)
     _state_decls(hm, mech)
     hm.defs = dict(mech.defs)  # type: ignore[attr-defined]

@@ -127,6 +127,10 @@ class _Walker:
                 raise self.fail(node, f"{name}() takes {arity} argument(s), found {len(node.args)}")
             return fn(*[self.visit(a) for a in node.args])
         if isinstance(node, ast.Attribute):
+            # a dotted name such as ``foot.normal`` (a contact force) when the table has it
+            if isinstance(node.value, ast.Name) and f"{node.value.id}.{node.attr}" in self.names:
+                value = self.names[f"{node.value.id}.{node.attr}"]
+                return value if isinstance(value, ca.SX) else ca.SX(float(value))
             raise self.fail(node, "attribute access is not allowed")
         if isinstance(node, ast.Subscript):
             raise self.fail(node, "indexing is not allowed")

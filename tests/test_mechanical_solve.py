@@ -1,0 +1,222 @@
+"""Mechanical models solved end to end: both methods, inline files, bad input, shipped configs."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+import hybridopt
+from hybridopt.cli import main
+
+ROOT = Path(__file__).resolve().parents[1]
+G = 9.81
+
+BRICK = """
+name: brick_mech
+method: contact-implicit
+model:
+  mechanics:
+    coordinates: [x, y]
+    velocities: [vx, vy]
+    inputs: {fx: [-20, 20]}
+    params: {m: 1.0, g: 9.81, mu: 0.5}
+    mass: [[m, 0], [0, m]]
+    potential: "m*g*y"
+    forces: {vx: fx}
+    contacts:
+      ground: {position: [x, y], friction: mu}
+  modes:
+    free: {contacts: []}
+    contact: {contacts: [ground]}
+horizon: {knots: 50, duration: 1.0}
+initial: {x: 0, y: 0, vx: 2, vy: 0}
+bounds: {inputs: {fx: [0, 0]}}
+"""
+
+STAND = """
+name: stand
+model: hopper_mech
+transcription: {scheme: hermite-simpson, knots: 10}
+sequence:
+  - {mode: stance, duration: 0.5}
+initial: {xb: 0, zb: 1, xf: 0, zf: 0, vxb: 0, vzb: 0, vxf: 0, vzf: 0}
+final: {xb: 0, zb: 1, vxb: 0, vzb: 0}
+cost: {running: "F^2 + tau^2"}
+solver: {tol: 1e-12}
+"""
+
+BALL = """
+name: ball_mech
+model:
+  mechanics:
+    coordinates: {x: null, z: null}
+    velocities: [vx, vz]
+    params: {m: 0.5, g: 9.81, e: 0.8}
+    kinetic: "0.5*m*(vx^2 + vz^2)"
+    potential: "m*g*z"
+    contacts:
+      ground: {position: [x, z], friction: 0.5}
+  modes:
+    flight: {contacts: []}
+  transitions:
+    - {from: flight, to: flight, impact: [ground], restitution: e}
+transcription: {scheme: hermite-simpson, knots: 10}
+sequence:
+  - {mode: flight, duration: [0.1, 2]}
+  - {mode: flight, duration: [0.1, 2]}
+initial: {x: 0, z: 1, vx: 1, vz: 0}
+constraints: ["z >= 0"]
+"""
+
+
+def backward_euler_stop(v0: float, h: float, decel: float) -> float:
+    """As tests/test_contact.py: v_{k+1} = max(v_k − h a, 0), x_{k+1} = x_k + h v_{k+1}."""
+    K = math.floor(v0 / (h * decel))
+    return h * (K * v0 - h * decel * K * (K + 1) / 2)
+
+
+def test_mechanical_brick_solves_contact_implicitly_with_the_backward_euler_stop(tmp_path):
+    path = tmp_path / "brick.yaml"
+    path.write_text(BRICK)
+    s = hybridopt.load(path).solve()
+    assert s.success
+    ph = s.phases[0]
+    assert ph.states["x"][-1] == pytest.approx(backward_euler_stop(2.0, 0.02, 0.5 * G), abs=1e-7)
+    assert s.summary["residuals"]["max_complementarity"] < 1e-6
+    assert set(ph.modes) <= {"free", "contact"}  # the schedule is labelled by the declared modes
+
+
+def test_standing_hopper_normal_force_is_the_weight(tmp_path):
+    path = tmp_path / "stand.yaml"
+    path.write_text(STAND)
+    s = hybridopt.load(path).solve()
+    assert s.success
+    ph = s.phases[0]
+    lam = ph.extra["foot.normal"]
+    assert np.max(np.abs(lam - 6.0 * G)) < 1e-8  # (m1 + m2) g
+    assert np.max(np.abs(ph.extra["foot.tangent"])) < 1e-8
+    assert s.summary["residuals"]["max_contact_drift"] < 1e-12
+
+
+def test_mechanical_hopper_gives_the_hand_written_optimum(tmp_path):
+    a = hybridopt.load(ROOT / "configs" / "hopper.yaml").solve(verify=False).summary
+    b = hybridopt.load(ROOT / "configs" / "hopper_mech.yaml").solve(verify=False).summary
+    assert a["success"] and b["success"]
+    assert b["objective"] == pytest.approx(a["objective"], rel=1e-6)
+    assert b["residuals"]["max_contact_drift"] < 1e-6
+    assert all(i["impulse foot.normal"] > 0 for i in b["impacts"])
+
+
+def test_contact_force_names_work_in_constraints_and_reach_the_csv(tmp_path):
+    data = yaml.safe_load((ROOT / "configs" / "hopper_mech.yaml").read_text())
+    data["constraints"] = [{"expr": "foot.normal <= 90", "modes": ["stance"]}]
+    data["sequence"] = data["sequence"][:3]
+    data["final"] = {"xb": 0.5, "zb": 1, "xf": 0.5, "zf": 0, "vxb": 0, "vzb": 0, "vxf": 0, "vzf": 0}
+    path = tmp_path / "capped.yaml"
+    path.write_text(yaml.safe_dump(data))
+    free = dict(data, constraints=[])
+    free_path = tmp_path / "free.yaml"
+    free_path.write_text(yaml.safe_dump(free))
+    capped = hybridopt.load(path).solve(verify=False)
+    loose = hybridopt.load(free_path).solve(verify=False)
+    assert capped.success and loose.success
+    peak = lambda s: max(np.max(p.extra["foot.normal"]) for p in s.phases)  # noqa: E731
+    assert peak(loose) > 90 + 1  # the cap binds ...
+    assert peak(capped) <= 90 + 1e-6  # ... and holds
+    assert capped.summary["objective"] > loose.summary["objective"]
+    capped.write(tmp_path / "out", plot=False)
+    header = (tmp_path / "out" / "solution.csv").read_text().splitlines()[0].split(",")
+    assert "foot.normal" in header and "foot.tangent" in header
+
+
+def test_inline_ball_bounces_with_restitution(tmp_path):
+    path = tmp_path / "ball.yaml"
+    path.write_text(BALL)
+    s = hybridopt.load(path).solve()
+    assert s.success, s.summary["status"]
+    a, b = s.phases
+    assert b.states["vz"][0] == pytest.approx(-0.8 * a.states["vz"][-1], rel=1e-9)
+    assert a.duration == pytest.approx(math.sqrt(2 / G), rel=1e-6)  # the first fall
+    assert s.summary["impacts"][0]["impulse ground.normal"] > 0
+
+
+BAD = {
+    "nonsquare_mass": ("mass: [[m, 0], [0]]", "model.mechanics.mass[1]"),
+    "nonsymmetric_mass": ('mass: [[m, "0.1*cos(x)"], ["0.2*cos(x)", m]]', "not symmetric"),
+    "short_mass": ("mass: [[m, 0]]", "model.mechanics.mass"),
+    "velocities_length": ("velocities: [vx]", "model.mechanics.velocities"),
+    "contact_position": ("contacts: {ground: {position: [x], friction: mu}}",
+                         "model.mechanics.contacts.ground.position"),
+    "impact_unknown": ("transitions: [{from: flight, to: rest, impact: [hand]}]",
+                       "model.transitions[0].impact[0]"),
+}
+
+
+def _bad_file(change: str) -> str:
+    base = {
+        "mass": "mass: [[m, 0], [0, m]]",
+        "velocities": "velocities: [vx, vz]",
+        "contacts": "contacts: {ground: {position: [x, z], friction: mu}}",
+        "transitions": "transitions: [{from: flight, to: rest, impact: [ground]}]",
+    }
+    key = change.split(":")[0]
+    base[key] = change
+    return f"""model:
+  mechanics:
+    coordinates: [x, z]
+    {base['velocities']}
+    params: {{m: 1.0, g: 9.81, mu: 0.5}}
+    {base['mass']}
+    potential: "m*g*z"
+    {base['contacts']}
+  modes:
+    flight: {{contacts: []}}
+    rest: {{contacts: [ground]}}
+  {base['transitions']}
+sequence:
+  - {{mode: flight, duration: 1}}
+"""
+
+
+@pytest.mark.parametrize("case", sorted(BAD))
+def test_bad_mechanical_files_exit_2_naming_field_and_line(case, tmp_path, capsys):
+    change, field = BAD[case]
+    path = tmp_path / f"{case}.yaml"
+    path.write_text(_bad_file(change))
+    assert main(["check", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert field in err and "(line " in err and "Traceback" not in err
+
+
+def test_singular_mass_matrix_at_the_guess_is_an_input_error(tmp_path, capsys):
+    text = _bad_file("mass: [[m, 0], [0, \"m*x^2\"]]")  # singular where x = 0: the linear guess
+    path = tmp_path / "singular.yaml"
+    path.write_text(text + "initial: {x: 0, z: 1, vx: 0, vz: 0}\n")
+    assert main(["solve", str(path), "--out", str(tmp_path / "out"), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "mass matrix is singular" in err and "Traceback" not in err
+
+
+MECH_CONFIGS = sorted(p for p in (ROOT / "configs").glob("*.yaml")
+                      if "mech" in p.stem)
+
+
+@pytest.mark.parametrize("path", MECH_CONFIGS, ids=[p.stem for p in MECH_CONFIGS])
+def test_friction_cone_holds_at_every_knot_of_shipped_mechanical_configs(path, tmp_path):
+    problem = hybridopt.load(path)
+    s = problem.solve(verify=False)
+    assert s.success
+    mech = problem.model.mechanics  # the bound mechanical model it was derived from
+    for ph in s.phases:
+        for c in mech.modes[ph.mode].contacts:
+            ln = ph.extra[f"{c}.normal"]
+            lt = ph.extra.get(f"{c}.tangent", np.zeros_like(ln))
+            mu = mech.contacts[c].friction
+            assert np.min(ln) >= -1e-7
+            if mu is not None:
+                assert np.max(np.abs(lt) - mu * ln) <= 1e-7
+    assert s.summary["residuals"]["max_contact_drift"] < 1e-6
