@@ -13,6 +13,8 @@ from hybridopt.models import ModelError
 from hybridopt.models.mechanical import MechanicalModel
 from hybridopt.models.mechanical_modes import contact_model, hybrid_model
 
+pytestmark = pytest.mark.unit
+
 M1, M2, L1, LC1, LC2, I1, I2, G = 1.3, 0.7, 1.1, 0.45, 0.6, 0.08, 0.05, 9.81
 
 

@@ -12,6 +12,8 @@ import yaml
 import hybridopt
 from hybridopt.cli import main
 
+pytestmark = pytest.mark.solve
+
 ROOT = Path(__file__).resolve().parents[1]
 G = 9.81
 
