@@ -62,6 +62,7 @@ def build() -> MechanicalModel:
     b.set_forces({"wT": -uh1 - uh2, "wf1": uh1 - uk1, "wt1": uk1, "wf2": uh2 - uk2, "wt2": uk2})
     b.add_contact("foot1", position=foot1, friction=mu)
     b.add_contact("foot2", position=foot2, friction=mu)
+    b.stabilization = 10.0  # Baumgarte rate of the stance foot [1/s]: drift 2e-7 m, not 2e-5
     b.add_mode("single", ["foot1"])
     v = {n: b.v[i] for i, n in enumerate(b.velocity_names)}
     b.add_transition("single", "single", impact=["foot2"], release=["foot1"],

@@ -97,7 +97,7 @@ def run_hybridopt_parts(path: Path) -> dict:
     t0 = time.perf_counter()
     tr = problem.transcribe()
     solver = build_solver(tr.nlp(), ipopt_options(problem.solver, False))
-    w0 = initial_point(tr, problem.guess)
+    w0 = initial_point(problem, tr)
     build = time.perf_counter() - t0
     res = solve_nlp(solver, w0, tr.lbw, tr.ubw, tr.lbg, tr.ubg)
     evals = sum(v for k, v in res.stats.items() if k.startswith("t_wall_nlp_"))

@@ -120,6 +120,9 @@ class MechanicalModel(_Symbols):
         #: named points (x(q), z(q)) for drawings; links between them form the skeleton
         self.points: dict[str, tuple[ca.SX, ca.SX]] = {}
         self.links: list[tuple[str, str]] = []
+        #: Baumgarte rate α [1/s] of the contact holds: J q̈ + J̇ q̇ = −2α J q̇ − α² φ (normal rows);
+        #: 0 keeps the plain acceleration level. On the contact manifold both are the same.
+        self.stabilization: float = 0.0
 
     # -- declaration -------------------------------------------------------------------------
     def coordinate(self, name: str, bounds: Sequence[Number | None] | None = None) -> ca.SX:
@@ -499,7 +502,13 @@ class MechanicalModel(_Symbols):
         sol = ca.solve(M, ca.horzcat(b, J.T))
         a0, A = sol[:, 0], sol[:, 1:]
         S = ca.mtimes(J, A)
-        lam = ca.solve(S, -Jdot_v - ca.mtimes(J, a0))
+        target = -Jdot_v
+        if self.stabilization:
+            alpha = float(self.stabilization)
+            nn = len(names)  # the normal rows come first; their functions are the distances
+            pos = ca.vertcat(phi[:nn], ca.SX.zeros(phi.numel() - nn, 1))
+            target = target - 2 * alpha * ca.mtimes(J, v) - alpha**2 * pos
+        lam = ca.solve(S, target - ca.mtimes(J, a0))
         return ContactSolve(a0 + ca.mtimes(A, lam), {n: lam[i] for i, n in enumerate(labels)})
 
     def impact(self, after: Sequence[str], impacting: Sequence[str] = (),

@@ -33,7 +33,7 @@ import casadi as ca
 import numpy as np
 
 from hybridopt.models.contact import ContactModel
-from hybridopt.models.drawing import Drawing
+from hybridopt.models.drawing import Drawing, DrawingBody
 from hybridopt.models.hybrid import HybridModel, Mode, Transition
 from hybridopt.models.mechanical import MechanicalModel, check_mass_at
 from hybridopt.models.symbols import ModelError, PathConstraint, _as_sx
@@ -77,9 +77,17 @@ def _state_decls(model, mech: MechanicalModel) -> None:
             target[-1] = sym
 
 
-def _drawing(mech: MechanicalModel) -> Drawing | None:
-    """Return the model's drawing."""
-    return mech.drawing
+def _drawing(mech: MechanicalModel, state: ca.SX) -> Drawing | None:
+    """Return the model's drawing, else a skeleton of its named points and links (expression
+    bodies, evaluated by one Function of the state once the model is bound)."""
+    drawing = mech.drawing
+    if drawing is None and mech.points:
+        bodies = [DrawingBody(n, None, None, 0.03, f"C{i % 10}", x_expr=px, z_expr=pz)
+                  for i, (n, (px, pz)) in enumerate(mech.points.items())]
+        drawing = Drawing(bodies=bodies, links=list(mech.links), ground=0.0)
+    if drawing is not None and mech.param_values is not None:
+        drawing = drawing.bound(state, lambda e: e)
+    return drawing
 
 
 def hybrid_model(mech: MechanicalModel) -> HybridModel:
@@ -168,7 +176,7 @@ def hybrid_model(mech: MechanicalModel) -> HybridModel:
 
     for c in mech.constraints:
         hm.constraints.append(PathConstraint(c.expr, c.lo, c.hi, c.modes, c.label))
-    hm.drawing = _drawing(mech)
+    hm.drawing = _drawing(mech, hm.x)
     if bound:
         mass_fn = mech.mass_check()
         hm.guess_checks.append(lambda X, where="the guess": check_mass_at(mass_fn, X, where))
@@ -194,7 +202,7 @@ def contact_model(mech: MechanicalModel) -> ContactModel:
         cm.constraints.append(PathConstraint(c.expr, c.lo, c.hi, None, c.label))
     for name, md in mech.modes.items():
         cm.label_contact_set(md.contacts, name)
-    cm.drawing = _drawing(mech)
+    cm.drawing = _drawing(mech, cm.x)
     return cm
 
 

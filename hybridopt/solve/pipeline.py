@@ -29,7 +29,7 @@ def solve(problem: Problem, verbose: bool = False, verify: bool = True,
     measure (and replay, ``verify``)."""
     start = time.perf_counter()
     tr = tr or problem.transcribe()
-    w0 = initial_point(tr, problem.guess, problem.source)
+    w0 = initial_point(problem, tr)
     check_start_point(problem.model, tr.phase_arrays(tr.unpack(w0)), problem.source)
     build = time.perf_counter() - start
     outcome = problem.strategy().run(tr, w0, problem.solver, verbose=verbose)

@@ -11,11 +11,14 @@ import casadi as ca
 
 from hybridopt.models import ContactModel, HybridModel, PathConstraint
 from hybridopt.solve import pipeline
+from hybridopt.solve.complementarity import CoarseToFine, horizon_levels
+from hybridopt.solve.guess import initial_point
 from hybridopt.solve.solution import Solution
 from hybridopt.solve.strategies import Direct
 from hybridopt.transcription.base import Transcription
 from hybridopt.transcription.contact import ContactTranscription
 from hybridopt.transcription.hybrid import HybridTranscription, PhaseSpec
+from hybridopt.transcription.periodic import Cycle
 from hybridopt.transcription.schemes import Scheme
 
 #: the transcription of each method
@@ -58,6 +61,9 @@ class Problem:
     #: the complementarity strategy (contact-implicit), from ``hybridopt.solve.complementarity``
     complementarity: Any = None
     sections: dict[str, Any] = field(default_factory=dict)  # further sections (e.g. tracking)
+    cycle: Cycle | None = None  # the long form of `periodic` (free offsets, closing jump)
+    notes: list[str] = field(default_factory=list)  # what the loader changed (printed by the CLI)
+    guess_spec: dict[str, Any] | None = None  # `guess: {simulate: ...}`
 
     def transcribe(self) -> Transcription:
         """Return the NLP of this problem (the transcription of its method)."""
@@ -65,9 +71,13 @@ class Problem:
 
     def strategy(self):
         """Return how the NLP is solved: the complementarity strategy, or one direct solve."""
-        if self.complementarity is not None:
-            return self.complementarity
-        return Direct(warm=self.guess != "linear")
+        if self.complementarity is None:
+            # a CSV guess is near a solution: Ipopt starts with a small barrier parameter
+            return Direct(warm=self.guess not in ("linear", "simulate"))
+        levels = horizon_levels(self.horizon["knots"], self.horizon.get("coarse"))
+        if len(levels) > 1 and self.guess == "linear":
+            return CoarseToFine(self.complementarity, tuple(levels))
+        return self.complementarity
 
     def solve(self, verbose: bool = False, verify: bool = True,
               tr: Transcription | None = None) -> Solution:
@@ -89,13 +99,14 @@ class Problem:
                          f"contacts {', '.join(m.contacts)}")
             lines.append(f"horizon   {self.horizon.get('knots')} steps, duration "
                          f"{_fmt_duration(self.horizon.get('duration'))}")
-            lines.append(f"strategy  {self.complementarity.describe()}; complementarity tol "
-                         f"{self.complementarity.tol:g}")
+            strategy = self.strategy()
+            lines.append(f"strategy  {strategy.describe()}; complementarity tol {strategy.tol:g}")
         else:
             lines.append(f"model     {m.name}: states {', '.join(m.state_names)}; "
                          f"inputs {', '.join(m.input_names) or '(none)'}")
             lines.append("modes     " + "; ".join(
-                f"{k} (contact: {', '.join(v.contact) or 'none'})" for k, v in m.modes.items()))
+                f"{k} (contact: {', '.join(v.contact) or 'none'}; domain: "
+                f"{', '.join(m.domain_of(k)) or 'none'})" for k, v in m.modes.items()))
             lines.append("transitions " + "; ".join(
                 f"{a}->{b}" + (f" on {t.guard}" if t.guard else "") for (a, b), t in m.transitions.items())
                 if m.transitions else "transitions (none)")
@@ -104,7 +115,21 @@ class Problem:
             for ph in self.phases:
                 lines.append(f"  [{ph.index}] {ph.mode:<12} knots {ph.knots:<4} duration "
                              f"{_fmt_duration(ph.duration)}")
-        lines += (tr or self.transcribe()).size_lines()
+        tr = tr or self.transcribe()
+        lines += tr.size_lines()
+        if self.cycle is not None:
+            c = self.cycle
+            lines.append(f"periodic  {', '.join(c.states) or '(none)'}"
+                         + (f" through {self.phases[-1].mode}->{self.phases[0].mode}" if c.jump else "")
+                         + (f"; free offsets {', '.join(c.free)}" if c.free else ""))
+        if self.guess != "linear":
+            w0 = initial_point(self, tr)  # opens and checks the guess (GuessError: exit 2)
+            if self.method == "hybrid":
+                durations = ", ".join(f"{t.duration:.4g}" for t in tr.unpack(w0))
+                what = "simulated through the sequence" if self.guess == "simulate" else f"csv {self.guess}"
+                lines.append(f"guess     {what}; phase durations {durations}")
+            else:
+                lines.append(f"guess     csv {self.guess}")
         return "\n".join(lines)
 
 

@@ -9,16 +9,23 @@ import casadi as ca
 from hybridopt.models import ContactModel, Drawing, DrawingBody, HybridModel, ModelError
 from hybridopt.spec.diagnostics import (
     Report,
-    check_bounds,
     check_mapping,
     check_names,
     check_number,
     describe,
 )
-from hybridopt.spec.expressions import ExpressionError, parse_constraint, parse_expression
+from hybridopt.spec.expressions import (
+    FUNCTIONS,
+    ExpressionError,
+    parse_constraint,
+    parse_expression,
+    referenced_names,
+)
+from hybridopt.spec.values import bounds as value_bounds
 from hybridopt.spec.yaml_lines import Path
 
-HYBRID_KEYS = {"states", "inputs", "params", "guards", "modes", "transitions", "constraints", "drawing"}
+HYBRID_KEYS = {"states", "inputs", "params", "defs", "guards", "modes", "transitions", "constraints",
+               "drawing"}
 CONTACT_KEYS = {"coordinates", "velocities", "inputs", "params", "mass", "forces", "contacts",
                 "constraints", "drawing"}
 
@@ -27,9 +34,9 @@ def _declare(report: Report, path: Path, value: Any, declare) -> None:
     """Declare names from a list, or a mapping name -> [lo, hi] / null."""
     if isinstance(value, dict):
         for name, b in value.items():
-            bounds = check_bounds(report, path + (name,), b)
-            if bounds is None:
-                continue
+            # bad bounds are reported here; the name is still declared (unbounded), so that its
+            # uses are not reported again as unknown names
+            bounds = value_bounds(report, path + (name,), b, {})  # numbers, or expressions of pi
             try:
                 declare(name, bounds)
             except ModelError as exc:
@@ -43,16 +50,79 @@ def _declare(report: Report, path: Path, value: Any, declare) -> None:
                 report.error(path + (i,), str(exc))
 
 
+def order_entries(report: Report, path: Path, value: dict, known: set[str], what: str) -> list[str]:
+    """Return the names of ``value`` (name -> expression) so each comes after those it uses;
+    a cycle is an error at the entry that closes it. Unknown names are left to the parser."""
+    deps = {k: referenced_names(v) & set(value) for k, v in value.items()}
+    order: list[str] = []
+    state: dict[str, int] = {}  # 1 = on the current path, 2 = placed
+
+    def visit(k: str, trail: list[str]) -> bool:
+        if state.get(k) == 2:
+            return True
+        if state.get(k) == 1:
+            loop = trail[trail.index(k):] + [k]
+            report.error(path + (k,), f"{what} {k!r} depends on itself: {' -> '.join(loop)}")
+            return False
+        state[k] = 1
+        ok = all([visit(d, trail + [k]) for d in sorted(deps[k])])
+        state[k] = 2
+        if ok:
+            order.append(k)
+        return ok
+
+    for k in value:
+        if k in known:
+            report.error(path + (k,), f"{what} {k!r} reuses the name of a state, input or parameter")
+            continue
+        if k in FUNCTIONS or not isinstance(k, str) or not k.isidentifier():
+            report.error(path + (k,), f"{what} name {k!r} is not a usable name")
+            continue
+        visit(k, [])
+    return list(dict.fromkeys(order))
+
+
 def _params(report: Report, path: Path, value: Any, model) -> None:
+    """Declare params: numbers, or expressions of the other params (derived, in dependency order)."""
     if check_mapping(report, path, value) is None:
         return
-    for name, v in value.items():
+    plain = {k: v for k, v in value.items() if not isinstance(v, str)}
+    for name, v in plain.items():
         num = check_number(report, path + (name,), v)
         if num is not None:
             try:
                 model.param(name, num)
             except ModelError as exc:
                 report.error(path + (name,), str(exc))
+    derived = {k: v for k, v in value.items() if isinstance(v, str)}
+    order = order_entries(report, path, derived, set(model.param_names), "param")
+    for name in order:
+        names = {n: model.param_symbol(n) for n in model.param_names}
+        expr = expression(report, path + (name,), derived[name], names)
+        if expr is None:
+            continue
+        defaults = ca.Function("d", [model.p], [expr])(ca.DM([model.param_defaults[n]
+                                                               for n in model.param_names]))
+        try:
+            model.param(name, float(defaults), expr)
+        except ModelError as exc:
+            report.error(path + (name,), str(exc))
+
+
+def _defs(report: Report, path: Path, value: Any, model) -> None:
+    """Declare ``defs``: named expressions of states, inputs, params and other defs."""
+    if check_mapping(report, path, value) is None:
+        return
+    known = set(model.symbols())
+    for name in order_entries(report, path, value, known, "def"):
+        names = model.symbols()
+        names.pop("t")
+        try:
+            expr = parse_expression(value[name], names)
+        except ExpressionError as exc:
+            report.error(path + (name,), f"def {name!r}: {exc}")
+            continue
+        model.defs[name] = expr
 
 
 def expression(report: Report, path: Path, text: Any, names: dict) -> ca.SX | None:
@@ -98,23 +168,51 @@ def constraint_list(report: Report, path: Path, value: Any, names: dict,
     return out
 
 
-def _drawing(report: Report, path: Path, value: Any, states: list[str]) -> Drawing | None:
-    if check_mapping(report, path, value, {"bodies", "links", "ground"}) is None:
+def _drawing(report: Report, path: Path, value: Any, states: list[str],
+             names: dict | None = None) -> Drawing | None:
+    """Parse ``drawing``: bodies at state names (or, with ``names``, expressions of the
+    states), ``points: {name: [x_expr, z_expr]}``, links between them, the ground height."""
+    if check_mapping(report, path, value, {"bodies", "points", "links", "ground"}) is None:
         return None
     drawing = Drawing()
+
+    def coordinate(p: Path, text: Any):
+        if isinstance(text, str) and text in states:
+            return text, None
+        if names is None:
+            report.expected(p, f"a state name ({', '.join(states)})", text)
+            return None, None
+        e = expression(report, p, text, names)
+        return None, e
+
     for i, body in enumerate(value.get("bodies", []) or []):
         p = path + ("bodies", i)
         if check_mapping(report, p, body, {"name", "x", "z", "radius", "color"}) is None:
             continue
-        for key in ("x", "z"):
-            if body.get(key) not in states:
-                report.expected(p + (key,), f"a state name ({', '.join(states)})", body.get(key))
-        drawing.bodies.append(DrawingBody(str(body.get("name", f"body{i}")), body.get("x"), body.get("z"),
-                                          float(body.get("radius", 0.05)), str(body.get("color", f"C{i}"))))
-    names = {b.name for b in drawing.bodies}
+        (xn, xe), (zn, ze) = coordinate(p + ("x",), body.get("x")), coordinate(p + ("z",), body.get("z"))
+        b = DrawingBody(str(body.get("name", f"body{i}")), xn, zn, float(body.get("radius", 0.05)),
+                        str(body.get("color", f"C{i}")))
+        if (xe is not None or ze is not None) and names is not None:
+            b.x_expr = xe if xe is not None else names[xn]
+            b.z_expr = ze if ze is not None else names[zn]
+        drawing.bodies.append(b)
+    points = value.get("points", {}) or {}
+    if check_mapping(report, path + ("points",), points) is not None:
+        for name, xz in points.items():
+            p = path + ("points", name)
+            if not (isinstance(xz, list) and len(xz) == 2):
+                report.expected(p, "[x_expr, z_expr]", xz)
+                continue
+            if names is None:
+                report.error(p, "points placed by expressions need a hybrid model")
+                continue
+            ex, ez = (expression(report, p + (j,), str(v), names) for j, v in enumerate(xz))
+            drawing.bodies.append(DrawingBody(str(name), None, None, 0.04, f"C{(len(drawing.bodies)) % 10}",
+                                              ex, ez))
+    known = {b.name for b in drawing.bodies}
     for i, link in enumerate(value.get("links", []) or []):
-        if not (isinstance(link, list) and len(link) == 2 and all(x in names for x in link)):
-            report.expected(path + ("links", i), "[body, body] naming two bodies", link)
+        if not (isinstance(link, list) and len(link) == 2 and all(x in known for x in link)):
+            report.expected(path + ("links", i), "[body, body] naming two bodies or points", link)
         else:
             drawing.links.append((link[0], link[1]))
     if "ground" in value:
@@ -135,9 +233,12 @@ def build_hybrid(report: Report, path: Path, spec: dict, name: str) -> HybridMod
     _declare(report, path + ("states",), spec["states"], model.state)
     _declare(report, path + ("inputs",), spec.get("inputs", []) or [], model.input)
     _params(report, path + ("params",), spec.get("params", {}) or {}, model)
+    _defs(report, path + ("defs",), spec.get("defs", {}) or {}, model)
     names = model.symbols()
     names.pop("t")
-    state_only = {k: v for k, v in names.items() if k not in model.input_names}
+    inputs = {u.element_hash() for u in model._input_syms}
+    state_only = {k: v for k, v in names.items() if k not in model.input_names
+                  and not (isinstance(v, ca.SX) and {e.element_hash() for e in ca.symvar(v)} & inputs)}
 
     guards = spec.get("guards", {}) or {}
     if check_mapping(report, path + ("guards",), guards) is not None:
@@ -155,7 +256,7 @@ def build_hybrid(report: Report, path: Path, spec: dict, name: str) -> HybridMod
             report.error(path + ("modes",), "expected at least one mode, found none")
         for m, body in modes.items():
             p = path + ("modes", m)
-            if check_mapping(report, p, body, {"dynamics", "contact"}) is None:
+            if check_mapping(report, p, body, {"dynamics", "contact", "domain"}) is None:
                 continue
             dyn = body.get("dynamics")
             if check_mapping(report, p + ("dynamics",), dyn) is None:
@@ -178,9 +279,16 @@ def build_hybrid(report: Report, path: Path, spec: dict, name: str) -> HybridMod
                 if c not in model.guards:
                     report.error(p + ("contact", i), f"unknown guard {c!r}; guards are: "
                                  f"{', '.join(model.guards) or '(none)'}")
+            domain = None
+            if "domain" in body:
+                domain = check_names(report, p + ("domain",), body["domain"] or []) or []
+                for i, c in enumerate(domain):
+                    if c not in model.guards:
+                        report.error(p + ("domain", i), f"unknown guard {c!r}; guards are: "
+                                     f"{', '.join(model.guards) or '(none)'}")
             if len(rhs) == model.nx and report.ok:
                 try:
-                    model.add_mode(m, rhs, contact_names)
+                    model.add_mode(m, rhs, contact_names, domain)
                 except ModelError as exc:
                     report.error(p, str(exc))
 
@@ -230,7 +338,9 @@ def build_hybrid(report: Report, path: Path, spec: dict, name: str) -> HybridMod
                                              names, list(model.modes)):
             model.add_constraint(c.expr, c.lo, c.hi, only, text)
     if "drawing" in spec:
-        model.drawing = _drawing(report, path + ("drawing",), spec["drawing"], model.state_names)
+        drawn = {k: v for k, v in state_only.items() if k in model.state_names
+                 or k in model.param_names or k in model.defs}
+        model.drawing = _drawing(report, path + ("drawing",), spec["drawing"], model.state_names, drawn)
     return model if report.ok else None
 
 

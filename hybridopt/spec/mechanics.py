@@ -14,13 +14,14 @@ import casadi as ca
 from hybridopt.models import ContactModel, HybridModel, ModelError
 from hybridopt.models.mechanical import MechanicalModel
 from hybridopt.models.mechanical_modes import contact_model, hybrid_model
-from hybridopt.spec.diagnostics import Report, check_mapping, check_names
+from hybridopt.spec.diagnostics import Report, check_mapping, check_names, check_number
 from hybridopt.spec.inline import _declare, _drawing, _params, constraint_list, expression
 from hybridopt.spec.yaml_lines import Path
 
 MODEL_KEYS = {"mechanics", "modes", "transitions"}
 MECH_KEYS = {"coordinates", "velocities", "inputs", "params", "defs", "mass", "kinetic", "potential",
-             "forces", "contacts", "guards", "points", "links", "constraints", "drawing"}
+             "forces", "contacts", "guards", "points", "links", "constraints", "drawing",
+             "stabilization"}
 CONTACT_KEYS = {"position", "distance", "tangent", "friction"}
 TRANSITION_KEYS = {"from", "to", "impact", "release", "restitution", "relabel", "guard"}
 
@@ -165,7 +166,12 @@ def _mechanics(report: Report, path: Path, spec: dict, name: str) -> MechanicalM
         else:
             model.add_link(link[0], link[1])
     if "drawing" in spec:
-        model.drawing = _drawing(report, path + ("drawing",), spec["drawing"], model.state_names)
+        model.drawing = _drawing(report, path + ("drawing",), spec["drawing"], model.state_names,
+                                 qv_names)
+    if "stabilization" in spec:
+        alpha = check_number(report, path + ("stabilization",), spec["stabilization"],
+                             nonnegative=True)
+        model.stabilization = alpha or 0.0
     return model
 
 
