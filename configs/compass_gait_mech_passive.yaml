@@ -14,7 +14,9 @@ bounds: {inputs: {u: [0, 0]}}
 initial: {xh: 0}
 final: {th1: [-0.8, -0.05]}       # the step ends with the stance foot behind the hip
 periodic: {states: all, offset: {xh: free}, jump: true}
-guess: {simulate: {initial: {xh: 0, zh: 0.9800665778412416, th1: 0.2, th2: -0.3,
-                             vxh: 0.9800665778412416, vzh: 0.19866933079506122, w1: -1.0,
-                             w2: -0.4}}}
+# the guess of configs/compass_gait_passive.yaml in these coordinates (angles from the slope
+# normal: th1 = 3° + 0.2, th2 = −0.3 + 3°; the hip moving with the stance foot still)
+guess: {simulate: {initial: {xh: 0, zh: 0.9683258812548012, th1: 0.2523598775598299,
+                             th2: -0.2476401224401701, vxh: 0.9683258812548012,
+                             vzh: 0.24968978291494548, w1: -1.0, w2: -0.4}}}
 output: {animate: true}

@@ -14,7 +14,7 @@ V = Σ m_k g (z_k cos γ − x_k sin γ). An input u is the hip torque of leg 1 
 
 One mode ``single`` (foot1 stands, friction ``mu``). The step ``single -> single`` is the heel
 strike of foot2 with foot1 released, then the leg swap (th1 ↔ th2, w1 ↔ w2). A rigid leg must
-scuff the ground mid-swing, so the mode's domain leaves foot2 out and the heel strike has its own
+scuff the ground mid-swing, so the mode's domain is not foot2's distance but the heel strike's own
 guard ``heel`` = th1 + |th2|: it vanishes where the legs are symmetric about the slope normal
 with the swing foot ahead (th1 = −th2 < 0), and stays positive through the scuff (th1 = th2)
 and at the start of a step (th1 = −th2 > 0).
@@ -59,7 +59,7 @@ def build() -> MechanicalModel:
     c.add_contact("foot1", position=foot1, friction=mu)
     c.add_contact("foot2", position=foot2, friction=mu)
     c.add_guard("heel", th1 + ca.fabs(th2))
-    c.add_mode("single", ["foot1"], domain=[])
+    c.add_mode("single", ["foot1"], domain=["heel"])
     c.add_transition("single", "single", impact=["foot2"], release=["foot1"], guard="heel",
                      relabel={"th1": th2, "th2": th1, "w1": c.v[3], "w2": c.v[2]})
     c.add_point("hip", (xh, zh))

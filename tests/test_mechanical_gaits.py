@@ -113,8 +113,14 @@ def test_passive_mechanical_compass_gait_matches_the_hand_written_one():
     hand = hybridopt.load(ROOT / "configs" / "compass_gait_passive.yaml").solve(verify=False)
     assert mech.success and hand.success
     Tm, Th = mech.phases[0].duration, hand.phases[0].duration
-    assert Tm == pytest.approx(Th, rel=1e-3)
-    # their th1 is the stance leg from the upward vertical at the foot: ours with the sign flipped
-    assert -mech.phases[0].states["th1"][0] == pytest.approx(hand.phases[0].states["th1"][0], abs=1e-3)
+    assert Tm == pytest.approx(Th, rel=1e-6)
+    # their th1 is the stance leg from the upward vertical at the foot, ours the stance leg from
+    # the slope normal at the hip (foot ahead positive): th1 = γ − th1'; their th2 from the
+    # downward vertical, ours from the downward normal: th2 = th2' + γ
+    gam = 3 * math.pi / 180
+    a, b = mech.phases[0].states, hand.phases[0].states
+    assert a["th1"][0] == pytest.approx(gam - b["th1"][0], abs=1e-5)
+    assert a["th2"][0] == pytest.approx(b["th2"][0] + gam, abs=1e-5)
+    assert a["w1"][0] == pytest.approx(-b["w1"][0], abs=1e-4)
     assert mech.summary["residuals"]["max_contact_drift"] < 1e-6
     assert math.isfinite(mech.summary["impacts"][0]["impulse foot2.normal"])

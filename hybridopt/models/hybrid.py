@@ -60,6 +60,10 @@ class Transition:
     checks_hi: tuple[float, ...] = ()
     check_labels: tuple[str, ...] = ()
     outputs: dict[str, ca.SX] = field(default_factory=dict)
+    #: which of the target mode's entry holds the switch establishes: "all" (position and
+    #: velocity: an impact through its contacts' distance) or "velocity" (an impact with a
+    #: guard of its own leaves the position to the guard)
+    holds: str = "all"
 
 
 class HybridModel(_Symbols):

@@ -154,6 +154,7 @@ def hybrid_model(mech: MechanicalModel) -> HybridModel:
         hm.add_transition(a, b, guard=guard)
         t = hm.transitions[(a, b)]
         t.jump = post
+        t.holds = "velocity" if tr.guard is not None else "all"
         checks, lo, hi, names = [], [], [], []
         if tr.guard is None:
             for c in tr.impact[1:]:

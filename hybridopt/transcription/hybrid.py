@@ -281,10 +281,14 @@ class HybridTranscription:
 
         # a mechanical mode's contact holds (position, velocity) where the sequence starts,
         # unless the cycle closes through an impact (which establishes them, as every switch does)
-        closed = self.cycle is not None and self.cycle.jump
-        entry = None if closed else entry_rows(model, self.phases[0].mode, self.initial)
+        first_mode = self.phases[0].mode
+        closing = (model.transitions[(self.phases[-1].mode, first_mode)]
+                   if self.cycle is not None and self.cycle.jump else None)
+        entry = None
+        if closing is None or closing.holds != "all":
+            entry = entry_rows(model, first_mode, self.initial, positions_only=closing is not None)
         if entry is not None:
-            add(f"phase 0 ({self.phases[0].mode}) contact holds", entry(Xs[0][:, 0]), 0.0, 0.0)
+            add(f"phase 0 ({first_mode}) contact holds", entry(Xs[0][:, 0]), 0.0, 0.0)
 
         # boundary conditions: fixed values and bounds go on the variables themselves
         first, last = self.layouts[0], self.layouts[-1]
@@ -494,7 +498,7 @@ class HybridTranscription:
                "total_duration": float(sum(t.duration for t in trajs))}
         if trajs.offsets:
             out["periodic_offsets"] = trajs.offsets
-        impacts = switch_outputs(self.model, trajs)
+        impacts = switch_outputs(self.model, trajs, closed=self.cycle is not None and self.cycle.jump)
         if impacts:
             out["impacts"] = impacts
         return out

@@ -22,11 +22,16 @@ from hybridopt.models import HybridModel
 ENTRY_TOL = 1e-9
 
 
-def entry_rows(model: HybridModel, mode: str, initial: dict[str, tuple[float, float]]) -> ca.Function | None:
-    """Return the contact holds of ``mode`` not fixed by ``initial`` as a Function of x (or None)."""
-    entry = model.modes[mode].entry
+def entry_rows(model: HybridModel, mode: str, initial: dict[str, tuple[float, float]],
+               positions_only: bool = False) -> ca.Function | None:
+    """Return the contact holds of ``mode`` not fixed by ``initial`` as a Function of x (or None);
+    ``positions_only``: the distances alone (a closing impact gives the velocities)."""
+    m = model.modes[mode]
+    entry = m.entry
     if entry is None or entry.numel() == 0:
         return None
+    if positions_only:
+        entry = entry[:m.held_distances.numel()]
     fixed = {n: lo for n, (lo, hi) in initial.items() if lo == hi}
     index = {s.name(): s for s in ca.symvar(model.x)}
     keep = []
@@ -45,10 +50,14 @@ def entry_rows(model: HybridModel, mode: str, initial: dict[str, tuple[float, fl
     return ca.Function("entry", [model.x], [ca.vertcat(*keep)])
 
 
-def switch_outputs(model: HybridModel, trajs: list) -> list[dict[str, Any]]:
-    """Return, for each switch whose transition has outputs, their values at x⁻."""
+def switch_outputs(model: HybridModel, trajs: list, closed: bool = False) -> list[dict[str, Any]]:
+    """Return, for each switch whose transition has outputs, their values at x⁻ (and, when a
+    periodic cycle closes through a jump, at the end of the last phase: ``switch`` "cycle")."""
+    pairs = [(p, a, b) for p, (a, b) in enumerate(zip(trajs[:-1], trajs[1:]))]
+    if closed and trajs:
+        pairs.append(("cycle", trajs[-1], trajs[0]))
     out = []
-    for p, (a, b) in enumerate(zip(trajs[:-1], trajs[1:])):
+    for p, a, b in pairs:
         tr = model.transitions[(a.mode, b.mode)]
         if not tr.outputs:
             continue
