@@ -59,6 +59,7 @@ def build() -> MechanicalModel:
     c.add_contact("foot1", position=foot1, friction=mu)
     c.add_contact("foot2", position=foot2, friction=mu)
     c.add_guard("heel", th1 + ca.fabs(th2))
+    c.stabilization = 10.0  # Baumgarte rate of the stance foot [1/s] (see mechanical_modes)
     c.add_mode("single", ["foot1"], domain=["heel"])
     c.add_transition("single", "single", impact=["foot2"], release=["foot1"], guard="heel",
                      relabel={"th1": th2, "th2": th1, "w1": c.v[3], "w2": c.v[2]})

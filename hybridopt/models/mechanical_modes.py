@@ -154,7 +154,10 @@ def hybrid_model(mech: MechanicalModel) -> HybridModel:
         hm.add_transition(a, b, guard=guard)
         t = hm.transitions[(a, b)]
         t.jump = post
-        t.holds = "velocity" if tr.guard is not None else "all"
+        # an impact with a guard of its own does not put the contact on the ground; with
+        # Baumgarte stabilization the holds' position error decays instead (a cycle closed
+        # through it is contracted onto the contact manifold), so it needs no position row
+        t.holds = "velocity" if tr.guard is not None and not mech.stabilization else "all"
         checks, lo, hi, names = [], [], [], []
         if tr.guard is None:
             for c in tr.impact[1:]:
