@@ -47,15 +47,17 @@ def textbook(q, w):
 
 def test_double_pendulum_mass_coriolis_gravity_match_the_textbook():
     d = double_pendulum()
-    fn = ca.Function("f", [d.q, d.v], [d.mass_matrix(), d.coriolis_matrix(), d.gravity()])
+    fn = ca.Function("f", [d.q, d.v], [d.mass_matrix(), d.coriolis_matrix(), d.gravity(),
+                                       d.coriolis_vector()])
     rng = np.random.default_rng(1)
     for _ in range(20):
         q, w = rng.uniform(-3, 3, 2), rng.uniform(-5, 5, 2)
-        M, C, g = (np.asarray(a, float) for a in fn(q, w))
+        M, C, g, Cv = (np.asarray(a, float) for a in fn(q, w))
         Mt, Ct, gt = textbook(q, w)
         assert np.max(np.abs(M - Mt)) < 1e-10
         assert np.max(np.abs(C - Ct)) < 1e-10
         assert np.max(np.abs(g.ravel() - gt)) < 1e-10
+        assert np.max(np.abs(Cv.ravel() - Ct @ w)) < 1e-10  # the dynamics' C q̇ is the same
         Mdot = np.asarray(ca.Function("md", [d.q, d.v], [ca.jtimes(d.mass_matrix(), d.q, d.v)])(q, w))
         N = Mdot - 2 * C  # the Christoffel form makes Ṁ − 2C skew-symmetric
         assert np.max(np.abs(N + N.T)) < 1e-10

@@ -111,6 +111,7 @@ def test_mechanical_hopper_gives_the_hand_written_optimum(tmp_path):
     assert b["objective"] == pytest.approx(a["objective"], rel=1e-6)
     assert b["residuals"]["max_contact_drift"] < 1e-6
     assert all(i["impulse foot.normal"] > 0 for i in b["impacts"])
+    assert b["residuals"]["max_impulse_violation"] == 0.0
 
 
 def test_contact_force_names_work_in_constraints_and_reach_the_csv(tmp_path):
@@ -222,3 +223,4 @@ def test_friction_cone_holds_at_every_knot_of_shipped_mechanical_configs(path, t
             if mu is not None:
                 assert np.max(np.abs(lt) - mu * ln) <= 1e-7
     assert s.summary["residuals"]["max_contact_drift"] < 1e-6
+    assert s.summary["residuals"]["max_impulse_violation"] == 0.0  # every impact pushes

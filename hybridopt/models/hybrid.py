@@ -64,6 +64,8 @@ class Transition:
     #: velocity: an impact through its contacts' distance) or "velocity" (an impact with a
     #: guard of its own leaves the position to the guard)
     holds: str = "all"
+    #: outputs that must be ≥ 0 (an impact's normal impulses), checked on the solution
+    nonnegative: tuple[str, ...] = ()
 
 
 class HybridModel(_Symbols):

@@ -15,7 +15,8 @@ each contact with friction) the constrained dynamics are
     M q̈ + C(q, q̇) q̇ + ∇V = τ + J_Aᵀ λ,   J_A q̈ + J̇_A q̇ = 0,
 
 with C from the Christoffel symbols of M (CasADi derivatives, never hand-written),
-c_ijk = ½ (∂M_kj/∂q_i + ∂M_ki/∂q_j − ∂M_ij/∂q_k), C_kj = Σ_i c_ijk q̇_i. The KKT system
+c_ijk = ½ (∂M_kj/∂q_i + ∂M_ki/∂q_j − ∂M_ij/∂q_k), C_kj = Σ_i c_ijk q̇_i; the dynamics use
+its product in the equal form C q̇ = Ṁ q̇ − ½ ∂(q̇ᵀMq̇)/∂q (O(n²) terms). The KKT system
 [M −J_Aᵀ; J_A 0][q̈; λ] = [τ − Cq̇ − ∇V; −J̇_A q̇] is solved by its Schur complement
 S = J_A M⁻¹ J_Aᵀ: λ = S⁻¹(−J̇_A q̇ − J_A M⁻¹ b), q̈ = M⁻¹(b + J_Aᵀ λ) with b = τ − Cq̇ − ∇V.
 
@@ -123,6 +124,7 @@ class MechanicalModel(_Symbols):
         #: Baumgarte rate α [1/s] of the contact holds: J q̈ + J̇ q̇ = −2α J q̇ − α² φ (normal rows);
         #: 0 keeps the plain acceleration level. On the contact manifold both are the same.
         self.stabilization: float = 0.0
+        self._bias: ca.SX | None = None
 
     # -- declaration -------------------------------------------------------------------------
     def coordinate(self, name: str, bounds: Sequence[Number | None] | None = None) -> ca.SX:
@@ -213,6 +215,7 @@ class MechanicalModel(_Symbols):
         self._check_symmetric(mass)
         self.mass = ca.SX(mass)
         self.kinetic = None
+        self._bias = None
 
     def _check_symmetric(self, mass: ca.SX) -> None:
         """Refuse a mass matrix whose (i, j) and (j, i) entries differ (symbolically, else at samples)."""
@@ -242,6 +245,7 @@ class MechanicalModel(_Symbols):
                              "(its Hessian in the velocities depends on them)")
         self.kinetic = T
         self.mass = ca.SX(M)
+        self._bias = None
 
     def add_body(self, mass: Any, position: Sequence[Any], inertia: Any = 0.0,
                  angle: Any = None, gravity: Any = None) -> None:
@@ -259,12 +263,14 @@ class MechanicalModel(_Symbols):
         self.set_kinetic(T if self.kinetic is None else self.kinetic + T)
         if gravity is not None:
             self.potential = self.potential + _as_sx(mass) * _as_sx(gravity) * pz
+            self._bias = None
 
     def set_potential(self, potential: Any) -> None:
         """Set V(q) (its gradient enters the dynamics)."""
         V = _as_sx(potential)
         self._depends(V, self._q, "the potential", "coordinates")
         self.potential = V
+        self._bias = None
 
     def set_forces(self, forces: Mapping[str, Any] | Sequence[Any] | ca.SX) -> None:
         """Set the other generalized forces τ(q, q̇, u): a mapping velocity name -> expression."""
@@ -282,6 +288,7 @@ class MechanicalModel(_Symbols):
         self._depends(forces, self._q + self._v + self._u, "the forces",
                       "coordinates, velocities, inputs")
         self.forces = forces
+        self._bias = None
 
     def add_contact(self, name: str, position: Sequence[Any] | None = None, *,
                     distance: Any = None, tangent: Any = None, friction: Any = None) -> None:
@@ -407,6 +414,7 @@ class MechanicalModel(_Symbols):
         out = MechanicalModel(self.name)
         out.__dict__.update(self.__dict__)
         out.param_values = values
+        out._bias = None
         sub = lambda e: None if e is None else self._substitute(_as_sx(e), values)  # noqa: E731
         out.mass, out.kinetic = sub(self.mass), sub(self.kinetic)
         out.potential, out.forces = sub(self.potential), sub(self.forces)
@@ -467,9 +475,17 @@ class MechanicalModel(_Symbols):
         """Return τ(q, q̇, u) (zero when none were given)."""
         return self.forces if self.forces is not None else ca.SX.zeros(self.nq, 1)
 
+    def coriolis_vector(self) -> ca.SX:
+        """Return C(q, q̇) q̇ = Ṁ q̇ − ½ ∂(q̇ᵀ M q̇)/∂q (the Christoffel form's product, in O(n²) terms)."""
+        M, q, v = self._require_mass(), self.q, self.v
+        Mv = ca.mtimes(M, v)
+        return ca.jtimes(Mv, q, v) - 0.5 * ca.gradient(ca.dot(v, Mv), q)
+
     def bias(self) -> ca.SX:
-        """Return b = τ − C(q, q̇) q̇ − ∇V (the right side of M q̈ = b + Jᵀλ)."""
-        return self.generalized_forces() - ca.mtimes(self.coriolis_matrix(), self.v) - self.gravity()
+        """Return b = τ − C(q, q̇) q̇ − ∇V (the right side of M q̈ = b + Jᵀλ), built once."""
+        if self._bias is None:
+            self._bias = self.generalized_forces() - self.coriolis_vector() - self.gravity()
+        return self._bias
 
     def energy(self) -> ca.SX:
         """Return ½ q̇ᵀ M q̇ + V."""

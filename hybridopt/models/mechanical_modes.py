@@ -20,9 +20,11 @@ subset. Nothing is imposed twice, so the KKT matrix of the NLP keeps full rank. 
 the held points (|φ| and the tangent's motion) is measured in the residuals.
 
 Transitions: ``impact: [c..]`` has guard φ_c (the first impacting contact; the others' φ = 0 as
-switch checks) unless it names its own, jump = the impact map then the ``relabel`` map, and the
-normal impulses Λ_n ≥ 0 as switch checks (reported in the summary); ``release: [c..]`` has no
-guard and the identity jump.
+switch checks) unless it names its own, jump = the impact map then the ``relabel`` map; the
+normal impulses Λ_n are reported in the summary and checked after the solve (``residuals.
+max_impulse_violation``: a plastic impact reached from φ > 0 has Λ_n ≥ 0, and imposing it as
+an NLP row cost Ipopt's linear algebra 40 % on the hopper); ``release: [c..]`` has no guard and
+the identity jump.
 """
 
 from __future__ import annotations
@@ -167,13 +169,7 @@ def hybrid_model(mech: MechanicalModel) -> HybridModel:
                 names.append(f"{c} distance == 0")
         if imp is not None:
             t.outputs = dict(imp.impulses)
-            for c in tr.impact:
-                key = f"{c}.normal"
-                if key in imp.impulses:
-                    checks.append(imp.impulses[key])
-                    lo.append(0.0)
-                    hi.append(math.inf)
-                    names.append(f"impulse {key} >= 0")
+            t.nonnegative = tuple(f"{c}.normal" for c in tr.impact if f"{c}.normal" in imp.impulses)
         if checks:
             t.checks, t.checks_lo, t.checks_hi = ca.vertcat(*checks), tuple(lo), tuple(hi)
             t.check_labels = tuple(names)

@@ -92,3 +92,12 @@ def switch_check_violation(model: HybridModel, a: str, b: str, xm: np.ndarray) -
     vals = np.asarray(ca.Function("chk", [model.x], [tr.checks])(xm), float).ravel()
     lo, hi = np.array(tr.checks_lo), np.array(tr.checks_hi)
     return float(max(0.0, np.max(lo - vals), np.max(vals - hi)))
+
+
+def impulse_violation(model: HybridModel, a: str, b: str, xm: np.ndarray) -> float:
+    """Return how far below 0 the transition's nonnegative outputs (normal impulses) are at x⁻."""
+    tr = model.transitions[(a, b)]
+    if not tr.nonnegative:
+        return 0.0
+    fn = ca.Function("imp", [model.x], [ca.vertcat(*[tr.outputs[n] for n in tr.nonnegative])])
+    return float(max(0.0, -np.min(np.asarray(fn(xm), float))))

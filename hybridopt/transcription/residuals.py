@@ -14,7 +14,7 @@ import casadi as ca
 import numpy as np
 
 from hybridopt.models import HybridModel, PathConstraint
-from hybridopt.transcription.mechanical import contact_drift, switch_check_violation
+from hybridopt.transcription.mechanical import contact_drift, impulse_violation, switch_check_violation
 from hybridopt.transcription.periodic import Cycle, cycle_residual
 from hybridopt.transcription.schemes import Scheme, point_blocks
 
@@ -34,6 +34,8 @@ class Residuals:
     max_complementarity: float = 0.0
     #: mechanical modes: largest |φ| of an active contact, or motion of its tangent point [m]
     max_contact_drift: float = 0.0
+    #: mechanical impacts: how far below 0 a normal impulse Λ_n is
+    max_impulse_violation: float = 0.0
 
     def as_dict(self) -> dict[str, float]:
         return {k: float(v) for k, v in asdict(self).items()}
@@ -103,6 +105,8 @@ def measure_hybrid(
                                           abs(float(_numeric(model.guard_function(t.guard), xm).item())))
         res.max_guard_violation = max(res.max_guard_violation,
                                       switch_check_violation(model, a.mode, b.mode, xm))
+        res.max_impulse_violation = max(res.max_impulse_violation,
+                                        impulse_violation(model, a.mode, b.mode, xm))
         xp = _numeric(model.jump_function(a.mode, b.mode), xm).ravel()
         res.max_jump_violation = max(res.max_jump_violation, float(np.max(np.abs(b.X[:, 0] - xp))))
     x0, xf = trajs[0].X[:, 0], trajs[-1].X[:, -1]
@@ -120,6 +124,8 @@ def measure_hybrid(
         res.max_guard_violation = max(res.max_guard_violation, guard)
         if cycle.jump:
             res.max_guard_violation = max(res.max_guard_violation, switch_check_violation(
+                model, trajs[-1].mode, trajs[0].mode, xf))
+            res.max_impulse_violation = max(res.max_impulse_violation, impulse_violation(
                 model, trajs[-1].mode, trajs[0].mode, xf))
     res.max_boundary_violation = max(0.0, res.max_boundary_violation)
     return res
