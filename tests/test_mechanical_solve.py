@@ -8,9 +8,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
+from hybridopt.problems import compass_gait_mech
 
 import hybridopt
 from hybridopt.cli import main
+from hybridopt.models.mechanical_modes import hybrid_model, random_states
 
 pytestmark = pytest.mark.solve
 
@@ -224,3 +226,56 @@ def test_friction_cone_holds_at_every_knot_of_shipped_mechanical_configs(path, t
                 assert np.max(np.abs(lt) - mu * ln) <= 1e-7
     assert s.summary["residuals"]["max_contact_drift"] < 1e-6
     assert s.summary["residuals"]["max_impulse_violation"] == 0.0  # every impact pushes
+
+
+COMPASS_INLINE = """
+model:
+  mechanics:
+    coordinates: {xh: null, zh: null, th1: [-1.2, 1.2], th2: [-1.2, 1.2]}
+    velocities: [vxh, vzh, w1, w2]
+    inputs: {u: [-20, 20]}
+    params: {mH: 10.0, m: 5.0, a: 0.5, b: 0.5, g: 9.81, gamma: 0.05, mu: 0.8}
+    defs:
+      l: "a + b"
+      v1x: "vxh + b*cos(th1)*w1"
+      v1z: "vzh + b*sin(th1)*w1"
+      v2x: "vxh + b*cos(th2)*w2"
+      v2z: "vzh + b*sin(th2)*w2"
+    kinetic: "0.5*mH*(vxh^2 + vzh^2) + 0.5*m*(v1x^2 + v1z^2 + v2x^2 + v2z^2)"
+    potential: "g*cos(gamma)*(mH*zh + m*(2*zh - b*cos(th1) - b*cos(th2)))
+                - g*sin(gamma)*(mH*xh + m*(2*xh + b*sin(th1) + b*sin(th2)))"
+    forces: {w1: "-u", w2: u}
+    contacts:
+      foot1: {position: ["xh + l*sin(th1)", "zh - l*cos(th1)"], friction: mu}
+      foot2: {position: ["xh + l*sin(th2)", "zh - l*cos(th2)"], friction: mu}
+    guards: {heel: "th1 + abs(th2)"}
+    points: {hip: [xh, zh], f1: ["xh + l*sin(th1)", "zh - l*cos(th1)"]}
+    links: [[hip, f1]]
+    stabilization: 10
+  modes:
+    single: {contacts: [foot1], domain: [heel]}
+  transitions:
+    - {from: single, to: single, impact: [foot2], release: [foot1], guard: heel,
+       relabel: {th1: th2, th2: th1, w1: w2, w2: w1}}
+sequence:
+  - {mode: single, duration: 0.5}
+"""
+
+
+@pytest.mark.parametrize("gamma", [0.0, 0.05])
+def test_inline_compass_gait_derives_what_the_python_builder_derives(tmp_path, gamma):
+    path = tmp_path / "compass.yaml"
+    path.write_text(COMPASS_INLINE + f"params: {{gamma: {gamma}}}\n")
+    inline = hybridopt.load(path).model
+    mech = compass_gait_mech.build().bind({"gamma": gamma})
+    python = hybrid_model(mech)
+    X = random_states(mech, 10, seed=5)
+    U = np.linspace(-5, 5, 10)[None, :]
+    for fa, fb in ((inline.dynamics_function("single"), python.dynamics_function("single")),):
+        assert np.max(np.abs(np.asarray(fa.map(10)(X, U)) - np.asarray(fb.map(10)(X, U)))) < 1e-10
+    ja, jb = inline.jump_function("single", "single"), python.jump_function("single", "single")
+    assert np.max(np.abs(np.asarray(ja.map(10)(X)) - np.asarray(jb.map(10)(X)))) < 1e-10
+    ya, yb = inline.output_function("single"), python.output_function("single")
+    assert np.max(np.abs(np.asarray(ya.map(10)(X, U)) - np.asarray(yb.map(10)(X, U)))) < 1e-9
+    assert inline.domain_of("single") == ("heel",)
+    assert inline.drawing is not None and len(inline.drawing.bodies) == 2

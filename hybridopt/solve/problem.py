@@ -104,8 +104,15 @@ class Problem:
         else:
             lines.append(f"model     {m.name}: states {', '.join(m.state_names)}; "
                          f"inputs {', '.join(m.input_names) or '(none)'}")
+            mech = getattr(m, "mechanics", None)  # a mechanical model's modes hold contact sets
+
+            def held(k: str, v) -> str:
+                if mech is not None:
+                    return f"contacts held: {', '.join(mech.modes[k].contacts) or 'none'}"
+                return f"contact: {', '.join(v.contact) or 'none'}"
+
             lines.append("modes     " + "; ".join(
-                f"{k} (contact: {', '.join(v.contact) or 'none'}; domain: "
+                f"{k} ({held(k, v)}; domain: "
                 f"{', '.join(m.domain_of(k)) or 'none'})" for k, v in m.modes.items()))
             lines.append("transitions " + "; ".join(
                 f"{a}->{b}" + (f" on {t.guard}" if t.guard else "") for (a, b), t in m.transitions.items())
