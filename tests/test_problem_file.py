@@ -76,7 +76,8 @@ CASES = [
     ("unknown state in initial", GOOD.replace("initial: {x: 0, v: 0}", "initial: {y: 0}"), "initial.y",
      "unknown state 'y'; states are: x, v", 11),
     ("unknown built-in model", with_model("no_such_model"), "model",
-     "unknown built-in model 'no_such_model'; built-in models are: ball, brick, hopper", 2),
+     "unknown built-in model 'no_such_model'; built-in models are: ball, biped5_mech, brick, "
+     "compass_gait_mech, hopper", 2),
     ("bad scheme", GOOD + "transcription: {scheme: euler}\n", "transcription.scheme",
      "expected one of trapezoidal, hermite-simpson, radau, found text 'euler'", 14),
     ("sequence item not a mapping", GOOD.replace("  - {mode: move, knots: 10, duration: 1.0}", "  - 3"),
