@@ -32,6 +32,7 @@ class OutputOptions:
     csv: bool = True
     plot: bool = True
     animate: bool = False
+    report: bool = False  # report.html
 
 
 @dataclass
@@ -64,6 +65,8 @@ class Problem:
     cycle: Cycle | None = None  # the long form of `periodic` (free offsets, closing jump)
     notes: list[str] = field(default_factory=list)  # what the loader changed (printed by the CLI)
     guess_spec: dict[str, Any] | None = None  # `guess: {simulate: ...}`
+    #: mesh refinement (``transcription.refine``), a ``spec.accuracy.RefineOptions``, or None
+    refine: Any = None
 
     def transcribe(self) -> Transcription:
         """Return the NLP of this problem (the transcription of its method)."""
@@ -80,9 +83,10 @@ class Problem:
         return self.complementarity
 
     def solve(self, verbose: bool = False, verify: bool = True,
-              tr: Transcription | None = None) -> Solution:
-        """Build the NLP, run Ipopt, unpack and measure the answer (and replay it, ``verify``)."""
-        return pipeline.solve(self, verbose=verbose, verify=verify, tr=tr)
+              tr: Transcription | None = None, tolerances: dict[str, float] | None = None) -> Solution:
+        """Build the NLP, run Ipopt, unpack and measure the answer (and replay it, ``verify``,
+        with the file's ``verify:`` tolerances updated by ``tolerances``)."""
+        return pipeline.solve(self, verbose=verbose, verify=verify, tr=tr, tolerances=tolerances)
 
     # -- reporting ---------------------------------------------------------------------------
     def describe(self, tr: Transcription | None = None) -> str:
@@ -118,6 +122,9 @@ class Problem:
                 f"{a}->{b}" + (f" on {t.guard}" if t.guard else "") for (a, b), t in m.transitions.items())
                 if m.transitions else "transitions (none)")
             lines.append(f"scheme    {self.scheme.describe()}")
+            if self.refine is not None:
+                lines.append(f"refine    to local error {self.refine.tol:g}, at most "
+                             f"{self.refine.max_rounds} round(s)")
             lines.append(f"phases    {len(self.phases)}")
             for ph in self.phases:
                 lines.append(f"  [{ph.index}] {ph.mode:<12} knots {ph.knots:<4} duration "
