@@ -26,7 +26,10 @@ def test_one_line_per_built_in_model_with_its_docstring_summary(capsys):
         doc = importlib.import_module(f"hybridopt.problems.{name}").__doc__
         assert doc and doc.strip(), f"problems/{name}.py has no docstring"
         assert doc.strip().splitlines()[0].replace("``", "").rstrip(".") in line
-    assert "brick           contact model" in "\n".join(listed)
+    brick = next(ln for ln in listed if ln.split()[0] == "brick")
+    assert brick.split()[1:3] == ["contact", "model"]
+    mech = next(ln for ln in listed if ln.split()[0] == "hopper_mech")
+    assert mech.split()[1:3] == ["mechanical", "model"]
 
 
 def test_hopper_description(capsys):
@@ -61,7 +64,8 @@ def test_ball_jump_and_quadrotor_groups_and_missing_drawing():
 
 
 @pytest.mark.parametrize("argv, needle", [
-    (["models", "hoper"], "NAME: unknown built-in model 'hoper'; built-in models are: ball, brick"),
+    (["models", "hoper"],
+     "NAME: unknown built-in model 'hoper'; built-in models are: ball, biped5_mech, brick"),
     (["models", "hopper", "extra"], "unrecognized arguments: extra"),
 ])
 def test_bad_model_name_exits_2_naming_the_argument(argv, needle, capsys):

@@ -9,7 +9,8 @@ from dataclasses import dataclass
 
 import casadi as ca
 
-from hybridopt.models import ContactModel, HybridModel
+from hybridopt.models import ContactModel, HybridModel, MechanicalModel
+from hybridopt.models.mechanical_modes import hybrid_model
 
 
 class CatalogueError(ValueError):
@@ -40,8 +41,11 @@ def _module(name: str):
 
 
 def build(name: str) -> HybridModel | ContactModel:
-    """Return the built-in model ``name``, unbound (parameters symbolic, defaults recorded)."""
+    """Return the built-in model ``name``, unbound (parameters symbolic, defaults recorded); a
+    mechanical model as its hybrid model (the modes, guards and jumps derived from it)."""
     model = _module(name).build()
+    if isinstance(model, MechanicalModel):
+        return hybrid_model(model)
     if not isinstance(model, (HybridModel, ContactModel)):
         raise CatalogueError(f"build() of built-in model {name!r} returned {type(model).__name__}")
     return model
@@ -58,7 +62,8 @@ def entries() -> list[Entry]:
     out = []
     for n in names():
         model = build(n)
-        kind = "contact model" if isinstance(model, ContactModel) else "hybrid model"
+        kind = ("contact model" if isinstance(model, ContactModel) else
+                "mechanical model" if getattr(model, "mechanics", None) is not None else "hybrid model")
         out.append(Entry(n, kind, _summary(_module(n))))
     return out
 
@@ -128,9 +133,12 @@ def describe(name: str) -> str:
         lines += [f"  {g}: φ = {_expr(e)}" for g, e in model.guards.items()]
         lines.append("modes:")
         width = max(len(m) for m in model.modes)
+        mech = getattr(model, "mechanics", None)
         for m in model.modes.values():
-            kept = [g for g in model.guards if g not in m.contact]  # as the transcription keeps them
+            kept = model.domain_of(m.name)  # as the transcription keeps them
             contact = f"{', '.join(m.contact)} (φ = 0)" if m.contact else "none"
+            if mech is not None:
+                contact = f"contacts held {', '.join(mech.modes[m.name].contacts) or 'none'}"
             lines.append(f"  {m.name:<{width}}  contact set: {contact}; "
                          f"domain (φ ≥ 0): {', '.join(kept) or 'none'}")
         lines.append("transitions:" if model.transitions else "transitions: (none)")
@@ -152,7 +160,8 @@ def describe(name: str) -> str:
         lines.append("drawing: (none; no x–z view or animation)")
     else:
         lines.append("drawing (x–z view, animation):")
-        lines += [f"  body {b.name} at ({b.x}, {b.z}), radius {b.radius:g}" for b in d.bodies]
+        lines += [f"  body {b.name} at ({b.x if b.x is not None else _expr(b.x_expr)}, "
+                  f"{b.z if b.z is not None else _expr(b.z_expr)}), radius {b.radius:g}" for b in d.bodies]
         lines += [f"  link {a} — {b}" for a, b in d.links]
         lines.append(f"  ground at z = {d.ground:g}" if d.ground is not None else "  no ground line")
     return "\n".join(lines)
