@@ -279,3 +279,15 @@ def test_inline_compass_gait_derives_what_the_python_builder_derives(tmp_path, g
     assert np.max(np.abs(np.asarray(ya.map(10)(X, U)) - np.asarray(yb.map(10)(X, U)))) < 1e-9
     assert inline.domain_of("single") == ("heel",)
     assert inline.drawing is not None and len(inline.drawing.bodies) == 2
+
+
+def test_contact_force_in_the_running_cost_integrates_the_weight(tmp_path):
+    """Standing still, ∫ foot.normal dt = (m1 + m2) g T: the named force enters the cost with
+    its stance value (a flight phase would give 0)."""
+    plain, with_force = tmp_path / "plain.yaml", tmp_path / "force.yaml"
+    plain.write_text(STAND)
+    with_force.write_text(STAND.replace('"F^2 + tau^2"', '"F^2 + tau^2 + foot.normal"'))
+    a = hybridopt.load(plain).solve(verify=False).summary
+    b = hybridopt.load(with_force).solve(verify=False).summary
+    assert a["success"] and b["success"]
+    assert b["objective"] - a["objective"] == pytest.approx(6.0 * G * 0.5, rel=1e-9)
