@@ -13,6 +13,7 @@ from hybridopt.problems import compass_gait_mech
 import hybridopt
 from hybridopt.cli import main
 from hybridopt.models.mechanical_modes import hybrid_model, random_states
+from hybridopt.solve.schedule import sequence_yaml
 
 pytestmark = pytest.mark.solve
 
@@ -291,3 +292,25 @@ def test_contact_force_in_the_running_cost_integrates_the_weight(tmp_path):
     b = hybridopt.load(with_force).solve(verify=False).summary
     assert a["success"] and b["success"]
     assert b["objective"] - a["objective"] == pytest.approx(6.0 * G * 0.5, rel=1e-9)
+
+
+def test_one_mechanical_model_solves_contact_implicitly_then_on_its_schedule(tmp_path):
+    """The hopper's mechanical model, unchanged: contact-implicit finds a schedule, and the same
+    model solves it as a hybrid sequence (flight/stance from the declared contact sets)."""
+    ci = tmp_path / "ci.yaml"
+    ci.write_text((ROOT / "configs" / "hopper_contact_implicit.yaml").read_text()
+                  .replace("model: hopper_contact\n", "model: hopper_mech\n"))
+    first = hybridopt.load(ci).solve(verify=False)
+    assert first.success
+    schedule = first.summary["contact_schedule"]
+    assert {iv["mode"] for iv in schedule} == {"flight", "stance"}
+    seeded = tmp_path / "seeded.yaml"
+    seeded.write_text("model: hopper_mech\ntranscription: {scheme: trapezoidal}\n"
+                      + sequence_yaml(schedule)
+                      + "initial: {xb: 0, zb: 1.1, xf: 0, zf: 0.1}\n"
+                        "periodic: {xb: 0.5, xf: 0.5, zb: 0, zf: 0, vxb: 0, vzb: 0, vxf: 0, vzf: 0}\n"
+                        "cost: {running: '1e-3*(F^2 + tau^2)'}\n")
+    second = hybridopt.load(seeded).solve(verify=False)
+    assert second.success, second.summary["status"]
+    assert [p.mode for p in second.phases] == [iv["mode"] for iv in schedule]
+    assert second.summary["residuals"]["max_contact_drift"] < 1e-6
