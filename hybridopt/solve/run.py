@@ -21,17 +21,20 @@ class Run:
     files: list[Path] = field(default_factory=list)
 
 
-def run(path: str | Path, *, out: str | None = None, force: bool = False, animate: bool = False,
+def run(path: str | Path | Problem, *, out: str | None = None, force: bool = False, animate: bool = False,
         report: bool = False, verbose: bool = False, verify: bool = True,
-        tolerances: dict[str, float] | None = None, show: Callable[[str], None] | None = None) -> Run:
+        tolerances: dict[str, float] | None = None, show: Callable[[str], None] | None = None,
+        overrides: list[str] | None = None) -> Run:
     """Solve the problem file ``path`` and write its outputs (``animate``, ``report``: also the
     animation and report.html, whatever the file's ``output`` says).
 
     The output directory is checked before the solve (a user's file there is refused before any
     solve time is spent); the NLP is built once, for ``show`` (given the problem's description)
     and for the solve. ``tolerances`` (``atol``, ``rtol``) override the file's ``verify:`` section.
+    ``path`` may be a problem loaded already (e.g. with ``--set`` overrides, which ``overrides``
+    records in the summary).
     """
-    problem = load_problem(path, out_override=out)
+    problem = path if isinstance(path, Problem) else load_problem(path, out_override=out)
     opts = problem.output
     opts.animate = opts.animate or animate
     opts.report = opts.report or report
@@ -41,6 +44,8 @@ def run(path: str | Path, *, out: str | None = None, force: bool = False, animat
     if show is not None:
         show(problem.describe(tr) + "\n")
     solution = problem.solve(verbose=verbose, verify=verify, tr=tr, tolerances=tolerances)
+    if overrides:
+        solution.summary["overrides"] = list(overrides)
     files = solution.write(opts.dir, csv=opts.csv, plot=opts.plot, animate=opts.animate, force=force,
                            report=opts.report)
     return Run(problem, solution, files)
