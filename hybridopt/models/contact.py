@@ -189,6 +189,8 @@ class ContactModel(_Symbols):
         sub = lambda e: None if e is None else self._substitute(e, values)  # noqa: E731
         out.mass = sub(self.mass)
         out.forces = sub(self.forces)
+        if self.drawing is not None:  # expression bodies (e.g. a mechanical model's skeleton)
+            out.drawing = self.drawing.bound(self.x, sub)
         out.contacts = {}
         for k, c in self.contacts.items():
             mu = c.friction

@@ -14,6 +14,7 @@ import time
 from typing import TYPE_CHECKING, Any
 
 from hybridopt.models import HybridModel
+from hybridopt.models.mechanical import check_start_point
 from hybridopt.simulation.local_check import estimate_block, local_errors
 from hybridopt.simulation.verify import VerifyOptions, attach_verification
 from hybridopt.solve import refine as mesh
@@ -42,6 +43,7 @@ def solve(problem: Problem, verbose: bool = False, verify: bool = True,
     start = time.perf_counter()
     tr = tr or problem.transcribe()
     w0 = initial_point(problem, tr)
+    check_start_point(problem.model, tr.phase_arrays(tr.unpack(w0)), problem.source)
     build = time.perf_counter() - start
     outcome = problem.strategy().run(tr, w0, problem.solver, verbose=verbose)
     refinement = None

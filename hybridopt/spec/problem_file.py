@@ -19,11 +19,12 @@ import casadi as ca
 
 import hybridopt.problems as pkg
 from hybridopt.models import ContactModel, HybridModel, ModelError, PathConstraint
+from hybridopt.models.mechanical import MechanicalModel
 from hybridopt.output.files import ReadError, plain_name_problem, read_regular
 from hybridopt.solve.complementarity import DEFAULT_STRATEGY, STRATEGIES, option_names
 from hybridopt.solve.ipopt import refused_options
 from hybridopt.solve.problem import OutputOptions, Problem
-from hybridopt.spec import inline
+from hybridopt.spec import inline, mechanics
 from hybridopt.spec.accuracy import check_refine, check_verify
 from hybridopt.spec.diagnostics import (
     ConfigError,
@@ -118,7 +119,7 @@ def _model_from_module(report: Report, value: str, base: Path) -> HybridModel | 
             report.error(path, f"unknown built-in model {value!r}; built-in models are: "
                          f"{', '.join(_builtin_names()) or '(none)'}")
             return None
-    model, why = build_model(module, label, (HybridModel, ContactModel))
+    model, why = build_model(module, label, (HybridModel, ContactModel, MechanicalModel))
     if why:
         report.error(path, why)
         return None
@@ -132,12 +133,16 @@ def _resolve_model(report: Report, data: dict, base: Path, name: str, method: st
     value = data["model"]
     if isinstance(value, str):
         model = _model_from_module(report, value, base)
+    elif isinstance(value, dict) and "mechanics" in value:
+        model = mechanics.build_mechanical(report, ("model",), value, name, method)
     elif isinstance(value, dict):
         builder = inline.build_contact if method == "contact-implicit" else inline.build_hybrid
         model = builder(report, ("model",), value, name)
     else:
         report.expected(("model",), "a built-in model name, a .py path or an inline mapping", value)
         return None
+    if isinstance(model, MechanicalModel):  # one description serves both methods
+        model = mechanics.for_method(report, model, method)
     if model is None:
         return None
     want = ContactModel if method == "contact-implicit" else HybridModel

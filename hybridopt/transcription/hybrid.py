@@ -33,6 +33,7 @@ from hybridopt.output.files import TableCSV
 from hybridopt.transcription.base import NLP, PhaseArrays
 from hybridopt.transcription.base import boundary_value as _boundary_value
 from hybridopt.transcription.base import midpoint as _midpoint
+from hybridopt.transcription.mechanical import entry_rows, switch_outputs
 from hybridopt.transcription.periodic import Cycle, closing_map
 from hybridopt.transcription.residuals import measure_hybrid
 from hybridopt.transcription.schemes import Scheme, point_blocks
@@ -227,9 +228,7 @@ class HybridTranscription:
         Xs, Us, Ts = [], [], []
         t0 = ca.SX(0)
         cost = ca.SX(0)
-        running_fn = None
-        if self.running is not None:
-            running_fn = ca.Function("L", [model.x, model.u, model.t], [self.running])
+        running_fns: dict[str, ca.Function] = {}  # per mode: named outputs take the mode's values
         for ph, lay in zip(self.phases, self.layouts):
             M = lay.points
             X = ca.reshape(w[lay.x], self.nx, M)
@@ -249,6 +248,12 @@ class HybridTranscription:
             N = ph.knots
             h = T / N if ph.mesh is None else ca.repmat(T * ca.DM(np.diff(ph.mesh)).T, self.nx, 1)
             hq = h if ph.mesh is None else h[0, :]  # the quadrature's interval lengths (1 × N)
+            running_fn = None
+            if self.running is not None:
+                if ph.mode not in running_fns:
+                    running_fns[ph.mode] = ca.Function("L", [model.x, model.u, model.t],
+                                                       [model.in_mode(self.running, ph.mode)])
+                running_fn = running_fns[ph.mode]
             needs_t = running_fn is not None or bool(self.constraints) or bool(model.constraints)
             tpts = t0 + T * ca.DM(self.fractions(ph)).T if needs_t else None  # 1 × M
 
@@ -301,6 +306,21 @@ class HybridTranscription:
                     end)
             add(f"switch {p}->{p + 1} jump", Xs[p + 1][:, 0] - model.jump_function(a, b)(xm), 0.0, 0.0,
                 end, list(model.state_names))
+            if tr.checks is not None:  # e.g. several impacting contacts' distances
+                chk = ca.Function("chk", [model.x], [tr.checks])
+                add(f"switch {p}->{p + 1} checks", chk(xm), np.array(tr.checks_lo), np.array(tr.checks_hi),
+                    end)
+
+        # a mechanical mode's contact holds (position, velocity) where the sequence starts,
+        # unless the cycle closes through an impact (which establishes them, as every switch does)
+        first_mode = self.phases[0].mode
+        closing = (model.transitions[(self.phases[-1].mode, first_mode)]
+                   if self.cycle is not None and self.cycle.jump else None)
+        entry = None
+        if closing is None or closing.holds != "all":
+            entry = entry_rows(model, first_mode, self.initial, positions_only=closing is not None)
+        if entry is not None:
+            add(f"phase 0 ({first_mode}) contact holds", entry(Xs[0][:, 0]), 0.0, 0.0, [0])
 
         # boundary conditions: fixed values and bounds go on the variables themselves
         first, last = self.layouts[0], self.layouts[-1]
@@ -322,7 +342,8 @@ class HybridTranscription:
         T_total = t0
         if self.terminal is not None:
             syms = self.cycle.offset_symbols() if self.cycle else []
-            phi_T = ca.Function("Phi", [model.x, self.T_symbol, *syms], [self.terminal])
+            phi_T = ca.Function("Phi", [model.x, self.T_symbol, *syms],
+                                [model.in_mode(self.terminal, self.phases[-1].mode)])
             cost = cost + phi_T(Xs[-1][:, -1], T_total, *offsets)
         if self.time_weight:
             cost = cost + self.time_weight * T_total
@@ -349,6 +370,10 @@ class HybridTranscription:
             if tr.guard is not None:
                 add(f"cycle {last}->{first} guard {tr.guard}", self.model.guard_function(tr.guard)(xT),
                     0.0, 0.0)
+            if tr.checks is not None:  # e.g. several impacting contacts' distances
+                chk = ca.Function("chk", [self.model.x], [tr.checks])
+                add(f"cycle {last}->{first} checks", chk(xT), np.array(tr.checks_lo),
+                    np.array(tr.checks_hi))
         post = closing_map(self.model, cycle, first, last)(xT)
         values: dict[str, ca.SX] = {}
         rows = []
@@ -505,6 +530,9 @@ class HybridTranscription:
                "total_duration": float(sum(t.duration for t in trajs))}
         if trajs.offsets:
             out["periodic_offsets"] = trajs.offsets
+        impacts = switch_outputs(self.model, trajs, closed=self.cycle is not None and self.cycle.jump)
+        if impacts:
+            out["impacts"] = impacts
         return out
 
     def phase_arrays(self, trajs: list[PhaseTrajectory]) -> list[PhaseArrays]:
@@ -512,9 +540,15 @@ class HybridTranscription:
         out = []
         for t in trajs:
             k = t.knot_slice
+            y = self.model.output_function(t.mode)
+            extra = {}
+            if y is not None:
+                Y = np.asarray(y.map(t.X[:, k].shape[1])(t.X[:, k], t.U[:, k]), float)
+                extra = {n: Y[i] for i, n in enumerate(self.model.outputs)}
             out.append(PhaseArrays(
                 index=t.index, mode=t.mode, t=t.t[k],
                 states={n: t.X[i, k] for i, n in enumerate(names_x)},
                 inputs={n: t.U[i, k] for i, n in enumerate(names_u)},
-                duration=t.duration, points_t=t.t, points_X=t.X, points_U=t.U, stride=t.stride))
+                duration=t.duration, points_t=t.t, points_X=t.X, points_U=t.U, stride=t.stride,
+                extra=extra))
         return out

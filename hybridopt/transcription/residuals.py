@@ -14,6 +14,7 @@ import casadi as ca
 import numpy as np
 
 from hybridopt.models import HybridModel, PathConstraint
+from hybridopt.transcription.mechanical import contact_drift, impulse_violation, switch_check_violation
 from hybridopt.transcription.periodic import Cycle, cycle_residual
 from hybridopt.transcription.schemes import Scheme, point_blocks
 
@@ -31,6 +32,10 @@ class Residuals:
     max_jump_violation: float = 0.0
     max_boundary_violation: float = 0.0
     max_complementarity: float = 0.0
+    #: mechanical modes: largest |φ| of an active contact, or motion of its tangent point [m]
+    max_contact_drift: float = 0.0
+    #: mechanical impacts: how far below 0 a normal impulse Λ_n is
+    max_impulse_violation: float = 0.0
 
     def as_dict(self) -> dict[str, float]:
         return {k: float(v) for k, v in asdict(self).items()}
@@ -73,6 +78,7 @@ def measure_hybrid(
         knots = tr.X[:, ::s]
         contact = set(model.modes[tr.mode].contact)
         domain = set(model.domain_of(tr.mode))
+        res.max_contact_drift = max(res.max_contact_drift, contact_drift(model, tr.mode, knots))
         for g in model.guards:
             if g not in contact and g not in domain:
                 continue
@@ -98,6 +104,10 @@ def measure_hybrid(
         if t.guard is not None:
             res.max_guard_violation = max(res.max_guard_violation,
                                           abs(float(_numeric(model.guard_function(t.guard), xm).item())))
+        res.max_guard_violation = max(res.max_guard_violation,
+                                      switch_check_violation(model, a.mode, b.mode, xm))
+        res.max_impulse_violation = max(res.max_impulse_violation,
+                                        impulse_violation(model, a.mode, b.mode, xm))
         xp = _numeric(model.jump_function(a.mode, b.mode), xm).ravel()
         res.max_jump_violation = max(res.max_jump_violation, float(np.max(np.abs(b.X[:, 0] - xp))))
     x0, xf = trajs[0].X[:, 0], trajs[-1].X[:, -1]
@@ -113,5 +123,10 @@ def measure_hybrid(
         ends, guard = cycle_residual(model, cycle, trajs[0].mode, trajs[-1].mode, x0, xf, offsets or {})
         res.max_boundary_violation = max(res.max_boundary_violation, ends)
         res.max_guard_violation = max(res.max_guard_violation, guard)
+        if cycle.jump:
+            res.max_guard_violation = max(res.max_guard_violation, switch_check_violation(
+                model, trajs[-1].mode, trajs[0].mode, xf))
+            res.max_impulse_violation = max(res.max_impulse_violation, impulse_violation(
+                model, trajs[-1].mode, trajs[0].mode, xf))
     res.max_boundary_violation = max(0.0, res.max_boundary_violation)
     return res
