@@ -399,6 +399,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--version", action="version", version=f"hybridopt {__version__}")
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
+    _add_solving(sub)
+    _add_simulating(sub)
+    _add_looking(sub)
+    return p
+
+
+def _add_solving(sub) -> None:
+    """solve, check, sweep."""
     s = _sub(sub, "solve", "solve a problem file and write CSV, JSON and plots",
              "  hybridopt solve configs/hopper.yaml --animate --report\n"
              "  (writes results/hopper/: solution.csv, summary.json, solution.png, animation.gif,\n"
@@ -449,6 +457,9 @@ def build_parser() -> argparse.ArgumentParser:
     w.add_argument("--quiet", action="store_true", help="no progress bar")
     w.set_defaults(func=cmd_sweep)
 
+
+def _add_simulating(sub) -> None:
+    """schedule, track, simulate, verify."""
     k = _sub(sub, "schedule", "write a contact-implicit solve's contact schedule as a "
              "hybrid 'sequence:' (from its summary.json, or solving the file)",
              "  hybridopt schedule results/brick_push/summary.json --out sequence.yaml")
@@ -497,6 +508,9 @@ def build_parser() -> argparse.ArgumentParser:
                    "(default 5e-2)")
     v.set_defaults(func=cmd_verify)
 
+
+def _add_looking(sub) -> None:
+    """models, new, plot, report."""
     o = _sub(sub, "models", "list the built-in models, or describe one (names, bounds, modes, ...)",
              "  hybridopt models            one line per model\n"
              "  hybridopt models hopper     states, inputs, params, modes, transitions, drawing")
@@ -526,7 +540,6 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--out", help="write here instead of DIR/report.html (an .html file)")
     r.add_argument("--force", action="store_true", help="overwrite a file hybridopt did not write")
     r.set_defaults(func=cmd_report)
-    return p
 
 
 def main(argv: list[str] | None = None) -> int:

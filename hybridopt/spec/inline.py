@@ -249,6 +249,24 @@ def build_hybrid(report: Report, path: Path, spec: dict, name: str) -> HybridMod
     state_only = {k: v for k, v in names.items() if k not in model.input_names
                   and not (isinstance(v, ca.SX) and {e.element_hash() for e in ca.symvar(v)} & inputs)}
 
+    guards = _guards(report, path, spec, model, state_only)
+    modes = spec["modes"]
+    _modes(report, path, modes, model, names)
+    _transitions(report, path, spec, model, modes, guards, state_only)
+
+    if "constraints" in spec:
+        for c, only, text in constraint_list(report, path + ("constraints",), spec["constraints"],
+                                             names, list(model.modes)):
+            model.add_constraint(c.expr, c.lo, c.hi, only, text)
+    if "drawing" in spec:
+        drawn = {k: v for k, v in state_only.items() if k in model.state_names
+                 or k in model.param_names or k in model.defs}
+        model.drawing = _drawing(report, path + ("drawing",), spec["drawing"], model.state_names, drawn)
+    return model if report.ok else None
+
+
+def _guards(report: Report, path: Path, spec: dict, model: HybridModel, state_only: dict):
+    """Add the inline model's guards φ(x) (expressions of the states); return the mapping given."""
     guards = spec.get("guards", {}) or {}
     if check_mapping(report, path + ("guards",), guards) is not None:
         for g, text in guards.items():
@@ -259,7 +277,11 @@ def build_hybrid(report: Report, path: Path, spec: dict, name: str) -> HybridMod
                 except ModelError as exc:
                     report.error(path + ("guards", g), str(exc))
 
-    modes = spec["modes"]
+    return guards
+
+
+def _modes(report: Report, path: Path, modes: Any, model: HybridModel, names: dict) -> None:
+    """Add the inline model's modes: dynamics for every state, contact set, domain."""
     if check_mapping(report, path + ("modes",), modes) is not None:
         if not modes:
             report.error(path + ("modes",), "expected at least one mode, found none")
@@ -301,6 +323,11 @@ def build_hybrid(report: Report, path: Path, spec: dict, name: str) -> HybridMod
                 except ModelError as exc:
                     report.error(p, str(exc))
 
+
+
+def _transitions(report: Report, path: Path, spec: dict, model: HybridModel, modes: Any, guards: Any,
+                 state_only: dict) -> None:
+    """Add the inline model's transitions: from, to, guard, jump (unnamed states carried over)."""
     transitions = spec.get("transitions", []) or []
     if not isinstance(transitions, list):
         report.expected(path + ("transitions",), "a list of {from, to, guard, jump}", transitions)
@@ -351,16 +378,6 @@ def build_hybrid(report: Report, path: Path, spec: dict, name: str) -> HybridMod
                 model.add_transition(tr["from"], tr["to"], guard, parsed)
             except ModelError as exc:
                 report.error(p, str(exc))
-
-    if "constraints" in spec:
-        for c, only, text in constraint_list(report, path + ("constraints",), spec["constraints"],
-                                             names, list(model.modes)):
-            model.add_constraint(c.expr, c.lo, c.hi, only, text)
-    if "drawing" in spec:
-        drawn = {k: v for k, v in state_only.items() if k in model.state_names
-                 or k in model.param_names or k in model.defs}
-        model.drawing = _drawing(report, path + ("drawing",), spec["drawing"], model.state_names, drawn)
-    return model if report.ok else None
 
 
 def build_contact(report: Report, path: Path, spec: dict, name: str) -> ContactModel | None:

@@ -401,7 +401,7 @@ def load_problem(path: str | Path, out_override: str | None = None,
     """Read, check and build the problem in ``path``; raise :class:`ConfigError` on any error.
 
     ``edit`` changes the parsed document before any check (``--set`` overrides), so an edited
-    field is checked exactly like one in the file.
+    field is checked exactly like one in the file. Every error found is reported together.
     """
     path = Path(path)
     report = Report(str(path))
@@ -416,6 +416,55 @@ def load_problem(path: str | Path, out_override: str | None = None,
     report.raise_if_any()
     report.unknown_keys((), data, TOP_KEYS | set(SECTION_CHECKS))
 
+    name, method = _name_and_method(report, data, path)
+    scheme_name, default_knots, degree, refine = _transcription(report, data, method)
+    output = _output(report, data.get("output"), name, out_override)
+    solver = _solver(report, data.get("solver"))
+    guess, guess_spec = _guess(report, data, path)
+
+    # the model needs a valid method; name errors further down need the model
+    # a fresh report: the model's builders ask "any errors yet?" about the model alone
+    model_report = Report(report.file, doc)
+    model = _resolve_model(model_report, data, path.parent, name, method)
+    report.messages += model_report.messages
+    if model is None:
+        report.raise_if_any()
+
+    T_sym = ca.SX.sym("T")
+    phases, horizon, complementarity = _timeline(report, data, model, method, default_knots)
+    consts = dict(model.param_values or {})
+    initial, final, periodic, cycle, notes = _ends(report, data, model, method, phases, consts)
+    state_bounds, input_bounds = _bounds(report, data.get("bounds"), model, consts)
+    check_inside_bounds(report, "initial", initial, state_bounds)
+    check_inside_bounds(report, "final", final, state_bounds)
+    if guess == "simulate":
+        guess_spec = _simulate_guess(report, guess_spec, model, consts, method)
+    names = model.symbols()
+    modes = list(model.modes) if isinstance(model, HybridModel) else None
+    constraints = [PathConstraint(c.expr, c.lo, c.hi, only, text) for c, only, text in
+                   inline.constraint_list(report, ("constraints",), data.get("constraints", []) or [],
+                                          names, modes)]
+    running, terminal, time_weight = _cost(report, data.get("cost"), model, T_sym,
+                                           cycle.symbols if cycle else None)
+    sections = {key: check(report, data[key], model) for key, check in SECTION_CHECKS.items()
+                if key in data}
+    _check_size(report, phases, make_scheme(scheme_name, degree), model)
+    report.raise_if_any()
+
+    return Problem(
+        name=name, source=path, method=method, model=model,
+        scheme=make_scheme(scheme_name, degree) if method == "hybrid" else None,
+        phases=phases, initial=initial, final=final, periodic=periodic,
+        state_bounds=state_bounds, input_bounds=input_bounds, constraints=constraints,
+        running=running, terminal=terminal, T_symbol=T_sym, time_weight=time_weight,
+        guess=guess, solver=solver, output=output, horizon=horizon,
+        complementarity=complementarity, sections=sections, refine=refine,
+        cycle=cycle, notes=notes, guess_spec=guess_spec,
+    )
+
+
+def _name_and_method(report: Report, data: dict, path: Path) -> tuple[str, str]:
+    """Return the problem's name (a plain file name: it names ``results/<name>``) and method."""
     name = data.get("name", path.stem)
     if not isinstance(name, str) or not name:
         report.expected(("name",), "a non-empty name", name)
@@ -427,83 +476,84 @@ def load_problem(path: str | Path, out_override: str | None = None,
     if method not in METHODS:
         report.expected(("method",), "'hybrid' or 'contact-implicit'", method)
         method = "hybrid"
+    return name, method
 
+
+def _transcription(report: Report, data: dict, method: str):
+    """Return the ``transcription`` section: scheme name, default knots, Radau degree, refine."""
     tr = data.get("transcription", {}) or {}
     scheme_name, default_knots, degree, refine = "hermite-simpson", DEFAULT_KNOTS, 3, None
-    if check_mapping(report, ("transcription",), tr, {"scheme", "knots", "degree", "refine"}) is not None:
-        refine = check_refine(report, tr.get("refine"))
-        scheme_name = tr.get("scheme", scheme_name)
-        if scheme_name not in SCHEMES:
-            report.expected(("transcription", "scheme"), f"one of {', '.join(SCHEMES)}", scheme_name)
-            scheme_name = "hermite-simpson"
-        default_knots = check_int(report, ("transcription", "knots"), tr.get("knots", DEFAULT_KNOTS),
-                                  1, MAX_KNOTS) or DEFAULT_KNOTS
-        degree = check_int(report, ("transcription", "degree"), tr.get("degree", 3), 1, 9) or 3
-        if refine is not None and method != "hybrid":
-            report.error(("transcription", "refine"), "mesh refinement needs method 'hybrid' (a "
-                         "contact-implicit horizon has one fixed step)")
+    if check_mapping(report, ("transcription",), tr, {"scheme", "knots", "degree", "refine"}) is None:
+        return scheme_name, default_knots, degree, refine
+    refine = check_refine(report, tr.get("refine"))
+    scheme_name = tr.get("scheme", scheme_name)
+    if scheme_name not in SCHEMES:
+        report.expected(("transcription", "scheme"), f"one of {', '.join(SCHEMES)}", scheme_name)
+        scheme_name = "hermite-simpson"
+    default_knots = check_int(report, ("transcription", "knots"), tr.get("knots", DEFAULT_KNOTS),
+                              1, MAX_KNOTS) or DEFAULT_KNOTS
+    degree = check_int(report, ("transcription", "degree"), tr.get("degree", 3), 1, 9) or 3
+    if refine is not None and method != "hybrid":
+        report.error(("transcription", "refine"), "mesh refinement needs method 'hybrid' (a "
+                     "contact-implicit horizon has one fixed step)")
+    return scheme_name, default_knots, degree, refine
 
-    output = _output(report, data.get("output"), name, out_override)
-    solver = _solver(report, data.get("solver"))
-    guess: str | Path = "linear"
-    guess_spec = None
+
+def _guess(report: Report, data: dict, path: Path) -> tuple[str | Path, Any]:
+    """Return the ``guess``: "linear", "simulate" (with its mapping) or an existing CSV's path."""
     g = data.get("guess", "linear")
-    if g != "linear":
-        if isinstance(g, dict) and "simulate" in g:
-            check_mapping(report, ("guess",), g, {"simulate"})
-            guess, guess_spec = "simulate", g["simulate"]
-        elif isinstance(g, dict) and check_mapping(report, ("guess",), g, {"csv"}) is not None:
-            csv = g.get("csv")
-            if not isinstance(csv, str):
-                report.expected(("guess", "csv"), "a path to a solution CSV", csv)
-            else:
-                candidates = [path.parent / csv, Path(csv)]
-                found = next((c for c in candidates if c.is_file()), None)
-                if found is None:
-                    report.error(("guess", "csv"), f"expected an existing CSV file, found no file at {csv}")
-                else:
-                    guess = found
-        elif not isinstance(g, dict):
-            report.expected(("guess",), "'linear', {csv: PATH} or {simulate: {initial, inputs}}", g)
+    if g == "linear":
+        return "linear", None
+    if isinstance(g, dict) and "simulate" in g:
+        check_mapping(report, ("guess",), g, {"simulate"})
+        return "simulate", g["simulate"]
+    if isinstance(g, dict) and check_mapping(report, ("guess",), g, {"csv"}) is not None:
+        csv = g.get("csv")
+        if not isinstance(csv, str):
+            report.expected(("guess", "csv"), "a path to a solution CSV", csv)
+            return "linear", None
+        found = next((c for c in (path.parent / csv, Path(csv)) if c.is_file()), None)
+        if found is None:
+            report.error(("guess", "csv"), f"expected an existing CSV file, found no file at {csv}")
+            return "linear", None
+        return found, None
+    if not isinstance(g, dict):
+        report.expected(("guess",), "'linear', {csv: PATH} or {simulate: {initial, inputs}}", g)
+    return "linear", None
 
-    # the model needs a valid method; name errors further down need the model
-    # a fresh report: the model's builders ask "any errors yet?" about the model alone
-    model_report = Report(report.file, doc)
-    model = _resolve_model(model_report, data, path.parent, name, method)
-    report.messages += model_report.messages
-    if model is None:
-        report.raise_if_any()
 
-    T_sym = ca.SX.sym("T")
+def _timeline(report: Report, data: dict, model, method: str, default_knots: int):
+    """Return the mode sequence (hybrid) or the horizon and complementarity (contact-implicit)."""
     phases: list[PhaseSpec] = []
-    horizon: dict = {}
-    complementarity = None
-    if method == "hybrid":
-        for key in ("horizon", "complementarity"):
-            if key in data:
-                report.error((key,), f"{key!r} belongs to method 'contact-implicit'; this file's "
-                             "method is 'hybrid'")
-        if "sequence" not in data:
-            report.error((), "method 'hybrid' needs a 'sequence' of phases")
-        else:
-            expanded: list = []
-            _expand_sequence(report, data["sequence"], ("sequence",), default_knots, model.modes, expanded)
-            if report.ok:
-                for i, (a, b) in enumerate(zip(expanded[:-1], expanded[1:])):
-                    if (a["mode"], b["mode"]) not in model.transitions:
-                        known = ", ".join(f"{x}->{y}" for x, y in model.transitions) or "(none)"
-                        report.error(b["path"], f"phase {i + 1} switches {a['mode']}->{b['mode']}, "
-                                     f"but the model declares no such transition; it has: {known}")
-                phases = [PhaseSpec(i, e["mode"], e["knots"], e["duration"]) for i, e in enumerate(expanded)]
-    else:
+    if method != "hybrid":
         if "sequence" in data:
             report.error(("sequence",), "method 'contact-implicit' finds the contact schedule "
                          "itself; remove 'sequence' (or use method 'hybrid')")
-        horizon = _horizon(report, data.get("horizon"))
-        complementarity = _complementarity(report, data.get("complementarity"))
+        return phases, _horizon(report, data.get("horizon")), _complementarity(
+            report, data.get("complementarity"))
+    for key in ("horizon", "complementarity"):
+        if key in data:
+            report.error((key,), f"{key!r} belongs to method 'contact-implicit'; this file's "
+                         "method is 'hybrid'")
+    if "sequence" not in data:
+        report.error((), "method 'hybrid' needs a 'sequence' of phases")
+        return phases, {}, None
+    expanded: list = []
+    _expand_sequence(report, data["sequence"], ("sequence",), default_knots, model.modes, expanded)
+    if report.ok:
+        for i, (a, b) in enumerate(zip(expanded[:-1], expanded[1:])):
+            if (a["mode"], b["mode"]) not in model.transitions:
+                known = ", ".join(f"{x}->{y}" for x, y in model.transitions) or "(none)"
+                report.error(b["path"], f"phase {i + 1} switches {a['mode']}->{b['mode']}, "
+                             f"but the model declares no such transition; it has: {known}")
+        phases = [PhaseSpec(i, e["mode"], e["knots"], e["duration"]) for i, e in enumerate(expanded)]
+    return phases, {}, None
 
+
+def _ends(report: Report, data: dict, model, method: str, phases: list[PhaseSpec], consts: dict):
+    """Return ``initial``, ``final``, the short-form periodic offsets, the long-form cycle, and
+    the loader's notes (a redundant periodic equality dropped)."""
     states = list(model.state_names)
-    consts = dict(model.param_values or {})
     initial = _boundary(report, "initial", data.get("initial"), states, consts)
     final = _boundary(report, "final", data.get("final"), states, consts)
     periodic, cycle = parse_periodic(report, data.get("periodic"), model, consts)
@@ -519,40 +569,13 @@ def load_problem(path: str | Path, out_override: str | None = None,
         if report.ok:
             periodic = drop_redundant(report, periodic, cycle, model, first, last, initial, final, notes,
                                       is_long_form(data.get("periodic")))
-    state_bounds, input_bounds = _bounds(report, data.get("bounds"), model, consts)
-    check_inside_bounds(report, "initial", initial, state_bounds)
-    check_inside_bounds(report, "final", final, state_bounds)
-    if guess == "simulate":
-        guess_spec = _simulate_guess(report, guess_spec, model, consts, method)
-    names = model.symbols()
-    modes = list(model.modes) if isinstance(model, HybridModel) else None
-    constraints = [PathConstraint(c.expr, c.lo, c.hi, only, text) for c, only, text in
-                   inline.constraint_list(report, ("constraints",), data.get("constraints", []) or [],
-                                          names, modes)]
-    running, terminal, time_weight = _cost(report, data.get("cost"), model, T_sym,
-                                           cycle.symbols if cycle else None)
-    sections = {}
-    for key, check in SECTION_CHECKS.items():
-        if key in data:
-            sections[key] = check(report, data[key], model)
+    return initial, final, periodic, cycle, notes
 
-    # refuse sizes that would exhaust memory before any of it is spent
-    if phases:
-        stride = make_scheme(scheme_name, degree).stride
-        n_var = sum((ph.knots * stride + 1) * (model.nx + model.nu) for ph in phases)
-        if n_var > MAX_VARIABLES:
-            report.error(("sequence",), f"expected at most {MAX_VARIABLES} NLP variables, found "
-                         f"{n_var} from the knot counts; use fewer knots")
-    report.raise_if_any()
 
-    return Problem(
-        name=name, source=path, method=method, model=model,
-        scheme=make_scheme(scheme_name, degree) if method == "hybrid" else None,
-        phases=phases, initial=initial, final=final, periodic=periodic,
-        state_bounds=state_bounds, input_bounds=input_bounds, constraints=constraints,
-        running=running, terminal=terminal, T_symbol=T_sym, time_weight=time_weight,
-        guess=guess, solver=solver, output=output, horizon=horizon,
-        complementarity=complementarity, sections=sections, refine=refine,
-        cycle=cycle, notes=notes, guess_spec=guess_spec,
-    )
+def _check_size(report: Report, phases: list[PhaseSpec], scheme, model) -> None:
+    """Refuse sizes that would exhaust memory before any of it is spent."""
+    n_var = sum((ph.knots * scheme.stride + 1) * (model.nx + model.nu) for ph in phases)
+    if n_var > MAX_VARIABLES:
+        report.error(("sequence",), f"expected at most {MAX_VARIABLES} NLP variables, found "
+                     f"{n_var} from the knot counts; use fewer knots")
 
