@@ -5,7 +5,7 @@ from __future__ import annotations
 from typing import Any
 
 from hybridopt.errors import FileError
-from hybridopt.spec.yaml_lines import Document, Path, format_path
+from hybridopt.spec.yaml_lines import Document, FieldPath, format_path
 
 #: the problem-file error (one or more self-contained sentences); the name the loader raises
 ConfigError = FileError
@@ -42,7 +42,7 @@ class Report:
         self.doc = doc
         self.messages: list[str] = []
 
-    def where(self, path: Path) -> str:
+    def where(self, path: FieldPath) -> str:
         origin = self.doc.origin(path) if self.doc is not None else None
         if origin:
             return f"{self.file}: {format_path(path)} (from {origin})"
@@ -50,15 +50,15 @@ class Report:
         at = f" (line {line})" if line else ""
         return f"{self.file}: {format_path(path)}{at}"
 
-    def error(self, path: Path, message: str) -> None:
+    def error(self, path: FieldPath, message: str) -> None:
         """Record ``message`` about the field at ``path``."""
         self.messages.append(f"{self.where(path)}: {message}")
 
-    def expected(self, path: Path, what: str, found: Any) -> None:
+    def expected(self, path: FieldPath, what: str, found: Any) -> None:
         """Record that the field at ``path`` should be ``what`` but is ``found``."""
         self.error(path, f"expected {what}, found {describe(found)}")
 
-    def unknown_keys(self, path: Path, value: dict, allowed: set[str] | list[str]) -> None:
+    def unknown_keys(self, path: FieldPath, value: dict, allowed: set[str] | list[str]) -> None:
         """Record every key of ``value`` that is not in ``allowed``."""
         for key in value:
             if key not in allowed:
@@ -78,7 +78,7 @@ def is_number(value: Any) -> bool:
     return isinstance(value, (int, float)) and not isinstance(value, bool)
 
 
-def check_number(report: Report, path: Path, value: Any, *, positive: bool = False,
+def check_number(report: Report, path: FieldPath, value: Any, *, positive: bool = False,
                  nonnegative: bool = False) -> float | None:
     """Return ``value`` as a float, or record why it is not an acceptable number."""
     if not is_number(value) or value != value:
@@ -93,7 +93,7 @@ def check_number(report: Report, path: Path, value: Any, *, positive: bool = Fal
     return float(value)
 
 
-def check_int(report: Report, path: Path, value: Any, lo: int, hi: int) -> int | None:
+def check_int(report: Report, path: FieldPath, value: Any, lo: int, hi: int) -> int | None:
     """Return ``value`` as an int in ``[lo, hi]``, or record why not."""
     if isinstance(value, bool) or not isinstance(value, int):
         report.expected(path, f"a whole number from {lo} to {hi}", value)
@@ -104,7 +104,7 @@ def check_int(report: Report, path: Path, value: Any, lo: int, hi: int) -> int |
     return value
 
 
-def check_bounds(report: Report, path: Path, value: Any) -> tuple[float, float] | None:
+def check_bounds(report: Report, path: FieldPath, value: Any) -> tuple[float, float] | None:
     """Return ``(lo, hi)`` from ``[lo, hi]`` (``null`` = unbounded side), or record why not."""
     inf = float("inf")
     if value is None:
@@ -127,7 +127,8 @@ def check_bounds(report: Report, path: Path, value: Any) -> tuple[float, float] 
     return (out[0], out[1])
 
 
-def check_mapping(report: Report, path: Path, value: Any, allowed: set[str] | None = None) -> dict | None:
+def check_mapping(report: Report, path: FieldPath, value: Any,
+                  allowed: set[str] | None = None) -> dict | None:
     """Return ``value`` if it is a mapping (with only ``allowed`` keys), or record why not."""
     if not isinstance(value, dict):
         report.expected(path, "a mapping", value)
@@ -137,7 +138,7 @@ def check_mapping(report: Report, path: Path, value: Any, allowed: set[str] | No
     return value
 
 
-def check_names(report: Report, path: Path, value: Any) -> list[str] | None:
+def check_names(report: Report, path: FieldPath, value: Any) -> list[str] | None:
     """Return a list of distinct identifier names, or record why not."""
     if not isinstance(value, list):
         report.expected(path, "a list of names", value)

@@ -21,7 +21,7 @@ from hybridopt.spec.expressions import (
     referenced_names,
 )
 from hybridopt.spec.values import bounds as value_bounds
-from hybridopt.spec.yaml_lines import Path
+from hybridopt.spec.yaml_lines import FieldPath
 
 HYBRID_KEYS = {"states", "inputs", "params", "defs", "guards", "modes", "transitions", "constraints",
                "drawing"}
@@ -29,7 +29,7 @@ CONTACT_KEYS = {"coordinates", "velocities", "inputs", "params", "mass", "forces
                 "constraints", "drawing"}
 
 
-def _declare(report: Report, path: Path, value: Any, declare) -> None:
+def _declare(report: Report, path: FieldPath, value: Any, declare) -> None:
     """Declare names from a list, or a mapping name -> [lo, hi] / null."""
     if isinstance(value, dict):
         for name, b in value.items():
@@ -49,7 +49,7 @@ def _declare(report: Report, path: Path, value: Any, declare) -> None:
                 report.error(path + (i,), str(exc))
 
 
-def order_entries(report: Report, path: Path, value: dict, known: set[str], what: str) -> list[str]:
+def order_entries(report: Report, path: FieldPath, value: dict, known: set[str], what: str) -> list[str]:
     """Return the names of ``value`` (name -> expression) so each comes after those it uses;
     a cycle is an error at the entry that closes it. Unknown names are left to the parser."""
     deps = {k: referenced_names(v) & set(value) for k, v in value.items()}
@@ -81,7 +81,7 @@ def order_entries(report: Report, path: Path, value: dict, known: set[str], what
     return list(dict.fromkeys(order))
 
 
-def _params(report: Report, path: Path, value: Any, model) -> None:
+def _params(report: Report, path: FieldPath, value: Any, model) -> None:
     """Declare params: numbers, or expressions of the other params (derived, in dependency order)."""
     if check_mapping(report, path, value) is None:
         return
@@ -108,7 +108,7 @@ def _params(report: Report, path: Path, value: Any, model) -> None:
             report.error(path + (name,), str(exc))
 
 
-def _defs(report: Report, path: Path, value: Any, model) -> None:
+def _defs(report: Report, path: FieldPath, value: Any, model) -> None:
     """Declare ``defs``: named expressions of states, inputs, params and other defs."""
     if check_mapping(report, path, value) is None:
         return
@@ -124,7 +124,7 @@ def _defs(report: Report, path: Path, value: Any, model) -> None:
         model.defs[name] = expr
 
 
-def expression(report: Report, path: Path, text: Any, names: dict) -> ca.SX | None:
+def expression(report: Report, path: FieldPath, text: Any, names: dict) -> ca.SX | None:
     """Parse one expression, recording an error at ``path`` instead of raising."""
     try:
         return parse_expression(text, names)
@@ -133,7 +133,7 @@ def expression(report: Report, path: Path, text: Any, names: dict) -> ca.SX | No
         return None
 
 
-def constraint_list(report: Report, path: Path, value: Any, names: dict,
+def constraint_list(report: Report, path: FieldPath, value: Any, names: dict,
                     modes: list[str] | None) -> list[tuple[Any, tuple[str, ...] | None, str]]:
     """Parse ``constraints``: strings or ``{expr, modes}``; return (Constraint, modes, text)."""
     out = []
@@ -167,7 +167,7 @@ def constraint_list(report: Report, path: Path, value: Any, names: dict,
     return out
 
 
-def _drawing(report: Report, path: Path, value: Any, states: list[str],
+def _drawing(report: Report, path: FieldPath, value: Any, states: list[str],
              names: dict | None = None) -> Drawing | None:
     """Parse ``drawing``: bodies at state names (or, with ``names``, expressions of the
     states), ``points: {name: [x_expr, z_expr]}``, links between them, the ground height."""
@@ -179,7 +179,7 @@ def _drawing(report: Report, path: Path, value: Any, states: list[str],
         if not isinstance(items, list):
             report.expected(path + (key,), f"a list of {key}", items)
 
-    def coordinate(p: Path, text: Any):
+    def coordinate(p: FieldPath, text: Any):
         if isinstance(text, str) and text in states:
             return text, None
         if names is None or not isinstance(text, str):
@@ -230,7 +230,7 @@ def _drawing(report: Report, path: Path, value: Any, states: list[str],
     return drawing
 
 
-def build_hybrid(report: Report, path: Path, spec: dict, name: str) -> HybridModel | None:
+def build_hybrid(report: Report, path: FieldPath, spec: dict, name: str) -> HybridModel | None:
     """Build a HybridModel from an inline mapping, recording every error in ``report``."""
     check_mapping(report, path, spec, HYBRID_KEYS)
     model = HybridModel(name)
@@ -265,7 +265,7 @@ def build_hybrid(report: Report, path: Path, spec: dict, name: str) -> HybridMod
     return model if report.ok else None
 
 
-def _guards(report: Report, path: Path, spec: dict, model: HybridModel, state_only: dict):
+def _guards(report: Report, path: FieldPath, spec: dict, model: HybridModel, state_only: dict):
     """Add the inline model's guards φ(x) (expressions of the states); return the mapping given."""
     guards = spec.get("guards", {}) or {}
     if check_mapping(report, path + ("guards",), guards) is not None:
@@ -280,7 +280,7 @@ def _guards(report: Report, path: Path, spec: dict, model: HybridModel, state_on
     return guards
 
 
-def _modes(report: Report, path: Path, modes: Any, model: HybridModel, names: dict) -> None:
+def _modes(report: Report, path: FieldPath, modes: Any, model: HybridModel, names: dict) -> None:
     """Add the inline model's modes: dynamics for every state, contact set, domain."""
     if check_mapping(report, path + ("modes",), modes) is not None:
         if not modes:
@@ -325,7 +325,7 @@ def _modes(report: Report, path: Path, modes: Any, model: HybridModel, names: di
 
 
 
-def _transitions(report: Report, path: Path, spec: dict, model: HybridModel, modes: Any, guards: Any,
+def _transitions(report: Report, path: FieldPath, spec: dict, model: HybridModel, modes: Any, guards: Any,
                  state_only: dict) -> None:
     """Add the inline model's transitions: from, to, guard, jump (unnamed states carried over)."""
     transitions = spec.get("transitions", []) or []
@@ -380,7 +380,7 @@ def _transitions(report: Report, path: Path, spec: dict, model: HybridModel, mod
                 report.error(p, str(exc))
 
 
-def build_contact(report: Report, path: Path, spec: dict, name: str) -> ContactModel | None:
+def build_contact(report: Report, path: FieldPath, spec: dict, name: str) -> ContactModel | None:
     """Build a ContactModel from an inline mapping, recording every error in ``report``."""
     check_mapping(report, path, spec, CONTACT_KEYS)
     model = ContactModel(name)

@@ -16,7 +16,7 @@ from hybridopt.models.mechanical import MechanicalModel
 from hybridopt.models.mechanical_modes import contact_model, hybrid_model
 from hybridopt.spec.diagnostics import Report, check_mapping, check_names, check_number
 from hybridopt.spec.inline import _declare, _drawing, _params, constraint_list, expression
-from hybridopt.spec.yaml_lines import Path
+from hybridopt.spec.yaml_lines import FieldPath
 
 MODEL_KEYS = {"mechanics", "modes", "transitions"}
 MECH_KEYS = {"coordinates", "velocities", "inputs", "params", "defs", "mass", "kinetic", "potential",
@@ -26,7 +26,7 @@ CONTACT_KEYS = {"position", "distance", "tangent", "friction"}
 TRANSITION_KEYS = {"from", "to", "impact", "release", "restitution", "relabel", "guard"}
 
 
-def _try(report: Report, path: Path, fn, *args, **kwargs) -> bool:
+def _try(report: Report, path: FieldPath, fn, *args, **kwargs) -> bool:
     """Call a model declaration, recording its ModelError at ``path``; return whether it worked."""
     try:
         fn(*args, **kwargs)
@@ -36,7 +36,7 @@ def _try(report: Report, path: Path, fn, *args, **kwargs) -> bool:
         return False
 
 
-def _mass(report: Report, path: Path, value: Any, model: MechanicalModel, names: dict) -> None:
+def _mass(report: Report, path: FieldPath, value: Any, model: MechanicalModel, names: dict) -> None:
     n = model.nq
     if not isinstance(value, list) or not all(isinstance(r, list) for r in value):
         report.expected(path, f"a {n}x{n} matrix (a list of {n} rows)", value)
@@ -57,7 +57,7 @@ def _mass(report: Report, path: Path, value: Any, model: MechanicalModel, names:
         _try(report, path, model.set_mass, rows)
 
 
-def _contacts(report: Report, path: Path, value: Any, model: MechanicalModel, q_names: dict,
+def _contacts(report: Report, path: FieldPath, value: Any, model: MechanicalModel, q_names: dict,
               p_names: dict) -> None:
     if check_mapping(report, path, value) is None:
         return
@@ -88,7 +88,7 @@ def _contacts(report: Report, path: Path, value: Any, model: MechanicalModel, q_
             report.error(p, "expected 'position: [x, z]' or 'distance' (and 'tangent')")
 
 
-def _mechanics(report: Report, path: Path, spec: dict, name: str) -> MechanicalModel | None:
+def _mechanics(report: Report, path: FieldPath, spec: dict, name: str) -> MechanicalModel | None:
     check_mapping(report, path, spec, MECH_KEYS)
     model = MechanicalModel(name)
     for key in ("coordinates", "velocities"):
@@ -175,7 +175,7 @@ def _mechanics(report: Report, path: Path, spec: dict, name: str) -> MechanicalM
     return model
 
 
-def _modes(report: Report, path: Path, value: Any, model: MechanicalModel) -> None:
+def _modes(report: Report, path: FieldPath, value: Any, model: MechanicalModel) -> None:
     if check_mapping(report, path, value) is None:
         return
     if not value:
@@ -204,7 +204,7 @@ def _modes(report: Report, path: Path, value: Any, model: MechanicalModel) -> No
             _try(report, p, model.add_mode, m, contacts, domain)
 
 
-def _contact_list(report: Report, path: Path, value: Any, model: MechanicalModel) -> list[str] | None:
+def _contact_list(report: Report, path: FieldPath, value: Any, model: MechanicalModel) -> list[str] | None:
     names = check_names(report, path, value or [])
     if names is None:
         return None
@@ -217,7 +217,7 @@ def _contact_list(report: Report, path: Path, value: Any, model: MechanicalModel
     return None if bad else names
 
 
-def _transitions(report: Report, path: Path, value: Any, model: MechanicalModel) -> None:
+def _transitions(report: Report, path: FieldPath, value: Any, model: MechanicalModel) -> None:
     if not isinstance(value, list):
         report.expected(path, "a list of {from, to, impact, release, relabel}", value)
         return
@@ -261,7 +261,7 @@ def _transitions(report: Report, path: Path, value: Any, model: MechanicalModel)
                  e, relabel, guard)
 
 
-def build_mechanical(report: Report, path: Path, spec: dict, name: str,
+def build_mechanical(report: Report, path: FieldPath, spec: dict, name: str,
                      method: str) -> MechanicalModel | None:
     """Build the MechanicalModel of an inline ``model`` mapping with ``mechanics:``."""
     check_mapping(report, path, spec, MODEL_KEYS)

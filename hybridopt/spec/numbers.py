@@ -11,7 +11,7 @@ import sys
 from typing import Any
 
 from hybridopt.spec.diagnostics import Report
-from hybridopt.spec.yaml_lines import Path
+from hybridopt.spec.yaml_lines import FieldPath
 
 FLOAT_MAX = sys.float_info.max
 
@@ -30,7 +30,7 @@ def number_problem(value: Any) -> str | None:
     return None
 
 
-def check_finite(report: Report, data: Any, path: Path = ()) -> None:
+def check_finite(report: Report, data: Any, path: FieldPath = ()) -> None:
     """Record an error for every non-finite or out-of-range number anywhere in ``data``."""
     if isinstance(data, dict):
         for k, v in data.items():

@@ -9,10 +9,10 @@ import casadi as ca
 
 from hybridopt.spec.diagnostics import Report, check_bounds, is_number
 from hybridopt.spec.expressions import ExpressionError, parse_expression
-from hybridopt.spec.yaml_lines import Path
+from hybridopt.spec.yaml_lines import FieldPath
 
 
-def constant(report: Report, path: Path, value: Any, consts: dict[str, float]) -> float | None:
+def constant(report: Report, path: FieldPath, value: Any, consts: dict[str, float]) -> float | None:
     """Return a number, or the value of an expression string of ``consts`` and ``pi``."""
     if is_number(value):
         return float(value)
@@ -34,7 +34,8 @@ def constant(report: Report, path: Path, value: Any, consts: dict[str, float]) -
     return number
 
 
-def bounds(report: Report, path: Path, value: Any, consts: dict[str, float]) -> tuple[float, float] | None:
+def bounds(report: Report, path: FieldPath, value: Any,
+           consts: dict[str, float]) -> tuple[float, float] | None:
     """Return ``(lo, hi)`` from ``[lo, hi]`` whose entries may be expressions (null: unbounded)."""
     if isinstance(value, list) and len(value) == 2:
         items = []
@@ -50,7 +51,7 @@ def bounds(report: Report, path: Path, value: Any, consts: dict[str, float]) -> 
     return check_bounds(report, path, value)
 
 
-def number_or_bounds(report: Report, path: Path, value: Any,
+def number_or_bounds(report: Report, path: FieldPath, value: Any,
                      consts: dict[str, float]) -> tuple[float, float] | None:
     """Return ``(v, v)`` for a number or expression, else the bounds of ``[lo, hi]``."""
     if is_number(value) or isinstance(value, str):

@@ -15,7 +15,7 @@ import yaml
 
 from hybridopt.errors import InputError
 
-Path = tuple[str | int, ...]
+FieldPath = tuple[str | int, ...]
 
 _ALLOWED_SCALAR_TAGS = {
     "tag:yaml.org,2002:str",
@@ -38,7 +38,7 @@ MAX_NODES = 200_000
 class YAMLProblem(InputError):
     """The text is not YAML we accept; ``line`` is 1-based when known."""
 
-    def __init__(self, message: str, line: int | None = None, path: Path = ()):
+    def __init__(self, message: str, line: int | None = None, path: FieldPath = ()):
         super().__init__(message)
         self.line = line
         self.path = path
@@ -49,11 +49,11 @@ class Document:
     """Plain data and the source line of each field path (``origins``: fields set elsewhere)."""
 
     data: Any
-    lines: dict[Path, int] = field(default_factory=dict)
+    lines: dict[FieldPath, int] = field(default_factory=dict)
     #: field path -> where its value came from instead of the file (e.g. ``--set params.k=16000``)
-    origins: dict[Path, str] = field(default_factory=dict)
+    origins: dict[FieldPath, str] = field(default_factory=dict)
 
-    def origin(self, path: Path) -> str | None:
+    def origin(self, path: FieldPath) -> str | None:
         """Return where ``path`` (or a field enclosing it) was set, if not in the file."""
         p = tuple(path)
         while p:
@@ -62,7 +62,7 @@ class Document:
             p = p[:-1]
         return None
 
-    def line(self, path: Path) -> int | None:
+    def line(self, path: FieldPath) -> int | None:
         """Return the line of ``path``, or of its nearest enclosing field."""
         p = tuple(path)
         while p:
@@ -72,7 +72,7 @@ class Document:
         return self.lines.get((), None)
 
 
-def format_path(path: Path) -> str:
+def format_path(path: FieldPath) -> str:
     """Return ``sequence[2].knots`` for ``("sequence", 2, "knots")``."""
     out = ""
     for part in path:
@@ -83,7 +83,7 @@ def format_path(path: Path) -> str:
     return out or "(top level)"
 
 
-def _scalar(node: yaml.ScalarNode, constructor: yaml.constructor.SafeConstructor, path: Path):
+def _scalar(node: yaml.ScalarNode, constructor: yaml.constructor.SafeConstructor, path: FieldPath):
     if node.tag not in _ALLOWED_SCALAR_TAGS:
         raise YAMLProblem(
             f"YAML tag {node.tag!r} is not allowed (only plain values, lists and mappings)",
@@ -99,7 +99,7 @@ def _scalar(node: yaml.ScalarNode, constructor: yaml.constructor.SafeConstructor
     return value
 
 
-def _convert(node: yaml.Node, path: Path, lines: dict, constructor, depth: int = 0):
+def _convert(node: yaml.Node, path: FieldPath, lines: dict, constructor, depth: int = 0):
     if depth > 50:
         raise YAMLProblem("nesting deeper than 50 levels", node.start_mark.line + 1, path)
     lines[path] = node.start_mark.line + 1
@@ -151,6 +151,6 @@ def load_text(text: str) -> Document:
         raise YAMLProblem(f"YAML error: {exc}") from None
     if root is None:
         return Document(None, {})
-    lines: dict[Path, int] = {}
+    lines: dict[FieldPath, int] = {}
     constructor = yaml.constructor.SafeConstructor()
     return Document(_convert(root, (), lines, constructor), lines)
