@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 import pytest
-from conftest import DATA, converged, write_variant
+import yaml
+from conftest import DATA, ROOT, converged, write_variant
 
 import hybridopt
+from hybridopt.cli import main
 
 pytestmark = pytest.mark.solve
 
@@ -77,3 +79,15 @@ def test_a_truncated_guess_csv_is_named(tmp_path, capsys):
     rc, err = _warm_from(tmp_path, capsys, truncate)
     assert rc == 2 and "guess.csv" in err and "b.csv" in err
     assert "Invalid_Number" not in err
+
+
+def test_a_simulated_guess_over_an_endless_duration_is_refused_at_once(tmp_path, capsys):
+    """`guess: {simulate}` integrates each phase up to its duration's upper bound: an upper bound
+    of 1e308 s is an exit-2 message, not a simulation that never ends (found by the fuzz test)."""
+    data = yaml.safe_load((ROOT / "configs" / "compass_gait_passive.yaml").read_text())
+    data["sequence"][0]["duration"] = [0.3, 1e308]
+    path = tmp_path / "endless.yaml"
+    path.write_text(yaml.safe_dump(data))
+    assert main(["check", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert "guess.simulate: cannot seed this problem: phase 0 (step): its duration may reach 1e+308 s" in err

@@ -121,6 +121,7 @@ class SimOptions:
     output_dt: float | None = None  # sample spacing of the output; default duration / 200
     output_times: Sequence[float] | None = None  # explicit sample times instead of a grid
     max_events: int = 10_000
+    max_steps: int = 200_000  # integrator steps (accepted or not) before the run stops
 
 
 @dataclass
@@ -497,10 +498,14 @@ class _HybridRun:
         opt = self.opt
         self.record(self.t, self.x)
         h_try = opt.step
-        i_stop = 0
+        i_stop = steps = 0
         while self.t < self.t_end - 1e-14:
             if len(self.events) >= opt.max_events:
                 self.stopped = f"more than {opt.max_events} events by t = {self.t:.6g}"
+                break
+            steps += 1
+            if steps > opt.max_steps:  # a bound on the work, whatever the duration asked for
+                self.stopped = f"more than {opt.max_steps} integrator steps by t = {self.t:.6g}"
                 break
             it = self.integ(self.mode)
             t_sched = self.scheduled_limit(it)

@@ -19,6 +19,10 @@ if TYPE_CHECKING:  # the Problem imports this module; a type only
     from hybridopt.solve.problem import Problem
 
 
+#: the longest phase a simulated guess integrates (its duration's upper bound)
+MAX_GUESS_SECONDS = 1e4
+
+
 def initial_point(problem: Problem, tr: Transcription) -> np.ndarray:
     """Return the NLP start point of the problem's ``guess``: "linear", "simulate" or a CSV path."""
     guess = problem.guess
@@ -79,6 +83,9 @@ def guess_from_simulation(tr: HybridTranscription, x0: np.ndarray, inputs: np.nd
     trajs = []
     for p, ph in enumerate(tr.phases):
         lo, hi = ph.duration_bounds()
+        if not hi <= MAX_GUESS_SECONDS:
+            raise GuessError(f"phase {p} ({ph.mode}): its duration may reach {hi:g} s; a simulated "
+                             f"guess runs each phase up to its upper bound, at most {MAX_GUESS_SECONDS:g} s")
         run = simulate_hybrid(model, x, ph.mode, hi, inputs=signal,
                               options=SimOptions(output_dt=hi / 400))
         rows = run.phases == 0  # the stretch before the first event
