@@ -70,6 +70,9 @@ def test_legged_hop(tmp_path, monkeypatch, capsys):
     assert cols["xb"][-1] == pytest.approx(0.5, abs=1e-8) and cols["xf"][-1] == pytest.approx(0.5, abs=1e-8)
     stance = np.array([m == "stance" for m in cols["mode"]])
     assert np.abs(cols["zf"][stance]).max() < 1e-8 and cols["zf"][~stance].max() > 0.05  # it does hop
+    # a mechanical model: the derived contact force is in the CSV, pushing, inside the cone (mu = 1)
+    assert cols["foot.normal"][stance].min() >= -1e-8
+    assert np.all(np.abs(cols["foot.tangent"][stance]) <= cols["foot.normal"][stance] + 1e-8)
     assert (tmp_path / "results" / "mine" / "animation.gif").is_file()              # output.animate
 
 

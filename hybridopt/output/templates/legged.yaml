@@ -1,14 +1,16 @@
 # A one-legged hopper makes one hop of 0.5 m forward, from rest to rest, with the least effort.
-# It uses the built-in model `hopper` (see `hybridopt models hopper`): a body and a foot on a
-# telescoping leg pushed by F along it and tau across it. In `stance` the foot is planted (the
-# guard foot: zf is held at 0), in `flight` both masses fly; landing (flight -> stance) stops
-# the foot, lift-off (stance -> flight) happens when the optimizer chooses.
+# It uses the built-in mechanical model `hopper_mech` (see `hybridopt models hopper_mech`): a body
+# and a foot on a telescoping leg pushed by F along it and tau across it, described once as
+# masses, forces and a foot contact. hybridopt derives each mode from its contact set: in
+# `stance` the foot is held on the ground and the ground's force on it (foot.normal,
+# foot.tangent in solution.csv) stays inside the friction cone; in `flight` both masses fly;
+# landing is a plastic impact that stops the foot, lift-off happens when the optimizer chooses.
 #
 #   hybridopt solve FILE              writes results/<name>/: solution.csv, summary.json, solution.png
 #   hybridopt report results/<name>   the HTML page: summary, time series, x–z view with a slider
 
-model: hopper
-params: {mu: 1.0}                         # overrides of the model's defaults (m1 m2 g lmin lmax mu)
+model: hopper_mech
+params: {mu: 1.0}                         # overrides of the model's defaults (see hybridopt models hopper_mech)
 
 transcription: {scheme: trapezoidal, knots: 12}   # 12 intervals per phase unless a phase says otherwise
 
