@@ -359,30 +359,21 @@ def simulate_problem(
     """
     model = problem.model
     is_contact = isinstance(model, ContactModel)
-    method = method or ("time-stepping" if is_contact else "events")
-    if method not in ("events", "time-stepping"):
-        raise PlanError(f"expected 'events' or 'time-stepping', found {method!r}", "method")
-    if method == "events" and is_contact:
-        raise PlanError(f"model {model.name} is a contact model; it is simulated by time stepping, "
-                        "not events", "method")
-    if method == "time-stepping" and not is_contact:
-        raise PlanError(f"model {model.name} is a hybrid model (modes, guards); time stepping "
-                        "needs a contact model (coordinates, mass, contacts)", "method")
+    method = _simulation_method(model, method)
     overrides = dict(initial or {})
     unknown = [n for n in overrides if n not in model.state_names]
     if unknown:
         raise PlanError(f"unknown state(s) {', '.join(unknown)}; the states are: "
                         f"{', '.join(model.state_names)}", "initial")
-    notes: list[str] = []
-    plan = None
     if inputs_path is not None and constant_inputs:
         raise PlanError("give either a solution's inputs or constant inputs, not both", "inputs")
+    plan = None
     if inputs_path is not None:
         plan = Plan.from_files(inputs_path, model)
         x0 = plan.x0
         for n, v in overrides.items():
             x0[model.state_names.index(n)] = v
-        t0 = plan.t0
+        t0, notes = plan.t0, []
         T = duration if duration is not None else plan.t1 - plan.t0
         signal: InputSignal = plan.inputs()
         start_mode = plan.phases[0].mode
@@ -390,31 +381,11 @@ def simulate_problem(
         x0, notes = _start_state(problem, list(model.state_names), overrides)
         t0 = 0.0
         T = duration if duration is not None else default_duration(problem)
-        if constant_inputs:
-            bad = [n for n in constant_inputs if n not in model.input_names]
-            if bad:
-                raise PlanError(f"unknown input(s) {', '.join(bad)}; the inputs are: "
-                                f"{', '.join(model.input_names) or '(none)'}", "input")
-            values = np.array([float(constant_inputs.get(n, 0.0)) for n in model.input_names])
-            signal = ConstantInput(values)
-            notes.append("constant inputs: " + ", ".join(f"{n} = {v:g}" for n, v in
-                                                         zip(model.input_names, values)))
-        else:
-            signal = ZeroInput(model.nu)
-            if model.nu:
-                notes.append("no inputs given: inputs held at zero")
+        signal = _constant_signal(model, constant_inputs, notes)
         start_mode = problem.phases[0].mode if not is_contact else "contact"
-    if not (math.isfinite(T) and T > 0):
-        raise PlanError(f"duration must be a positive finite number of seconds, found {T}")
-    if T > MAX_DURATION:
-        raise PlanError(f"duration {T:g} s is longer than the {MAX_DURATION:g} s a simulation runs; "
-                        "pass a shorter --duration")
+    _check_duration(T)
     if is_contact:
-        qp = qp_options or QPOptions()
-        if qp_options is None and problem.horizon.get("knots") and problem.horizon.get("duration"):
-            d = problem.horizon["duration"]
-            d = d[1] if isinstance(d, (tuple, list)) else d
-            qp.h = float(d) / int(problem.horizon["knots"])
+        qp = _qp_options(problem, qp_options)
         _step_budget(T, qp.h, MAX_QP_STEPS, "time steps")
         nq = model.nq
         traj = simulate_time_stepping(model, x0[:nq], x0[nq:], T, inputs=_TimeOnly(signal), options=qp, t0=t0)
@@ -426,6 +397,54 @@ def simulate_problem(
         traj = simulate_hybrid(model, x0, start_mode, T, inputs=signal, schedule=schedule,
                                options=options, t0=t0)
     return SimulationRun(traj, method, start_mode, dict(zip(model.state_names, map(float, x0))), T, notes)
+
+
+def _simulation_method(model: Any, method: str | None) -> str:
+    """Return the simulation method: events for hybrid models, time stepping for contact models."""
+    is_contact = isinstance(model, ContactModel)
+    method = method or ("time-stepping" if is_contact else "events")
+    if method not in ("events", "time-stepping"):
+        raise PlanError(f"expected 'events' or 'time-stepping', found {method!r}", "method")
+    if method == "events" and is_contact:
+        raise PlanError(f"model {model.name} is a contact model; it is simulated by time stepping, "
+                        "not events", "method")
+    if method == "time-stepping" and not is_contact:
+        raise PlanError(f"model {model.name} is a hybrid model (modes, guards); time stepping "
+                        "needs a contact model (coordinates, mass, contacts)", "method")
+    return method
+
+
+def _constant_signal(model: Any, constant_inputs: dict[str, float] | None, notes: list[str]) -> InputSignal:
+    """Return inputs held at the given constants (others zero), or all zero; say which in ``notes``."""
+    if not constant_inputs:
+        if model.nu:
+            notes.append("no inputs given: inputs held at zero")
+        return ZeroInput(model.nu)
+    bad = [n for n in constant_inputs if n not in model.input_names]
+    if bad:
+        raise PlanError(f"unknown input(s) {', '.join(bad)}; the inputs are: "
+                        f"{', '.join(model.input_names) or '(none)'}", "input")
+    values = np.array([float(constant_inputs.get(n, 0.0)) for n in model.input_names])
+    notes.append("constant inputs: " + ", ".join(f"{n} = {v:g}" for n, v in zip(model.input_names, values)))
+    return ConstantInput(values)
+
+
+def _check_duration(T: float) -> None:
+    if not (math.isfinite(T) and T > 0):
+        raise PlanError(f"duration must be a positive finite number of seconds, found {T}", "duration")
+    if T > MAX_DURATION:
+        raise PlanError(f"duration {T:g} s is longer than the {MAX_DURATION:g} s a simulation runs; "
+                        "give a shorter one", "duration")
+
+
+def _qp_options(problem: Any, qp_options: QPOptions | None) -> QPOptions:
+    """Return the time stepper's options; its step defaults to the problem's horizon step."""
+    qp = qp_options or QPOptions()
+    if qp_options is None and problem.horizon.get("knots") and problem.horizon.get("duration"):
+        d = problem.horizon["duration"]
+        d = d[1] if isinstance(d, (tuple, list)) else d
+        qp.h = float(d) / int(problem.horizon["knots"])
+    return qp
 
 
 class _TimeOnly:
