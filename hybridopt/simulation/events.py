@@ -298,7 +298,13 @@ def simulate_hybrid(
     if x.size != model.nx:
         raise ValueError(f"initial state has {x.size} entries, the model has {model.nx} states")
     return _HybridRun(model, x, mode, t0, duration, inputs or ZeroInput(model.nu), schedule,
-                      options or SimOptions(), {} if cache is None else cache).run()
+                      options or SimOptions(), _integrators(model) if cache is None else cache).run()
+
+
+def _integrators(model: HybridModel) -> dict:
+    """Return the bound model's own cache of mode integrators (built once per model, mode, method;
+    a verification replays the plan and each phase, all in the same modes)."""
+    return model._functions.setdefault(("simulation integrators",), {})
 
 
 def _output_times(opt: SimOptions, t0: float, duration: float) -> np.ndarray:
@@ -346,6 +352,8 @@ class _HybridRun:
         self.surface: dict[str, float] = {}  # guards just fired, with the level (≤ 0) they fired at
         self.settled: float | None = None
         self.stopped: str | None = None
+        #: (state, integrator, its watched guard values): the last step's end, reused as the next start
+        self._phi_cache: tuple[np.ndarray, _ModeIntegrator, np.ndarray] | None = None
 
     # -- pieces ------------------------------------------------------------------------------
     def integ(self, m: str) -> _ModeIntegrator:
@@ -367,7 +375,11 @@ class _HybridRun:
         if self.model.nu == 0:
             U = np.zeros((0, len(it.c)))
         else:
-            U = np.column_stack([self.u_at(tt + ci * h) for ci in it.c])
+            many = getattr(self.inputs, "many", None)
+            if many is not None:  # a plan's inputs: all stages in one vectorized evaluation
+                U = many(tt + np.asarray(it.c) * h, self.phase, self.mode)
+            else:
+                U = np.column_stack([self.u_at(tt + ci * h) for ci in it.c])
         xn, err = it.step(xx, U, h)
         return np.array(xn).ravel(), np.array(err).ravel()
 
@@ -437,8 +449,13 @@ class _HybridRun:
         if not it.guard_names:
             return None
         opt, t, x = self.opt, self.t, self.x
-        g_old = np.array(it.phi(x)).ravel()
+        cached = self._phi_cache
+        if cached is not None and cached[0] is x and cached[1] is it:
+            g_old = cached[2]  # the guards at the current state, computed as last step's g_new
+        else:
+            g_old = np.array(it.phi(x)).ravel()
         g_new = np.array(it.phi(x_new)).ravel()
+        self._phi_cache = (x_new, it, g_new)
         best: tuple[float, str] | None = None
         for k, g in enumerate(it.guard_names):
             ref = self.surface.get(g, 0.0)

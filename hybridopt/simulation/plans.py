@@ -233,7 +233,7 @@ class PlanInput:
             phase = self._phase_at(t)
         kt, pieces = self._pieces[phase]
         t = min(max(t, kt[0]), kt[-1])
-        k = int(np.clip(np.searchsorted(kt, t, side="right") - 1, 0, len(pieces) - 1))
+        k = min(max(int(np.searchsorted(kt, t, side="right")) - 1, 0), len(pieces) - 1)
         tt, UU, w = pieces[k]
         if len(tt) == 1:
             return UU[:, 0].copy()
@@ -243,6 +243,35 @@ class PlanInput:
             return UU[:, hit[0]].copy()
         c = w / d
         return UU @ c / np.sum(c)
+
+
+    def many(self, times: np.ndarray, phase: int | None = None, mode: str | None = None) -> np.ndarray:
+        """Return the inputs at several times of one phase as columns (nu × n): the barycentric
+        interpolant of each interval evaluated for all its times at once (an integrator's stages)."""
+        times = np.asarray(times, float)
+        if self.nu == 0:
+            return np.zeros((0, times.size))
+        n = len(self.plan.phases)
+        if phase is None or not 0 <= phase < n or (mode is not None and self.plan.phases[phase].mode != mode):
+            phase = self._phase_at(float(times[0]))
+        kt, pieces = self._pieces[phase]
+        t = np.clip(times, kt[0], kt[-1])
+        ks = np.clip(np.searchsorted(kt, t, side="right") - 1, 0, len(pieces) - 1)
+        out = np.empty((self.nu, t.size))
+        for k in ((ks[0],) if ks[0] == ks[-1] else np.unique(ks)):  # stages: mostly one interval
+            cols = np.flatnonzero(ks == k)
+            tt, UU, w = pieces[k]
+            if len(tt) == 1:
+                out[:, cols] = UU[:, :1]
+                continue
+            d = t[cols, None] - tt[None, :]  # (n_k, points)
+            hit = d == 0
+            with np.errstate(divide="ignore", invalid="ignore"):
+                c = w[None, :] / d
+            exact = hit.any(axis=1)
+            c[exact] = hit[exact].astype(float)
+            out[:, cols] = (UU @ c.T) / c.sum(axis=1)
+        return out
 
 
 # -- hybridopt simulate FILE ---------------------------------------------------------------
