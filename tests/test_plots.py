@@ -48,10 +48,12 @@ def test_panels_bands_and_switches(hop, figures, capsys):
     assert main(["plot", str(hop / "out")]) == 0
     assert "wrote" in capsys.readouterr().out
     (fig,) = figures
-    assert fig["titles"] == ["positions", "velocities", "inputs", "x–z paths"]
-    assert fig["lines"][:3] == [["xb", "zb", "xf", "zf"], ["vxb", "vzb", "vxf", "vzf"], ["F", "tau"]]
-    assert fig["switches"][:3] == [2, 2, 2]        # stance→flight, flight→stance, in every panel
-    assert fig["bands"][:3] == [3, 3, 3]           # one shaded band per phase
+    # the legged template's mechanical hopper: its derived contact force has a panel of its own
+    assert fig["titles"] == ["positions", "velocities", "contact forces", "inputs", "x–z paths"]
+    assert fig["lines"][:4] == [["xb", "zb", "xf", "zf"], ["vxb", "vzb", "vxf", "vzf"],
+                                ["foot.normal", "foot.tangent"], ["F", "tau"]]
+    assert fig["switches"][:4] == [2, 2, 2, 2]     # stance→flight, flight→stance, in every panel
+    assert fig["bands"][:4] == [3, 3, 3, 3]        # one shaded band per phase
     assert (hop / "out" / "solution.png").stat().st_size > 20_000
 
 
@@ -76,7 +78,8 @@ def test_without_the_problem_file_the_names_come_from_the_files(hop, tmp_path, f
         assert main(["plot", str(moved)]) == 0
     finally:
         (hop / "gone.yaml").rename(hop / "hop.yaml")
-    assert figures[0]["titles"] == ["positions", "velocities", "inputs"]   # no model: no drawing
+    # no model: no drawing; the force columns are still grouped from their names
+    assert figures[0]["titles"] == ["positions", "velocities", "contact forces", "inputs"]
 
 
 @pytest.mark.parametrize("extra, needle", [

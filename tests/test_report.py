@@ -68,7 +68,7 @@ def test_summary_verification_and_phase_tables(dirs, capsys):
         assert f'<td class="num">{p["phase"]}</td><td>{p["mode"]}</td>' in page
     for fig in ("fig-series", "fig-xz"):
         assert f'id="{fig}"' in page
-    assert 'id="fig-forces"' not in page                        # the hybrid hopper has no force columns
+    assert 'id="fig-forces"' in page and "foot.normal" in page  # the mechanical hopper's derived force
     assert '"sliders"' in page and '"updatemenus"' in page and "Plotly.addFrames" in page
     # self-contained: plotly.js inline, nothing fetched
     assert not re.search(r"<script[^>]+src=|<link[^>]+href=|<img[^>]+src=", page)
