@@ -9,7 +9,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from hybridopt.models.symbols import Bounds, ModelError, Number, PathConstraint, _as_sx, _column, _Symbols
+from hybridopt.models.symbols import ModelError, Number, PathConstraint, _as_sx, _MechanicalSymbols
 
 #: a knot whose signed distance is at most this [m] counts as in contact (schedules, replays)
 CONTACT_GAP = 1e-5
@@ -25,83 +25,23 @@ class Contact:
     friction: ca.SX | float | None = None
 
 
-class ContactModel(_Symbols):
+class ContactModel(_MechanicalSymbols):
     """Coordinates q, velocities v (= q'), inputs, mass matrix M(q), forces(q, v, u), contacts."""
 
     kind = "contact"
 
     def __init__(self, name: str = "model"):
         super().__init__(name)
-        self.coordinate_names: list[str] = []
-        self.velocity_names: list[str] = []
-        self.input_names: list[str] = []
-        self.state_bounds: dict[str, Bounds] = {}
-        self.input_bounds: dict[str, Bounds] = {}
-        self._q: list[ca.SX] = []
-        self._v: list[ca.SX] = []
-        self._u: list[ca.SX] = []
         self.mass: ca.SX | None = None
         self.forces: ca.SX | None = None
         self.contacts: dict[str, Contact] = {}
         #: per-knot labels of the contact schedule: active contact set -> label
         self.mode_labels: dict[tuple[str, ...], str] = {}
 
-    def coordinate(self, name: str, bounds: Sequence[Number | None] | None = None) -> ca.SX:
-        """Declare a generalized coordinate; return its symbol."""
-        return self._declare(name, bounds, self.coordinate_names, self._q, self.state_bounds)
-
-    def velocity(self, name: str, bounds: Sequence[Number | None] | None = None) -> ca.SX:
-        """Declare a generalized velocity (the derivative of the coordinate of the same rank)."""
-        return self._declare(name, bounds, self.velocity_names, self._v, self.state_bounds)
-
-    def input(self, name: str, bounds: Sequence[Number | None] | None = None) -> ca.SX:
-        """Declare an input; return its symbol."""
-        return self._declare(name, bounds, self.input_names, self._u, self.input_bounds)
-
-    @property
-    def q(self) -> ca.SX:
-        return _column(self._q)
-
-    @property
-    def v(self) -> ca.SX:
-        return _column(self._v)
-
-    @property
-    def u(self) -> ca.SX:
-        return _column(self._u)
-
-    @property
-    def state_names(self) -> list[str]:
-        return self.coordinate_names + self.velocity_names
-
-    @property
-    def x(self) -> ca.SX:
-        return ca.vertcat(self.q, self.v)
-
-    @property
-    def nq(self) -> int:
-        return len(self.coordinate_names)
-
-    @property
-    def nu(self) -> int:
-        return len(self.input_names)
-
     def plottable_names(self) -> list[str]:
         """Return states, inputs and the contact-force columns (``<contact>.normal``/``.tangent``)."""
         forces = [f"{c}.{part}" for c in self.contacts for part in ("normal", "tangent")]
         return [*self.state_names, *self.input_names, *forces]
-
-    def symbols(self) -> dict[str, ca.SX | float]:
-        table: dict[str, ca.SX | float] = {}
-        table.update(zip(self.coordinate_names, self._q))
-        table.update(zip(self.velocity_names, self._v))
-        table.update(zip(self.input_names, self._u))
-        if self.param_values is not None:
-            table.update(self.param_values)
-        else:
-            table.update(zip(self.param_names, self._param_syms))
-        table["t"] = self.t
-        return table
 
     def set_mass(self, mass: ca.SX | Sequence[Sequence[Any]]) -> None:
         """Set the mass matrix M(q) (nq × nq, symmetric positive definite)."""

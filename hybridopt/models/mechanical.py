@@ -36,7 +36,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from hybridopt.models.symbols import Bounds, ModelError, Number, PathConstraint, _as_sx, _column, _Symbols
+from hybridopt.models.symbols import ModelError, Number, PathConstraint, _as_sx, _MechanicalSymbols
 
 #: relative tolerance of the mass matrix's symmetry check at sample points
 SYMMETRY_TOL = 1e-9
@@ -94,21 +94,13 @@ class ImpactSolve:
     impulses: dict[str, ca.SX]
 
 
-class MechanicalModel(_Symbols):
+class MechanicalModel(_MechanicalSymbols):
     """Coordinates, velocities, inputs, M(q) or T(q, q̇), V(q), forces, contacts, modes."""
 
     kind = "mechanical"
 
     def __init__(self, name: str = "model"):
         super().__init__(name)
-        self.coordinate_names: list[str] = []
-        self.velocity_names: list[str] = []
-        self.input_names: list[str] = []
-        self.state_bounds: dict[str, Bounds] = {}
-        self.input_bounds: dict[str, Bounds] = {}
-        self._q: list[ca.SX] = []
-        self._v: list[ca.SX] = []
-        self._u: list[ca.SX] = []
         self.mass: ca.SX | None = None
         self.kinetic: ca.SX | None = None
         self.potential: ca.SX = ca.SX(0)
@@ -127,59 +119,8 @@ class MechanicalModel(_Symbols):
         self._bias: ca.SX | None = None
 
     # -- declaration -------------------------------------------------------------------------
-    def coordinate(self, name: str, bounds: Sequence[Number | None] | None = None) -> ca.SX:
-        """Declare a generalized coordinate with optional ``(lo, hi)`` bounds; return its symbol."""
-        return self._declare(name, bounds, self.coordinate_names, self._q, self.state_bounds)
-
-    def velocity(self, name: str, bounds: Sequence[Number | None] | None = None) -> ca.SX:
-        """Declare the velocity of the coordinate of the same rank; return its symbol."""
-        return self._declare(name, bounds, self.velocity_names, self._v, self.state_bounds)
-
-    def input(self, name: str, bounds: Sequence[Number | None] | None = None) -> ca.SX:
-        """Declare an input; return its symbol."""
-        return self._declare(name, bounds, self.input_names, self._u, self.input_bounds)
-
-    @property
-    def q(self) -> ca.SX:
-        return _column(self._q)
-
-    @property
-    def v(self) -> ca.SX:
-        return _column(self._v)
-
-    @property
-    def u(self) -> ca.SX:
-        return _column(self._u)
-
-    @property
-    def x(self) -> ca.SX:
-        return ca.vertcat(self.q, self.v)
-
-    @property
-    def nq(self) -> int:
-        return len(self.coordinate_names)
-
-    @property
-    def nu(self) -> int:
-        return len(self.input_names)
-
-    @property
-    def state_names(self) -> list[str]:
-        return self.coordinate_names + self.velocity_names
-
-    def symbols(self) -> dict[str, ca.SX | float]:
-        """Return name -> symbol for coordinates, velocities, inputs, params (numbers once bound), defs."""
-        table: dict[str, ca.SX | float] = {}
-        table.update(zip(self.coordinate_names, self._q))
-        table.update(zip(self.velocity_names, self._v))
-        table.update(zip(self.input_names, self._u))
-        if self.param_values is not None:
-            table.update(self.param_values)
-        else:
-            table.update(zip(self.param_names, self._param_syms))
-        table.update(self.defs)
-        table["t"] = self.t
-        return table
+    def _named_expressions(self) -> dict[str, ca.SX]:
+        return self.defs
 
     def add_def(self, name: str, expr: Any) -> ca.SX:
         """Name an intermediate expression (usable wherever the model's names are)."""
