@@ -38,6 +38,7 @@ import numpy as np
 from hybridopt.models import ContactModel, HybridModel
 from hybridopt.simulation.events import SimOptions, Trajectory, simulate_hybrid
 from hybridopt.simulation.local_check import (
+    PhaseLocalError,
     growth_rate,
     linear_growth_rate,
     local_check,
@@ -73,7 +74,8 @@ def _stretch_states(traj: Trajectory, stretch: int, times: np.ndarray) -> np.nda
     return out
 
 
-def verify_plan(model: HybridModel, plan: Plan, options: VerifyOptions | None = None) -> dict[str, Any]:
+def verify_plan(model: HybridModel, plan: Plan, options: VerifyOptions | None = None,
+                errors: list[PhaseLocalError] | None = None) -> dict[str, Any]:
     """Verify ``plan`` on the bound ``model``: the local check, the phase replays and the global
     replay, reported separately; return the block (its top-level keys are the global replay's).
 
@@ -81,10 +83,13 @@ def verify_plan(model: HybridModel, plan: Plan, options: VerifyOptions | None = 
     stays within tolerance or its drift is *informational*: explained by instability (the local
     check passes, the drift grows at a Lyapunov-like rate λ > 1/T and the linearization ∂f/∂x
     has an eigenvalue with real part > 1/T somewhere along the plan).
+
+    ``errors`` are the plan's local errors when the caller has them (the solve's own estimate).
     """
     opt = options or VerifyOptions()
     block = replay_plan(model, plan, opt)
-    local = local_check(model, plan, local_errors(model, plan), opt.atol, opt.rtol)
+    local = local_check(model, plan, errors if errors is not None else local_errors(model, plan),
+                        opt.atol, opt.rtol)
     phases = phase_replays(model, plan, opt.sim)
     horizon = max(plan.t1 - plan.t0, 1e-12)
     rate = block["growth_rate"]
@@ -229,7 +234,8 @@ def replay_plan(model: HybridModel, plan: Plan, options: VerifyOptions | None = 
 
 
 def verify_solution(solution: Any, model: HybridModel | None = None,
-                    options: VerifyOptions | None = None) -> dict[str, Any]:
+                    options: VerifyOptions | None = None,
+                    errors: list[PhaseLocalError] | None = None) -> dict[str, Any]:
     """Verify a core :class:`~hybridopt.solution.Solution` (its problem's bound model by default)."""
     if model is None:
         problem = getattr(solution, "problem", None)
@@ -240,7 +246,7 @@ def verify_solution(solution: Any, model: HybridModel | None = None,
         ph = solution.phases[0]
         return verify_contact(model, ph.t, ph.state_matrix(model.state_names),
                               ph.input_matrix(model.input_names), ph.modes, ph.extra, options)
-    return verify_plan(model, Plan.from_solution(solution), options)
+    return verify_plan(model, Plan.from_solution(solution), options, errors)
 
 
 def verify_contact(model: ContactModel, t: np.ndarray, X: np.ndarray, U: np.ndarray,
@@ -344,8 +350,12 @@ def _runs(labels: list[str]) -> list[str]:
     return [label for label, _, _ in label_runs(labels)]
 
 
-def attach_verification(solution: Any, options: VerifyOptions | None = None) -> dict[str, Any]:
-    """Put a ``verification`` block in ``solution.summary``; never raises (errors are reported)."""
+def attach_verification(solution: Any, options: VerifyOptions | None = None,
+                        errors: list[PhaseLocalError] | None = None) -> dict[str, Any]:
+    """Put a ``verification`` block in ``solution.summary``; never raises (errors are reported).
+
+    ``errors``: the solution's local errors, when already computed (they are not computed twice).
+    """
     try:
         problem = getattr(solution, "problem", None)
         if problem is not None and getattr(problem, "source", None) is not None:
@@ -354,7 +364,7 @@ def attach_verification(solution: Any, options: VerifyOptions | None = None) -> 
         if not isinstance(model, (HybridModel, ContactModel)):
             block: dict[str, Any] = {"skipped": "the solution does not carry its model"}
         else:
-            block = verify_solution(solution, model, options)
+            block = verify_solution(solution, model, options, errors)
     except Exception as exc:  # noqa: BLE001 - a failing check must not lose the solve
         block = {"ok": False, "error": f"{type(exc).__name__}: {exc}",
                  "message": "the verification itself failed; the solution is unchecked",

@@ -59,12 +59,13 @@ def solve(problem: Problem, verbose: bool = False, verify: bool = True,
         summary["refinement"] = refinement
     solution = Solution(problem.name, list(problem.model.state_names), list(problem.model.input_names),
                         tr.phase_arrays(traj), summary, scheme=tr.scheme_name, problem=problem)
+    errors = None
     if isinstance(problem.model, HybridModel):
-        plan = mesh.plan_of(tr, traj)
-        summary["discretization_error"] = estimate_block(problem.model, local_errors(problem.model, plan))
+        errors = local_errors(problem.model, mesh.plan_of(tr, traj))  # the estimate and the check
+        summary["discretization_error"] = estimate_block(problem.model, errors)
     summary["diagnosis"] = diagnose(tr, outcome.w, outcome.status, w0, outcome.lam_x)
     if verify:  # the replay never raises; its verdict goes in the summary
-        attach_verification(solution, verify_options(problem, tolerances))
+        attach_verification(solution, verify_options(problem, tolerances), errors)
     return solution
 
 
