@@ -10,11 +10,10 @@ from conftest import converged
 
 import hybridopt
 
-pytestmark = pytest.mark.solve
-
 CONFIGS = sorted((Path(__file__).parent.parent / "configs").glob("*.yaml"))
 
 
+@pytest.mark.solve
 @pytest.mark.parametrize("path", CONFIGS, ids=[p.stem for p in CONFIGS])
 def test_shipped_config_solves(path, tmp_path):
     problem = hybridopt.load(path, out=str(tmp_path))
@@ -34,6 +33,7 @@ RECORDED = json.loads((Path(__file__).parent / "data" / "recorded_optima.json").
 ROOT = Path(__file__).parent.parent
 
 
+@pytest.mark.solve
 @pytest.mark.parametrize("name", sorted(RECORDED), ids=[Path(n).stem for n in sorted(RECORDED)])
 def test_optimum_and_iterations_as_recorded(name, tmp_path):
     """The shipped configs and known-answer files give the objectives and Ipopt iteration counts
@@ -42,3 +42,10 @@ def test_optimum_and_iterations_as_recorded(name, tmp_path):
     want = RECORDED[name]
     assert s["objective"] == pytest.approx(want["objective"], rel=1e-9, abs=1e-12)
     assert s["iterations"] == want["iterations"]
+
+
+@pytest.mark.unit
+def test_every_shipped_config_has_a_recorded_optimum():
+    """A config shipped without a record would escape the objective/iteration check above."""
+    missing = [str(p.relative_to(ROOT)) for p in CONFIGS if str(p.relative_to(ROOT)) not in RECORDED]
+    assert not missing, f"add to tests/data/recorded_optima.json: {missing}"

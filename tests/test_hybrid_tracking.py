@@ -193,6 +193,48 @@ def test_periodic_gait_repeated_four_times_is_tracked_over_every_hop(gait):
     assert body_error(s["open_loop"]["final_error"]) > 1.0
 
 
+def test_compass_gait_walk_closed_through_the_heel_strikes_with_saltation(tmp_path):
+    """configs/compass_gait_track.yaml, shortened to 6 steps: the one-step walk (long-form
+    periodic, free stride, closed through the strike's jump and leg swap) repeated and tracked on
+    the hip torque from w1 +0.1 rad/s, th2 -0.05 rad. Measured: saltation strikes at
+    -95, +23, -50, -15, -5 ms from the plan and ends within 2e-2 rad; the naive jump Jacobian
+    loses the walk (a strike missed, legs 8 rad off); open loop keeps walking on the gait's own
+    orbital stability but lags, -36 ms at the fifth strike."""
+    problem = hybridopt.load(ROOT / "configs" / "compass_gait_track.yaml")
+    cycle = Plan.from_solution(problem.solve(verify=False))
+    stride = cycle.summary["periodic_offsets"]["xs"]
+    assert stride == pytest.approx(0.3 * (cycle.t1 - cycle.t0), rel=1e-2)  # the speed penalty holds
+    spec = problem.sections["tracking"]
+    spec.cycles, spec.duration = 6, 6 * (cycle.t1 - cycle.t0) - 0.03
+    result = ht.run_hybrid_tracking(problem, spec, cycle)
+    assert result.plan.modes == ["step"] * 6
+    # each copy starts where the strike of the one before leaves the walker: one stride further on
+    assert result.plan.phases[5].points_X[0, 0] == pytest.approx(5 * stride, abs=1e-9)
+    s = result.summary()
+    assert s["mode_sequence_as_planned"] and len(s["switches"]) == 5
+    salt = [abs(sw["time_error"]) for sw in s["switches"]]
+    assert salt[-1] < 0.01 and salt[-1] < salt[0] / 5
+    assert max(s["final_error"]["th1"], s["final_error"]["th2"]) < 0.02
+    assert not s["naive"]["mode_sequence_as_planned"]
+    assert s["naive"]["tracking_cost"] > 100 * s["tracking_cost"]
+    opened = s["open_loop"]
+    assert abs(opened["switch_time_errors"][4]) > 3 * salt[-1]
+
+
+def test_long_form_cycle_offsets_are_the_solved_stride_and_the_fixed_zeros():
+    """`periodic: {states: all, offset: {xs: free}, jump: true}`: the repeat shifts xs by the
+    solved stride and the other states by their (zero) offsets; no solved value, no repeat."""
+    problem = hybridopt.load(ROOT / "configs" / "compass_gait_track.yaml")
+    cycle = Plan.from_solution(problem.solve(verify=False))
+    offsets = ht.cycle_offsets(problem, cycle)
+    assert set(offsets) == set(problem.model.state_names)  # periodic: {states: all}
+    assert offsets["xs"] == cycle.summary["periodic_offsets"]["xs"]
+    assert all(offsets[n] == 0.0 for n in ("th1", "th2", "w1", "w2"))
+    del cycle.summary["periodic_offsets"]
+    with pytest.raises(track.TrackingError, match="offset of 'xs' is free"):
+        ht.cycle_offsets(problem, cycle)
+
+
 def test_cycles_need_a_plan_that_repeats(gait, hopper_result):
     problem, cycle = gait
     with pytest.raises(track.TrackingError, match="no `periodic:`"):

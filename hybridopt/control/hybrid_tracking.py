@@ -501,6 +501,27 @@ def _brief(m: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
+def cycle_offsets(problem: Any, plan: Plan) -> dict[str, float]:
+    """Return how far each periodic state advances over one cycle: the short form's numbers, or
+    the long form's fixed offsets and the solved values of its free ones (``periodic_offsets``
+    of the plan's summary)."""
+    cycle = getattr(problem, "cycle", None)
+    if cycle is None:
+        return dict(getattr(problem, "periodic", {}) or {})
+    solved = (plan.summary or {}).get("periodic_offsets") or {}
+    out: dict[str, float] = {}
+    for s in cycle.states:
+        off = cycle.offsets[s]
+        if not isinstance(off, tuple):
+            out[s] = float(off)
+        elif s in solved:
+            out[s] = float(solved[s])
+        else:
+            raise TrackingError(f"tracking.cycles: the offset of {s!r} is free and {plan.source} does not "
+                                f"give its solved value (periodic_offsets in summary.json)")
+    return out
+
+
 def repeat_plan(model: HybridModel, plan: Plan, cycles: int, offsets: dict[str, float],
                 tol: float = 1e-5) -> Plan:
     """Return the periodic ``plan`` repeated ``cycles`` times: copy k shifted by k T in time and by
@@ -543,7 +564,7 @@ def run_hybrid_tracking(problem: Any, spec: Any, plan: Plan) -> HybridTrackingRe
         raise TrackingError("tracking a multi-phase problem follows its trajectory; `reference: hover` "
                             "needs a single-phase problem")
     layout = StateLayout(tuple(model.state_names), dict(spec.quaternions), spec.attitude_map)
-    plan = repeat_plan(model, plan, spec.cycles, dict(getattr(problem, "periodic", {}) or {}))
+    plan = repeat_plan(model, plan, spec.cycles, cycle_offsets(problem, plan))
     lo = np.array([problem.input_bounds[n][0] for n in model.input_names])
     hi = np.array([problem.input_bounds[n][1] for n in model.input_names])
     R = input_weights(spec.R, list(model.input_names))

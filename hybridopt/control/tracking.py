@@ -343,7 +343,7 @@ def track_problem(problem: Any, solution_csv: str | Path | None = None, verbose:
                             "mapping (reference, perturb, Q, R, duration)")
     if problem.method != "hybrid":
         raise TrackingError(f"{where}tracking works on hybrid-method problems, not {problem.method!r}")
-    if len(problem.phases) > 1:
+    if len(problem.phases) > 1 or spec.cycles > 1:  # a one-phase gait repeated switches too
         return _track_hybrid(problem, spec, solution_csv, verbose)
     f = problem.model.dynamics_function(problem.phases[0].mode)
     solution = None
