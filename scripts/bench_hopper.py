@@ -181,6 +181,11 @@ def handwritten_nlp(knots: int) -> dict:
 def run_handwritten(knots: int, guess: str = "linear") -> dict:
     """Build and solve the hand-written NLP from the linear guess (or ``guess="held"``: the
     initial state held at every knot and zero inputs, a common hand-written start)."""
+    return run_handwritten_solution(knots, guess)[0]
+
+
+def run_handwritten_solution(knots: int, guess: str = "linear") -> tuple[dict, np.ndarray]:
+    """As :func:`run_handwritten`, with the solution vector."""
     t0 = time.perf_counter()
     nlp = handwritten_nlp(knots)
     lbw, ubw = nlp["lbw"], nlp["ubw"]
@@ -193,7 +198,7 @@ def run_handwritten(knots: int, guess: str = "linear") -> dict:
     st = solver.stats()
     return {"build": build, "solve": solve, "iterations": st["iter_count"],
             "objective": float(sol["f"]), "status": st["return_status"],
-            "variables": nlp["w"].numel(), "constraints": len(nlp["lbg"])}
+            "variables": nlp["w"].numel(), "constraints": len(nlp["lbg"])}, np.asarray(sol["x"]).ravel()
 
 
 def linear_guess(knots: int) -> np.ndarray:
