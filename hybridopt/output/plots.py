@@ -118,8 +118,24 @@ def plot_solution(solution, path: str | Path, names: Sequence[str] | None = None
     status = "converged" if solution.success else f"NOT converged ({solution.summary.get('status')})"
     fig.suptitle(f"{solution.name}: {status}; modes: " +
                  ", ".join(f"{m}" for m in colors), fontsize=10)
-    fig.tight_layout()
+    labels = [n for panel in groups for n in panel.names] + [f"mode {m}" for m in colors]
+    # the legend's width: its line handle, then about 0.055 in a character at 7 points
+    _fixed_margins(fig, len(groups), ncols, legend=min(4.0, 0.5 + 0.055 * max(map(len, labels), default=8)))
     return _save(fig, path)
+
+
+def _fixed_margins(fig, rows: int, cols: int, legend: float = 1.5, left: float = 0.75,
+                   bottom: float = 0.55, top: float = 0.45, gap: float = 0.45) -> None:
+    """Place ``rows`` × ``cols`` panels with margins in inches; the legends right of the first
+    column's panels need ``legend``. (tight_layout measured every label's extent first and
+    cost about a third of the figure's time.)"""
+    w, h = fig.get_size_inches()
+    right = legend if cols == 1 else 0.3
+    between = legend + 0.7  # the first column's legends, then the second's axis labels
+    height = (h - top - bottom - (rows - 1) * gap) / rows
+    width = (w - left - right - (cols - 1) * between) / cols
+    fig.subplots_adjust(left=left / w, right=1 - right / w, bottom=bottom / h, top=1 - top / h,
+                        hspace=gap / height, wspace=between / width)
 
 
 def _points(ph, names: list[str]) -> tuple[np.ndarray, np.ndarray]:
