@@ -15,7 +15,15 @@ import traceback
 from collections.abc import Callable
 from pathlib import Path
 
-from hybridopt.errors import EXIT_OK, EXIT_SOLVER, HybridoptError, InputError, UnverifiedSolution, plain_text
+from hybridopt.errors import (
+    EXIT_OK,
+    EXIT_SOLVER,
+    EXIT_VERIFY,
+    HybridoptError,
+    InputError,
+    UnverifiedSolution,
+    plain_text,
+)
 
 
 def _run(fn: Callable[[argparse.Namespace], int], args: argparse.Namespace) -> int:
@@ -207,6 +215,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 
 
 def cmd_verify(args: argparse.Namespace) -> int:
+    from hybridopt.output.files import read_summary
     from hybridopt.simulation.verify import VerifyOptions, format_block
     from hybridopt.simulation.verify_results import verify_directory
 
@@ -216,7 +225,10 @@ def cmd_verify(args: argparse.Namespace) -> int:
     opts = VerifyOptions(**{k: v for k, v in (("atol", args.atol), ("rtol", args.rtol)) if v is not None})
     block = verify_directory(args.dir, args.problem, opts)
     print(format_block(block))
-    return EXIT_OK if block.get("ok") else EXIT_SOLVER
+    if block.get("ok"):
+        return EXIT_OK
+    # as for `solve`: a converged solution that fails its verification is exit 3
+    return EXIT_VERIFY if read_summary(Path(args.dir) / "summary.json").get("success") else EXIT_SOLVER
 
 
 def cmd_schedule(args: argparse.Namespace) -> int:

@@ -150,7 +150,7 @@ def test_cli_verify_directory(tmp_path, capsys):
     assert "verification ok" in capsys.readouterr().out
     summary = json.loads((out / "summary.json").read_text())
     assert summary["verification"]["ok"] is True
-    # corrupt the first knot's vz in both CSVs (they stay consistent): the replay fails, exit 1
+    # corrupt the first knot's vz in both CSVs (they stay consistent): the replay fails, exit 3
     bad = tmp_path / "bad"
     shutil.copytree(out, bad)
     for name in ("collocation.csv", "solution.csv"):
@@ -161,9 +161,15 @@ def test_cli_verify_directory(tmp_path, capsys):
         first[j] = repr(float(first[j]) * 1.1)
         lines[1] = ",".join(first)
         (bad / name).write_text("\n".join(lines) + "\n")
-    assert main(["verify", str(bad)]) == 1
+    assert main(["verify", str(bad)]) == 3  # converged, and fails its verification: as `solve`
     assert "diverges" in capsys.readouterr().out
-    assert json.loads((bad / "summary.json").read_text())["verification"]["ok"] is False
+    summary = json.loads((bad / "summary.json").read_text())
+    assert summary["verification"]["ok"] is False
+    manifest = json.loads((bad / ".hybridopt.json").read_text())
+    assert manifest["state"] == "complete" and "solution.csv" in manifest["files"]  # journaled, kept
+    summary["success"] = False  # a solve that did not converge: a failed check is exit 1
+    (bad / "summary.json").write_text(json.dumps(summary))
+    assert main(["verify", str(bad)]) == 1
 
 
 @pytest.mark.unit

@@ -51,9 +51,11 @@ def verify_directory(directory: str | Path, problem_file: str | Path | None = No
     else:
         plan = Plan.from_files(directory, problem.model)
         block = verify_plan(problem.model, plan, options)
-    if write and summary_path.is_file():
+    if write and summary_path.is_file():  # under the directory's lock, journaled like a solve's files
+        guard = OutputDir(directory)
+        guard.begin(["summary.json"], replace=False)
         summary["verification"] = block
-        files.write_json(summary_path, summary)
+        guard.commit([files.write_json(summary_path, summary)])
     return block
 
 
