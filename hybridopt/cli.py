@@ -37,6 +37,10 @@ def _run(fn: Callable[[argparse.Namespace], int], args: argparse.Namespace) -> i
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return EXIT_SOLVER
+    except BrokenPipeError:  # the reader has gone (`hybridopt check FILE | head`): stop quietly
+        # what is still buffered would fail again when the interpreter flushes stdout at exit
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return EXIT_SOLVER
     except Exception as exc:  # noqa: BLE001 - the last line of defence against a traceback
         if os.environ.get("HYBRIDOPT_DEBUG"):
             traceback.print_exc()

@@ -89,6 +89,16 @@ CASES = [
      "expected an existing CSV file, found no file at nope.csv", 14),
     ("strict inequality constraint", GOOD + "constraints: ['x < 2']\n", "constraints[0]",
      "strict < and > are not constraints; use <= or >=", 14),
+    ("input in the terminal cost", GOOD.replace('{running: "u^2"}', '{running: "u^2", terminal: "x + u"}'),
+     "cost.terminal", "'u' is an input, t, or a name that depends on them; a terminal cost is a "
+     "function of the final state", 13),
+    ("unknown dotted name", GOOD.replace('"u^2"', '"u^2 + offset.x"'), "cost.running",
+     "unknown name 'offset.x'; known names are: k, t, u, v, x", 13),
+    ("contact force in the terminal cost", with_model("hopper_mech").replace(
+        '{running: "u^2"}', '{running: "F^2", terminal: "1e-3*foot.normal"}')
+     .replace("initial: {x: 0, v: 0}\nfinal: {x: 1, v: 0}\n", "").replace(
+        "  - {mode: move, knots: 10, duration: 1.0}", "  - {mode: stance, knots: 10, duration: 0.3}"),
+     "cost.terminal", "'foot.normal' is a contact force (a function of the state and the inputs)", None),
 ]
 
 
@@ -129,6 +139,32 @@ def test_good_file_checks(tmp_path, capsys):
     assert main(["check", str(path)]) == 0
     out = capsys.readouterr().out
     assert "phases    1" in out and "variables" in out
+
+
+def test_a_fixed_long_form_offset_is_a_number_in_the_terminal_cost(tmp_path):
+    """A long-form ``periodic`` without jump or free offsets is read as the short form; its
+    ``offset.<s>`` is still the terminal cost's name, with the fixed value."""
+    from hybridopt.spec.problem_file import load_problem
+
+    path = tmp_path / "cycle.yaml"
+    path.write_text(GOOD.replace("final: {x: 1, v: 0}\n", "periodic: {states: [x, v], offset: {x: 1.5}}\n")
+                    .replace('{running: "u^2"}', '{running: "u^2", terminal: "2*offset.x"}'))
+    problem = load_problem(path)
+    assert problem.periodic == {"x": 1.5, "v": 0.0} and problem.cycle is None
+    assert float(problem.terminal) == 3.0
+
+
+def test_a_closed_pipe_stops_quietly(tmp_path):
+    """`hybridopt check FILE | head -1`: the reader goes; no traceback, no 'internal failure'."""
+    path = tmp_path / "good.yaml"
+    path.write_text(GOOD)
+    proc = subprocess.Popen([sys.executable, "-m", "hybridopt.cli", "check", str(path)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    first = proc.stdout.readline()
+    proc.stdout.close()  # the reader has gone
+    err = proc.stderr.read().decode()
+    assert proc.wait() == 1 and first.startswith(b"problem")
+    assert "Traceback" not in err and "internal failure" not in err and "Broken pipe" not in err
 
 
 def test_real_process_exit_code_and_no_traceback(tmp_path):

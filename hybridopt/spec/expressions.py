@@ -150,7 +150,7 @@ class _Walker:
             if isinstance(node.value, ast.Name) and f"{node.value.id}.{node.attr}" in self.names:
                 value = self.names[f"{node.value.id}.{node.attr}"]  # e.g. offset.x
                 return value if isinstance(value, ca.SX) else ca.SX(float(value))
-            if isinstance(node.value, ast.Name) and any("." in k for k in self.names):
+            if isinstance(node.value, ast.Name) and node.value.id not in self.names:  # offset.x, foot.normal
                 raise self.fail(node, f"unknown name '{node.value.id}.{node.attr}'; known names are: "
                                 f"{_known_list(self.names)}")
             raise self.fail(node, "attribute access is not allowed")

@@ -11,6 +11,7 @@ import importlib
 import importlib.util
 import math
 import pkgutil
+import re
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -269,6 +270,13 @@ def _bounds(report: Report, value: Any, model, consts: dict) -> tuple[dict, dict
     return sb, ib
 
 
+def _names_used(text: Any, candidates: set[str]) -> list[str]:
+    """Return which of ``candidates`` (dotted names too) the expression text mentions."""
+    if not isinstance(text, str):
+        return []
+    return sorted(c for c in candidates if re.search(rf"(?<![\w.]){re.escape(c)}(?![\w.])", text))
+
+
 def _cost(report: Report, value: Any, model, T_sym, offsets: dict | None = None) -> tuple[Any, Any, float]:
     if value is None:
         return None, None, 0.0
@@ -279,12 +287,23 @@ def _cost(report: Report, value: Any, model, T_sym, offsets: dict | None = None)
     if "running" in value:
         running = inline.expression(report, ("cost", "running"), value["running"], names)
     if "terminal" in value:
+        # the final state's functions only: no inputs, no t, nothing that depends on them (a
+        # mechanical model's contact forces are such outputs, functions of x and u per mode)
         moving = {e.element_hash() for e in [model.t, *ca.symvar(model.u)]}
+        outputs = getattr(model, "outputs", None) or {}
         tnames = {k: v for k, v in names.items() if k not in model.input_names and k != "t"
+                  and k not in outputs
                   and not (isinstance(v, ca.SX) and {e.element_hash() for e in ca.symvar(v)} & moving)}
         tnames["T"] = T_sym
         tnames.update({f"offset.{k}": sym for k, sym in (offsets or {}).items()})
-        terminal = inline.expression(report, ("cost", "terminal"), value["terminal"], tnames)
+        used = _names_used(value["terminal"], set(names) - set(tnames))
+        if used:
+            kind = ("a contact force (a function of the state and the inputs)" if used[0] in outputs
+                    else "an input, t, or a name that depends on them")
+            report.error(("cost", "terminal"), f"{used[0]!r} is {kind}; a terminal cost is a function "
+                         "of the final state, T, the params and the periodic offsets (offset.<state>)")
+        else:
+            terminal = inline.expression(report, ("cost", "terminal"), value["terminal"], tnames)
     weight = 0.0
     if "time" in value:
         weight = check_number(report, ("cost", "time"), value["time"], nonnegative=True) or 0.0
@@ -444,8 +463,10 @@ def load_problem(path: str | Path, out_override: str | None = None,
     constraints = [PathConstraint(c.expr, c.lo, c.hi, only, text) for c, only, text in
                    inline.constraint_list(report, ("constraints",), data.get("constraints", []) or [],
                                           names, modes)]
+    # offset.<s>: the long form's symbols, or a fixed offset's number (the short form, and a
+    # long form without jump or free offsets, which is read as the short form)
     running, terminal, time_weight = _cost(report, data.get("cost"), model, T_sym,
-                                           cycle.symbols if cycle else None)
+                                           cycle.symbols if cycle else periodic)
     sections = {key: check(report, data[key], model) for key, check in SECTION_CHECKS.items()
                 if key in data}
     _check_size(report, phases, make_scheme(scheme_name, degree), model)
