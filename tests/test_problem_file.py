@@ -92,6 +92,9 @@ CASES = [
     ("input in the terminal cost", GOOD.replace('{running: "u^2"}', '{running: "u^2", terminal: "x + u"}'),
      "cost.terminal", "'u' is an input, t, or a name that depends on them; a terminal cost is a "
      "function of the final state", 13),
+    ("free offset in the short form", GOOD.replace("final: {x: 1, v: 0}", "periodic: {x: free}"),
+     "periodic.x", "a free or bounded offset needs the long form: periodic: {states: [x], "
+     "offset: {x: free}}", 12),
     ("unknown dotted name", GOOD.replace('"u^2"', '"u^2 + offset.x"'), "cost.running",
      "unknown name 'offset.x'; known names are: k, t, u, v, x", 13),
     ("contact force in the terminal cost", with_model("hopper_mech").replace(

@@ -34,6 +34,10 @@ def _offsets_short(report: Report, value: Any, states: list[str], consts: dict) 
             if s not in states:
                 report.error(("periodic", s), f"unknown state {s!r}; states are: {', '.join(states)}")
                 continue
+            if off == "free" or isinstance(off, list):
+                report.error(("periodic", s), f"a free or bounded offset needs the long form: "
+                             f"periodic: {{states: [{s}], offset: {{{s}: {'free' if off == 'free' else off}}}}}")
+                continue
             c = constant(report, ("periodic", s), off, consts)
             if c is not None:
                 out[s] = c
