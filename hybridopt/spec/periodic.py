@@ -35,8 +35,9 @@ def _offsets_short(report: Report, value: Any, states: list[str], consts: dict) 
                 report.error(("periodic", s), f"unknown state {s!r}; states are: {', '.join(states)}")
                 continue
             if off == "free" or isinstance(off, list):
+                shown = "free" if off == "free" else off
                 report.error(("periodic", s), f"a free or bounded offset needs the long form: "
-                             f"periodic: {{states: [{s}], offset: {{{s}: {'free' if off == 'free' else off}}}}}")
+                             f"periodic: {{states: [{s}], offset: {{{s}: {shown}}}}}")
                 continue
             c = constant(report, ("periodic", s), off, consts)
             if c is not None:
