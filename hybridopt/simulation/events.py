@@ -36,6 +36,7 @@ import numpy as np
 
 from hybridopt.models import HybridModel
 from hybridopt.output.files import write_csv
+from hybridopt.simulation import step_chunks
 
 # Dormand–Prince 5(4) tableau
 _DP_C = (0.0, 1 / 5, 3 / 10, 4 / 5, 8 / 9, 1.0)
@@ -51,6 +52,9 @@ _DP_A = (
 _DP_B5 = (35 / 384, 0.0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84, 0.0)
 _DP_B4 = (5179 / 57600, 0.0, 7571 / 16695, 393 / 640, -92097 / 339200, 187 / 2100, 1 / 40)
 _RK4_C = (0.0, 0.5, 1.0)
+
+#: take RK45 steps many a CasADi call (:mod:`~hybridopt.simulation.step_chunks`); False: one a call
+FAST_PATH = True
 
 
 class InputSignal(Protocol):
@@ -354,6 +358,12 @@ class _HybridRun:
         self.stopped: str | None = None
         #: (state, integrator, its watched guard values): the last step's end, reused as the next start
         self._phi_cache: tuple[np.ndarray, _ModeIntegrator, np.ndarray] | None = None
+        #: the fast path (many RK45 steps a call) applies: RK45 and inputs it can represent
+        self.fast = FAST_PATH and opt.method == "rk45" and (
+            model.nu == 0 or isinstance(inputs, (ZeroInput, ConstantInput))
+            or hasattr(inputs, "segment_data"))
+        self._python_until = -math.inf  # the Python loop alone up to this time (after a freeze)
+        self._rows_u_later = model.nu > 0 and hasattr(inputs, "at")
 
     # -- pieces ------------------------------------------------------------------------------
     def integ(self, m: str) -> _ModeIntegrator:
@@ -366,8 +376,24 @@ class _HybridRun:
         return np.asarray(self.inputs(tt, self.phase, self.mode), dtype=float).ravel()
 
     def record(self, tt: float, xx: np.ndarray) -> None:
-        for col, v in zip(self.rows, (tt, self.phase, self.mode, xx.copy(), self.u_at(tt))):
+        # a plan's inputs (``at``) are evaluated for all rows at once when the run ends
+        u = None if self._rows_u_later else self.u_at(tt)
+        for col, v in zip(self.rows, (tt, self.phase, self.mode, xx.copy(), u)):
             col.append(v)
+
+    def rows_u(self) -> np.ndarray:
+        """Return the recorded rows' inputs (rows × nu)."""
+        rows_t, rows_p, rows_m, _, rows_u = self.rows
+        nu = self.model.nu
+        if not self._rows_u_later:
+            return np.array(rows_u).reshape(len(rows_t), nu)
+        U = np.zeros((len(rows_t), nu))
+        start = 0
+        for i in range(1, len(rows_t) + 1):  # runs of rows in one stretch
+            if i == len(rows_t) or rows_p[i] != rows_p[start] or rows_m[i] != rows_m[start]:
+                U[start:i] = self.inputs.at(np.array(rows_t[start:i]), rows_p[start], rows_m[start]).T
+                start = i
+        return U
 
     def do_step(self, it: _ModeIntegrator, tt: float, xx: np.ndarray,
                 h: float) -> tuple[np.ndarray, np.ndarray]:
@@ -468,7 +494,8 @@ class _HybridRun:
                 return float(np.array(it.phi(self.do_step(it, t, x, tau)[0])).ravel()[k])
 
             if g_old[k] > 0:
-                tau = _find_root(fun, 0.0, h, g_old[k], g_new[k], opt.event_tol)
+                tau = (self.fast_root(it, k, h, g_old[k], g_new[k], 0.0) if self.fast else
+                       _find_root(fun, 0.0, h, g_old[k], g_new[k], opt.event_tol))
             else:
                 # starting on the surface: a lift-off and return inside the step (found by
                 # sampling), else penetration, which counts once it exceeds guard_tol
@@ -477,8 +504,10 @@ class _HybridRun:
                 if found is not None:
                     tau = found
                 elif g_new[k] < level:
-                    tau = _find_root(lambda s, f=fun, c=level: f(s) - c, 0.0, h,
-                                     g_old[k] - level, g_new[k] - level, opt.event_tol)
+                    tau = (self.fast_root(it, k, h, g_old[k] - level, g_new[k] - level, level)
+                           if self.fast else
+                           _find_root(lambda s, f=fun, c=level: f(s) - c, 0.0, h,
+                                      g_old[k] - level, g_new[k] - level, opt.event_tol))
                 else:
                     continue
             if best is None or tau < best[0]:
@@ -510,6 +539,80 @@ class _HybridRun:
             self.x = self.switch(t_e, x_e, target, g, "guard")
         self.t = t_e
 
+    def segment_data(self, starts: np.ndarray, ends: np.ndarray) -> tuple[np.ndarray, int]:
+        """Return the fast path's segment columns and the input polynomials' length q."""
+        nu, n = self.model.nu, len(starts)
+        inputs = self.inputs
+        if nu and hasattr(inputs, "segment_data"):
+            return inputs.segment_data(starts, ends, self.phase, self.mode), int(inputs.q)
+        D = np.zeros((5 + nu, n))
+        D[0], D[2], D[4] = ends, 1.0, 1.0
+        if nu:
+            D[5:] = np.asarray(inputs(float(starts[0])), dtype=float).reshape(nu, 1)
+        return D, 1
+
+    def fast_steps(self, it: _ModeIntegrator, i_stop: int, t_sched: float,
+                   h_try: float) -> tuple[float, int, float]:
+        """Take the RK45 steps of up to ``SEGMENTS_PER_CALL`` segments in one CasADi call
+        (:mod:`~hybridopt.simulation.step_chunks`); record the outputs passed; return (next
+        trial step, trial steps taken, status of the segment it stopped in)."""
+        opt, C = self.opt, step_chunks.SEGMENTS_PER_CALL
+        stops, t_end = self.stops, self.t_end
+        last = min(t_sched, t_end)
+        ends: list[float] = []
+        cur, j = self.t, i_stop
+        while len(ends) < C and cur < t_end - 1e-14 and (not ends or last > cur + 1e-14):
+            while j < len(stops) and stops[j] <= cur + 1e-14:
+                j += 1
+            cur = min(stops[j] if j < len(stops) else t_end, last)
+            ends.append(cur)
+            if cur >= last:
+                break
+        n = len(ends)
+        starts = np.array([self.t, *ends[:-1]])
+        D, q = self.segment_data(starts, np.array(ends))
+        if n < C:
+            D = np.hstack([D, np.repeat(D[:, -1:], C - n, axis=1)])
+        nx = self.model.nx
+        key = ("rk45 chunk", self.mode, q, opt.atol, opt.rtol, opt.max_step)
+        F = self.integrators.get(key)
+        if F is None:
+            F = self.integrators[key] = step_chunks.chunk_function(
+                it.step, it.phi, it.c, nx, self.model.nu, q, opt.atol, opt.rtol, opt.max_step)
+        z0 = np.concatenate([self.x, [self.t, h_try, step_chunks.DONE, 0.0]])
+        Z = np.asarray(F(z0, D), dtype=float)[:, :n]
+        status = Z[nx + 2]
+        for k in range(n):
+            if status[k] != step_chunks.DONE:
+                break
+            tk = ends[k]
+            if tk in self.out_set or abs(tk - t_end) < 1e-14:
+                self.record(tk, Z[:nx, k])
+        z = Z[:, n - 1]
+        trials = int(z[nx + 3])
+        if trials:
+            self.x, self.t = z[:nx].copy(), float(z[nx])
+            self._phi_cache = None
+            for g in it.guard_names:  # every accepted step ended with the guards positive
+                self.surface.pop(g, None)
+        bad = status[status != step_chunks.DONE]
+        return float(z[nx + 1]), trials, float(bad[0]) if bad.size else step_chunks.DONE
+
+    def fast_root(self, it: _ModeIntegrator, k: int, h: float, fa: float, fb: float, level: float) -> float:
+        """``_find_root`` of φ_k(step(x, τ)) − level on [0, h], its iterations in CasADi calls."""
+        D, q = self.segment_data(np.array([self.t]), np.array([self.t + h]))
+        key = ("illinois", self.mode, q, self.opt.event_tol)
+        R = self.integrators.get(key)
+        if R is None:
+            R = self.integrators[key] = step_chunks.root_function(
+                it.step, it.phi, it.c, self.model.nx, self.model.nu, q, self.opt.event_tol)
+        sel = np.zeros(len(it.guard_names))
+        sel[k] = 1.0
+        r = np.array([0.0, h, fa, fb, 0.0, 0.0, 0.0, 0.0, level])
+        while r[6] == 0:
+            r = np.asarray(R(r, self.x, self.t, D[:, 0], sel), dtype=float).ravel()
+        return float(r[7])
+
     # -- the loop ----------------------------------------------------------------------------
     def run(self) -> Trajectory:
         opt = self.opt
@@ -532,6 +635,15 @@ class _HybridRun:
                 i_stop += 1
             t_next_stop = self.stops[i_stop] if i_stop < len(self.stops) else self.t_end
             t_limit = min(t_next_stop, t_sched, self.t_end)
+            budget = step_chunks.SEGMENTS_PER_CALL * step_chunks.TRIALS_PER_SEGMENT
+            if (self.fast and not self.held and self.t >= self._python_until
+                    and steps + budget < opt.max_steps):
+                h_try, trials, status = self.fast_steps(it, i_stop, t_sched, h_try)
+                if trials:
+                    steps += trials - 1
+                    continue
+                if status == step_chunks.FROZEN:  # the first step is the Python loop's
+                    self._python_until = t_limit
             h = min(opt.step if opt.method == "rk4" else h_try, t_limit - self.t)
             x_new, err = self.do_step(it, self.t, self.x, h)
             accepted, h_try = self.accept(h, h_try, t_limit, x_new, err)
@@ -548,7 +660,7 @@ class _HybridRun:
             self.x = x_new
             if self.t in self.out_set or abs(self.t - self.t_end) < 1e-14:
                 self.record(self.t, self.x)
-        rows_t, rows_p, rows_m, rows_x, rows_u = self.rows
+        rows_t, rows_p, rows_m, rows_x, _ = self.rows
         model = self.model
         return Trajectory(
             state_names=list(model.state_names),
@@ -557,7 +669,7 @@ class _HybridRun:
             modes=rows_m,
             phases=np.array(rows_p, dtype=int),
             x=np.array(rows_x).reshape(len(rows_t), model.nx),
-            u=np.array(rows_u).reshape(len(rows_t), model.nu),
+            u=self.rows_u(),
             events=self.events,
             settled=self.settled,
             stopped=self.stopped,

@@ -35,7 +35,7 @@ import numpy as np
 
 from hybridopt.models import HybridModel
 from hybridopt.simulation.events import ScheduledSwitch, SimOptions, simulate_hybrid
-from hybridopt.simulation.plans import Plan, PlannedPhase
+from hybridopt.simulation.plans import Plan, PlanInput, PlannedPhase
 from hybridopt.transcription.schemes import Scheme, scheme_of_points
 
 #: the integrator of the local re-integration and its tolerances
@@ -206,8 +206,12 @@ def local_check(model: HybridModel, plan: Plan, errors: list[PhaseLocalError], a
             "failures": failures[:10], **est}
 
 
-def phase_replays(model: HybridModel, plan: Plan, sim: SimOptions) -> dict[str, Any]:
-    """Replay every phase from its own first knot; check its switch (see the module docstring)."""
+def phase_replays(model: HybridModel, plan: Plan, sim: SimOptions,
+                  inputs: PlanInput | None = None) -> dict[str, Any]:
+    """Replay every phase from its own first knot; check its switch (see the module docstring).
+
+    ``inputs``: the plan's own :class:`PlanInput` when the caller has built it (shared)."""
+    inputs = inputs or plan.inputs()
     results = []
     for p, ph in enumerate(plan.phases):
         duration = ph.t1 - ph.t0
@@ -222,11 +226,10 @@ def phase_replays(model: HybridModel, plan: Plan, sim: SimOptions) -> dict[str, 
         if duration <= 1e-12:
             results.append({**entry, "ok": True, "note": "zero duration, not replayed"})
             continue
-        alone = Plan(plan.state_names, plan.input_names, plan.scheme, [ph])
         schedule = [ScheduledSwitch(ph.t1, ph.mode, nxt.mode)] if nxt is not None and not guarded else []
         span = duration + (spacing if guarded else 0.0)
         opts = SimOptions(**{**sim.__dict__, "output_times": (ph.t0 + span,)})
-        traj = simulate_hybrid(model, ph.points_X[:, 0], ph.mode, span, inputs=alone.inputs(),
+        traj = simulate_hybrid(model, ph.points_X[:, 0], ph.mode, span, inputs=inputs.alone(p),
                                schedule=schedule, options=opts, t0=ph.t0)
         events = [e for e in traj.events if e.kind in ("guard", "scheduled", "settle")]
         ok, reason, found_t = True, "", None
@@ -279,11 +282,15 @@ def linear_growth_rate(model: HybridModel, plan: Plan) -> float:
     best = -np.inf
     for ph in plan.phases:
         fn = _cached(model, ("A", ph.mode), lambda m=ph.mode: _jacobian(model, m))
-        s = ph.stride
+        s, nx = ph.stride, model.nx
         U = ph.points_U if ph.points_U.size else np.zeros((model.nu, len(ph.points_t)))
-        for k in range(0, len(ph.points_t), s):
-            A = np.asarray(fn(ph.points_X[:, k], U[:, k]), float)
-            best = max(best, float(np.max(np.linalg.eigvals(A).real)))
+        X, U = ph.points_X[:, ::s], U[:, ::s]
+        n = X.shape[1]
+        if n == 0 or nx == 0:
+            continue
+        # one call for every knot (the Function maps over the columns), one batched eig
+        A = np.asarray(fn(X, U), float).reshape(nx, n, nx).transpose(1, 0, 2)
+        best = max(best, float(np.max(np.linalg.eigvals(A).real)))
     return best if np.isfinite(best) else 0.0
 
 

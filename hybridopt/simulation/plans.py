@@ -193,31 +193,27 @@ class Plan:
 
 
 class PlanInput:
-    """A plan's inputs as the scheme interpolates them (see the module docstring)."""
+    """A plan's inputs as the scheme interpolates them (see the module docstring).
 
-    def __init__(self, plan: Plan):
+    Per phase: its knots ``kt`` and, per interval k, the interpolated points' times ``tt[k]``,
+    inputs ``UU[:, k]`` and barycentric weights ``w[k]``; the same polynomial in the interval's
+    own time s = (t − t_k)/h_k as monomial coefficients (``segment_data``, the fast stepper's).
+    """
+
+    def __init__(self, plan: Plan, _phases: list | None = None):
         self.plan = plan
         self.nu = len(plan.input_names)
-        self._pieces: list[tuple[np.ndarray, list[tuple[np.ndarray, np.ndarray, np.ndarray]]]] = []
-        knots_all = []
-        for ph in plan.phases:
-            s = ph.stride
-            scheme = scheme_of_points(plan.scheme, s)
-            kt = ph.points_t[::s]
-            knots_all.append(kt)
-            pieces = []
-            for k in range(len(kt) - 1):
-                idx = scheme.input_points(k)
-                tt = ph.points_t[idx]
-                UU = ph.points_U[:, idx]
-                # barycentric weights of the interval's points
-                w = np.array([1.0 / np.prod([tt[j] - tt[m] for m in range(len(tt)) if m != j])
-                              for j in range(len(tt))]) if len(tt) > 1 else np.ones(1)
-                pieces.append((tt, UU, w))
-            if not pieces:  # a phase of one point
-                pieces.append((ph.points_t[:1], ph.points_U[:, :1], np.ones(1)))
-            self._pieces.append((kt, pieces))
+        self._phases = _phases if _phases is not None else [_phase_pieces(plan.scheme, ph)
+                                                            for ph in plan.phases]
+        self.q = max((p.coef.shape[2] for p in self._phases), default=1)
+        knots_all = [p.kt for p in self._phases]
         self.breakpoints = np.unique(np.concatenate(knots_all)) if knots_all else np.zeros(0)
+
+    def alone(self, p: int) -> PlanInput:
+        """Return phase ``p``'s inputs alone (a phase replay's), sharing this one's pieces."""
+        ph = self.plan.phases[p]
+        return PlanInput(Plan(self.plan.state_names, self.plan.input_names, self.plan.scheme, [ph]),
+                         [self._phases[p]])
 
     def _phase_at(self, t: float) -> int:
         for i, ph in enumerate(self.plan.phases):
@@ -225,53 +221,141 @@ class PlanInput:
                 return i
         return len(self.plan.phases) - 1
 
+    def _phase(self, t: float, phase: int | None, mode: str | None) -> int:
+        n = len(self.plan.phases)
+        if phase is None or not 0 <= phase < n or (mode is not None and self.plan.phases[phase].mode != mode):
+            return self._phase_at(t)
+        return phase
+
     def __call__(self, t: float, phase: int | None = None, mode: str | None = None) -> np.ndarray:
         if self.nu == 0:
             return np.zeros(0)
-        n = len(self.plan.phases)
-        if phase is None or not 0 <= phase < n or (mode is not None and self.plan.phases[phase].mode != mode):
-            phase = self._phase_at(t)
-        kt, pieces = self._pieces[phase]
+        pp = self._phases[self._phase(t, phase, mode)]
+        kt = pp.kt
         t = min(max(t, kt[0]), kt[-1])
-        k = min(max(int(np.searchsorted(kt, t, side="right")) - 1, 0), len(pieces) - 1)
-        tt, UU, w = pieces[k]
-        if len(tt) == 1:
-            return UU[:, 0].copy()
-        d = t - tt
-        hit = np.flatnonzero(d == 0)
-        if hit.size:
-            return UU[:, hit[0]].copy()
-        c = w / d
-        return UU @ c / np.sum(c)
+        k = min(max(int(np.searchsorted(kt, t, side="right")) - 1, 0), pp.n - 1)
+        return _barycentric(pp, k, np.array([t]))[:, 0]
 
+    def at(self, times: np.ndarray, phase: int | None = None, mode: str | None = None) -> np.ndarray:
+        """Return ``self(t, phase, mode)`` at every time of ``times`` as columns (nu × n)."""
+        times = np.asarray(times, float)
+        out = np.zeros((self.nu, times.size))
+        if self.nu == 0 or times.size == 0:
+            return out
+        which = np.array([self._phase(float(t), phase, mode) for t in times]) if (
+            self._phase(float(times[0]), phase, mode) != phase) else np.full(times.size, phase)
+        for p in np.unique(which):
+            cols = np.flatnonzero(which == p)
+            pp = self._phases[p]
+            t = np.clip(times[cols], pp.kt[0], pp.kt[-1])
+            k = np.clip(np.searchsorted(pp.kt, t, side="right") - 1, 0, pp.n - 1)
+            tt, UU, w = pp.tt[k], pp.UU[k], pp.w[k]  # (n, q), (n, nu, q), (n, q)
+            if tt.shape[1] == 1:
+                out[:, cols] = UU[:, :, 0].T
+                continue
+            d = t[:, None] - tt
+            hit = d == 0
+            with np.errstate(divide="ignore", invalid="ignore"):
+                c = w / d
+            exact = hit.any(axis=1)
+            c[exact] = hit[exact].astype(float)
+            out[:, cols] = (np.einsum("niq,nq->ni", UU, c) / c.sum(axis=1)[:, None]).T
+        return out
 
     def many(self, times: np.ndarray, phase: int | None = None, mode: str | None = None) -> np.ndarray:
-        """Return the inputs at several times of one phase as columns (nu × n): the barycentric
-        interpolant of each interval evaluated for all its times at once (an integrator's stages)."""
+        """Return the inputs at an integrator step's stage times (nu × n): the polynomial of the
+        interval the step starts in (the first time), on the closed interval, held (clipped)
+        beyond the phase's ends."""
         times = np.asarray(times, float)
         if self.nu == 0:
             return np.zeros((0, times.size))
-        n = len(self.plan.phases)
-        if phase is None or not 0 <= phase < n or (mode is not None and self.plan.phases[phase].mode != mode):
-            phase = self._phase_at(float(times[0]))
-        kt, pieces = self._pieces[phase]
+        pp = self._phases[self._phase(float(times[0]), phase, mode)]
+        kt = pp.kt
         t = np.clip(times, kt[0], kt[-1])
-        ks = np.clip(np.searchsorted(kt, t, side="right") - 1, 0, len(pieces) - 1)
-        out = np.empty((self.nu, t.size))
-        for k in ((ks[0],) if ks[0] == ks[-1] else np.unique(ks)):  # stages: mostly one interval
-            cols = np.flatnonzero(ks == k)
-            tt, UU, w = pieces[k]
-            if len(tt) == 1:
-                out[:, cols] = UU[:, :1]
-                continue
-            d = t[cols, None] - tt[None, :]  # (n_k, points)
-            hit = d == 0
-            with np.errstate(divide="ignore", invalid="ignore"):
-                c = w[None, :] / d
-            exact = hit.any(axis=1)
-            c[exact] = hit[exact].astype(float)
-            out[:, cols] = (UU @ c.T) / c.sum(axis=1)
-        return out
+        k = min(max(int(np.searchsorted(kt, t[0], side="right")) - 1, 0), pp.n - 1)
+        return _barycentric(pp, k, t)
+
+    def segment_data(self, starts: np.ndarray, ends: np.ndarray, phase: int | None = None,
+                     mode: str | None = None) -> np.ndarray:
+        """Return the fast stepper's data of the segments [starts_j, ends_j] (columns
+        ``[t_b; t_k; 1/h_k; lo; hi; coefficients]``, see :mod:`~hybridopt.simulation.step_chunks`):
+        each segment's polynomial is that of the interval its start lies in."""
+        starts = np.asarray(starts, float)
+        n = starts.size
+        D = np.empty((5 + self.nu * self.q, n))
+        D[0] = ends
+        which = [self._phase(float(s), phase, mode) for s in starts] if n else []
+        for p in sorted(set(which)):
+            cols = np.flatnonzero(np.asarray(which) == p)
+            pp = self._phases[p]
+            t = np.clip(starts[cols], pp.kt[0], pp.kt[-1])
+            k = np.clip(np.searchsorted(pp.kt, t, side="right") - 1, 0, pp.n - 1)
+            D[1, cols], D[2, cols] = pp.tk[k], pp.ih[k]
+            D[3, cols], D[4, cols] = pp.kt[0], pp.kt[-1]
+            coef = np.zeros((len(cols), self.nu, self.q))
+            coef[:, :, :pp.coef.shape[2]] = pp.coef[k]
+            D[5:, cols] = coef.transpose(0, 2, 1).reshape(len(cols), -1).T  # column-major (nu, q)
+        return D
+
+
+@dataclass
+class _PhasePieces:
+    """One phase's input interpolant, interval by interval (see :class:`PlanInput`)."""
+
+    kt: np.ndarray  # knots (N + 1,)
+    tt: np.ndarray  # (n, q) the interpolated points' times
+    UU: np.ndarray  # (n, nu, q) their inputs
+    w: np.ndarray  # (n, q) barycentric weights
+    tk: np.ndarray  # (n,) interval starts
+    ih: np.ndarray  # (n,) 1 / interval lengths
+    coef: np.ndarray  # (n, nu, q) monomial coefficients in s = (t - t_k) * ih
+
+    @property
+    def n(self) -> int:
+        return len(self.tk)
+
+
+def _phase_pieces(scheme_name: str, ph: PlannedPhase) -> _PhasePieces:
+    s = ph.stride
+    scheme = scheme_of_points(scheme_name, s)
+    kt = ph.points_t[::s]
+    N = len(kt) - 1
+    U = ph.points_U
+    if N < 1:  # a phase of one point
+        return _PhasePieces(kt, ph.points_t[None, :1], U[None, :, :1], np.ones((1, 1)), kt[:1],
+                            np.ones(1), U[None, :, :1].copy())
+    offsets = scheme.input_points(0)  # the same offsets in every interval
+    idx = np.arange(N)[:, None] * s + offsets[None, :]
+    tt = ph.points_t[idx]  # (N, q)
+    UU = U[:, idx].transpose(1, 0, 2)  # (N, nu, q)
+    q = tt.shape[1]
+    if q > 1:
+        diff = tt[:, :, None] - tt[:, None, :]
+        diff[:, np.arange(q), np.arange(q)] = 1.0
+        w = 1.0 / np.prod(diff, axis=2)
+    else:
+        w = np.ones((N, 1))
+    tk, h = kt[:-1], np.diff(kt)
+    ih = 1.0 / np.where(h > 0, h, 1.0)
+    sn = (tt - tk[:, None]) * ih[:, None]  # the points in the interval's own time
+    V = sn[:, :, None] ** np.arange(q)[None, None, :]  # (N, q, q)
+    coef = np.linalg.solve(V, UU.transpose(0, 2, 1)).transpose(0, 2, 1) if UU.shape[1] else \
+        np.zeros((N, 0, q))
+    return _PhasePieces(kt, tt, UU, w, tk, ih, coef)
+
+
+def _barycentric(pp: _PhasePieces, k: int, t: np.ndarray) -> np.ndarray:
+    """Return interval k's interpolant at times ``t`` (nu × n), exact at its points."""
+    tt, UU, w = pp.tt[k], pp.UU[k], pp.w[k]
+    if len(tt) == 1:
+        return np.repeat(UU[:, :1], t.size, axis=1)
+    d = t[:, None] - tt[None, :]
+    hit = d == 0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        c = w[None, :] / d
+    exact = hit.any(axis=1)
+    c[exact] = hit[exact].astype(float)
+    return (UU @ c.T) / c.sum(axis=1)
 
 
 # -- hybridopt simulate FILE ---------------------------------------------------------------

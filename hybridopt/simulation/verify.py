@@ -45,7 +45,7 @@ from hybridopt.simulation.local_check import (
     local_errors,
     phase_replays,
 )
-from hybridopt.simulation.plans import Plan, PlanError
+from hybridopt.simulation.plans import Plan, PlanError, PlanInput
 from hybridopt.simulation.time_stepping import QPOptions, TimeStepper
 from hybridopt.transcription.base import label_runs
 
@@ -87,10 +87,11 @@ def verify_plan(model: HybridModel, plan: Plan, options: VerifyOptions | None = 
     ``errors`` are the plan's local errors when the caller has them (the solve's own estimate).
     """
     opt = options or VerifyOptions()
-    block = replay_plan(model, plan, opt)
+    inputs = plan.inputs()  # one interpolant for the global and the phase replays
+    block = replay_plan(model, plan, opt, inputs)
     local = local_check(model, plan, errors if errors is not None else local_errors(model, plan),
                         opt.atol, opt.rtol)
-    phases = phase_replays(model, plan, opt.sim)
+    phases = phase_replays(model, plan, opt.sim, inputs)
     horizon = max(plan.t1 - plan.t0, 1e-12)
     rate = block["growth_rate"]
     lin_rate = linear_growth_rate(model, plan)
@@ -123,8 +124,10 @@ def verify_plan(model: HybridModel, plan: Plan, options: VerifyOptions | None = 
     return block
 
 
-def replay_plan(model: HybridModel, plan: Plan, options: VerifyOptions | None = None) -> dict[str, Any]:
-    """Replay ``plan`` through the event-based simulator of the bound ``model``; return the block."""
+def replay_plan(model: HybridModel, plan: Plan, options: VerifyOptions | None = None,
+                inputs: PlanInput | None = None) -> dict[str, Any]:
+    """Replay ``plan`` through the event-based simulator of the bound ``model``; return the block
+    (``inputs``: the plan's :class:`PlanInput`, when the caller has built it)."""
     opt = options or VerifyOptions()
     if list(plan.state_names) != list(model.state_names):
         raise PlanError("the plan's states do not match the model's: "
@@ -132,8 +135,8 @@ def replay_plan(model: HybridModel, plan: Plan, options: VerifyOptions | None = 
     schedule = plan.schedule(model)
     times = np.unique(np.concatenate([ph.points_t for ph in plan.phases]))
     sim_opt = SimOptions(**{**opt.sim.__dict__, "output_times": tuple(times)})
-    traj = simulate_hybrid(model, plan.x0, plan.phases[0].mode, plan.t1 - plan.t0, inputs=plan.inputs(),
-                           schedule=schedule, options=sim_opt, t0=plan.t0)
+    traj = simulate_hybrid(model, plan.x0, plan.phases[0].mode, plan.t1 - plan.t0,
+                           inputs=inputs or plan.inputs(), schedule=schedule, options=sim_opt, t0=plan.t0)
 
     # switches: planned p -> p+1 against the p-th event found
     found = [e for e in traj.events if e.kind in ("guard", "scheduled")]
@@ -354,8 +357,11 @@ def attach_verification(solution: Any, options: VerifyOptions | None = None,
                         errors: list[PhaseLocalError] | None = None) -> dict[str, Any]:
     """Put a ``verification`` block in ``solution.summary``; never raises (errors are reported).
 
-    ``errors``: the solution's local errors, when already computed (they are not computed twice).
+    ``errors``: the solution's local errors, when already computed (they are not computed twice;
+    by default those the solve left on ``solution.local_errors``).
     """
+    if errors is None:
+        errors = getattr(solution, "local_errors", None)
     try:
         problem = getattr(solution, "problem", None)
         if problem is not None and getattr(problem, "source", None) is not None:

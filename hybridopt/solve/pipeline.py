@@ -63,6 +63,7 @@ def solve(problem: Problem, verbose: bool = False, verify: bool = True,
     if isinstance(problem.model, HybridModel):
         errors = local_errors(problem.model, mesh.plan_of(tr, traj))  # the estimate and the check
         summary["discretization_error"] = estimate_block(problem.model, errors)
+        solution.local_errors = errors
     summary["diagnosis"] = diagnose(tr, outcome.w, outcome.status, w0, outcome.lam_x)
     if verify:  # the replay never raises; its verdict goes in the summary
         attach_verification(solution, verify_options(problem, tolerances), errors)

@@ -39,6 +39,8 @@ class Solution:
     summary: dict[str, Any]
     scheme: str = "hermite-simpson"
     problem: Any = None
+    #: the local errors behind the discretization-error estimate (the verification reuses them)
+    local_errors: Any = None
 
     @property
     def success(self) -> bool:
