@@ -165,16 +165,17 @@ class TimeStepper:
                                uba=ca.DM(0, 1), lbx=-bound, ubx=bound)
         return np.array(sol["x"]).ravel()
 
-    def step(self, q: np.ndarray, v: np.ndarray, u: np.ndarray) -> StepResult:
+    def step(self, q: np.ndarray, v: np.ndarray, u: np.ndarray,
+             guess: tuple[np.ndarray, np.ndarray] | None = None) -> StepResult:
         """Advance one backward-Euler step of length h from (q, v) with input u.
 
         Explicit (default): M, forces and Jacobians at (qₙ, vₙ), as the QP above. Implicit
         (``implicit=True``): at the step's end (q⁺, v⁺), as the contact-implicit NLP does — the
         QP is re-linearized at the last iterate, with φ(q⁺) ≈ φ(q̂) + J(q̂)(qₙ + h v − q̂), until
-        v⁺ stops changing.
+        v⁺ stops changing; the first iterate is (qₙ, vₙ), or ``guess`` (a plan's next knot).
         """
         h = self.opt.h
-        q_lin, v_lin = q, v
+        q_lin, v_lin = (q, v) if guess is None or not self.opt.implicit else guess
         outer = self.opt.implicit_iters if self.opt.implicit else 1
         for _ in range(outer):
             M, F, phi_lin, Jn, Jt = self.terms(q_lin, v_lin, u)

@@ -258,7 +258,8 @@ def verify_contact(model: ContactModel, t: np.ndarray, X: np.ndarray, U: np.ndar
     """Replay a contact-implicit solution step by step through the QP time stepper.
 
     Knot n's input drives the step from t_n to t_n+1 (h = the knot spacing; the step is the
-    implicit variant, M, forces and Jacobians at the step's end as in the NLP); the states at the
+    implicit variant, M, forces and Jacobians at the step's end as in the NLP, its fixed-point
+    iterations started at the plan's knot n+1, converged to ``implicit_tol``); the states at the
     knots, the contact schedule (φ ≤ ``models.contact.CONTACT_GAP`` at a knot) and, where the
     plan has them, the normal forces ``<contact>.normal`` are compared with the plan's.
     """
@@ -274,7 +275,8 @@ def verify_contact(model: ContactModel, t: np.ndarray, X: np.ndarray, U: np.ndar
     Xs[:, 0] = X[:, 0]
     imp = np.zeros((stepper.nc, N))
     for n in range(N):
-        res = stepper.step(Xs[:nq, n], Xs[nq:, n], U[:, n] if U.size else np.zeros(0))
+        res = stepper.step(Xs[:nq, n], Xs[nq:, n], U[:, n] if U.size else np.zeros(0),
+                           guess=(X[:nq, n + 1], X[nq:, n + 1]))
         Xs[:nq, n + 1], Xs[nq:, n + 1] = res.q, res.v
         imp[:, n] = res.impulse_normal
     dev = np.abs(Xs - X)  # (nx, N+1)
@@ -285,7 +287,7 @@ def verify_contact(model: ContactModel, t: np.ndarray, X: np.ndarray, U: np.ndar
     bad = np.argwhere(dev.T > tol[None, :])
     first = None if not bad.size else {"t": float(t[bad[0][0]]), "state": model.state_names[bad[0][1]],
                                        "deviation": float(dev[bad[0][1], bad[0][0]])}
-    phi = np.array([np.array(stepper.phi(Xs[:nq, n])).ravel() for n in range(N + 1)]).T
+    phi = np.asarray(stepper.phi(Xs[:nq, :]), float).reshape(stepper.nc, N + 1)  # all knots, one call
     found_labels = model.contact_labels(phi)
     mismatched = [float(t[n]) for n in range(N + 1) if labels is not None and labels[n] != found_labels[n]]
     force_dev = {}
@@ -296,7 +298,8 @@ def verify_contact(model: ContactModel, t: np.ndarray, X: np.ndarray, U: np.ndar
     # local: every step from the plan's own knot (the NLP's step and the QP's are the same equations)
     local_err = np.empty((X.shape[0], N))
     for n in range(N):
-        res = stepper.step(X[:nq, n], X[nq:, n], U[:, n] if U.size else np.zeros(0))
+        res = stepper.step(X[:nq, n], X[nq:, n], U[:, n] if U.size else np.zeros(0),
+                           guess=(X[:nq, n + 1], X[nq:, n + 1]))
         local_err[:, n] = X[:, n + 1] - np.concatenate([res.q, res.v])
     summed = np.sum(np.abs(local_err), axis=1)
     bad_local = np.flatnonzero(summed > tol)
