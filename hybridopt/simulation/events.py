@@ -218,6 +218,10 @@ class _ModeIntegrator:
         self.guard_names = list(self.watched)
         phis = [model.guards[g] for g in self.guard_names]
         self.phi = ca.Function(f"phi_{mode}", [model.x], [ca.vertcat(*phis) if phis else ca.DM.zeros(0)])
+        xn, err = self.step(x, U, h)
+        #: the step with the watched guards at its start and end (one call instead of three)
+        self.step_phi = ca.Function(f"{self.step.name()}_phi", [x, U, h],
+                                    [xn, err, self.phi(x), self.phi(xn)])
 
 
 def _hold_function(model: HybridModel, mode: str, guard: str) -> ca.Function:
@@ -377,7 +381,7 @@ class _HybridRun:
 
     def record(self, tt: float, xx: np.ndarray) -> None:
         # a plan's inputs (``at``) are evaluated for all rows at once when the run ends
-        u = None if self._rows_u_later else self.u_at(tt)
+        u = None if self._rows_u_later or not self.model.nu else self.u_at(tt)
         for col, v in zip(self.rows, (tt, self.phase, self.mode, xx.copy(), u)):
             col.append(v)
 
@@ -385,6 +389,8 @@ class _HybridRun:
         """Return the recorded rows' inputs (rows × nu)."""
         rows_t, rows_p, rows_m, _, rows_u = self.rows
         nu = self.model.nu
+        if not nu:
+            return np.zeros((len(rows_t), 0))
         if not self._rows_u_later:
             return np.array(rows_u).reshape(len(rows_t), nu)
         U = np.zeros((len(rows_t), nu))
@@ -395,19 +401,26 @@ class _HybridRun:
                 start = i
         return U
 
+    def stage_inputs(self, it: _ModeIntegrator, tt: float, h: float) -> np.ndarray:
+        """Return the inputs at a step's stages (nu × stages)."""
+        if self.model.nu == 0:
+            return np.zeros((0, len(it.c)))
+        many = getattr(self.inputs, "many", None)
+        if many is not None:  # a plan's inputs: all stages in one vectorized evaluation
+            return many(tt + np.asarray(it.c) * h, self.phase, self.mode)
+        return np.column_stack([self.u_at(tt + ci * h) for ci in it.c])
+
     def do_step(self, it: _ModeIntegrator, tt: float, xx: np.ndarray,
                 h: float) -> tuple[np.ndarray, np.ndarray]:
         """One step of the mode's integrator, inputs sampled at its stages."""
-        if self.model.nu == 0:
-            U = np.zeros((0, len(it.c)))
-        else:
-            many = getattr(self.inputs, "many", None)
-            if many is not None:  # a plan's inputs: all stages in one vectorized evaluation
-                U = many(tt + np.asarray(it.c) * h, self.phase, self.mode)
-            else:
-                U = np.column_stack([self.u_at(tt + ci * h) for ci in it.c])
-        xn, err = it.step(xx, U, h)
+        xn, err = it.step(xx, self.stage_inputs(it, tt, h), h)
         return np.array(xn).ravel(), np.array(err).ravel()
+
+    def do_step_phi(self, it: _ModeIntegrator, tt: float, xx: np.ndarray,
+                    h: float) -> tuple[np.ndarray, ...]:
+        """One step and the watched guards at its start and end: (x_new, err, φ(x), φ(x_new))."""
+        out = it.step_phi(xx, self.stage_inputs(it, tt, h), h)
+        return tuple(np.array(o).ravel() for o in out)
 
     def switch(self, tt: float, x_minus: np.ndarray, target: str, guard: str | None, kind: str) -> np.ndarray:
         """Record x⁻, jump to ``target`` (x⁺ = g(x⁻)), record x⁺; return x⁺."""
@@ -470,8 +483,10 @@ class _HybridRun:
                 x_new = _project(self.held[g], x_new, self.u_at(t_new))
         return x_new
 
-    def first_crossing(self, it: _ModeIntegrator, h: float, x_new: np.ndarray) -> tuple[float, str] | None:
-        """Return (time into the step, guard) of the earliest guard crossing, or None."""
+    def first_crossing(self, it: _ModeIntegrator, h: float, x_new: np.ndarray,
+                       g_new: np.ndarray | None = None) -> tuple[float, str] | None:
+        """Return (time into the step, guard) of the earliest guard crossing, or None
+        (``g_new``: the watched guards at ``x_new``, when the step computed them)."""
         if not it.guard_names:
             return None
         opt, t, x = self.opt, self.t, self.x
@@ -480,7 +495,8 @@ class _HybridRun:
             g_old = cached[2]  # the guards at the current state, computed as last step's g_new
         else:
             g_old = np.array(it.phi(x)).ravel()
-        g_new = np.array(it.phi(x_new)).ravel()
+        if g_new is None:
+            g_new = np.array(it.phi(x_new)).ravel()
         self._phi_cache = (x_new, it, g_new)
         best: tuple[float, str] | None = None
         for k, g in enumerate(it.guard_names):
@@ -517,9 +533,15 @@ class _HybridRun:
     def fire(self, it: _ModeIntegrator, tau: float, g: str) -> None:
         """Take the transition on guard ``g`` crossed ``tau`` into the step (or settle onto it)."""
         model = self.model
-        x_e, _ = self.do_step(it, self.t, self.x, tau) if tau > 0 else (self.x, None)
+        if self.fast:  # the state at the crossing and its guards in one call
+            x_e, _, _, g_e = self.do_step_phi(it, self.t, self.x, tau) if tau > 0 else \
+                (self.x, None, None, np.array(it.phi(self.x)).ravel())
+            phi_e = float(g_e[it.guard_names.index(g)])
+        else:
+            x_e, _ = self.do_step(it, self.t, self.x, tau) if tau > 0 else (self.x, None)
+            phi_e = float(model.guard_function(g)(x_e))
         t_e = self.t + tau
-        self.surface[g] = min(0.0, float(model.guard_function(g)(x_e)))
+        self.surface[g] = min(0.0, phi_e)
         target = it.watched[g][0]
         key = (self.mode, target, g)
         if key in self.last_fire and t_e - self.last_fire[key] < self.opt.zeno_interval:
@@ -595,8 +617,12 @@ class _HybridRun:
             self._phi_cache = None
             for g in it.guard_names:  # every accepted step ended with the guards positive
                 self.surface.pop(g, None)
-        bad = status[status != step_chunks.DONE]
-        return float(z[nx + 1]), trials, float(bad[0]) if bad.size else step_chunks.DONE
+        bad = np.flatnonzero(status != step_chunks.DONE)
+        if not bad.size:
+            return float(z[nx + 1]), trials, step_chunks.DONE
+        if status[bad[0]] == step_chunks.FROZEN:  # its next step is the Python loop's
+            self._python_until = ends[bad[0]]
+        return float(z[nx + 1]), trials, float(status[bad[0]])
 
     def fast_root(self, it: _ModeIntegrator, k: int, h: float, fa: float, fb: float, level: float) -> float:
         """``_find_root`` of φ_k(step(x, τ)) − level on [0, h], its iterations in CasADi calls."""
@@ -642,17 +668,21 @@ class _HybridRun:
                 if trials:
                     steps += trials - 1
                     continue
-                if status == step_chunks.FROZEN:  # the first step is the Python loop's
-                    self._python_until = t_limit
             h = min(opt.step if opt.method == "rk4" else h_try, t_limit - self.t)
-            x_new, err = self.do_step(it, self.t, self.x, h)
+            g_new = None
+            if self.fast and it.guard_names:  # the guards at both ends in the same call
+                x_new, err, g_old, g_new = self.do_step_phi(it, self.t, self.x, h)
+                self._phi_cache = (self.x, it, g_old)
+            else:
+                x_new, err = self.do_step(it, self.t, self.x, h)
             accepted, h_try = self.accept(h, h_try, t_limit, x_new, err)
             if self.stopped is not None:
                 break
             if not accepted:
                 continue
-            x_new = self.hold_or_release(x_new, self.t + h)
-            best = self.first_crossing(it, h, x_new)
+            x_held = self.hold_or_release(x_new, self.t + h)
+            best = self.first_crossing(it, h, x_held, g_new if x_held is x_new else None)
+            x_new = x_held
             if best is not None:
                 self.fire(it, *best)
                 continue

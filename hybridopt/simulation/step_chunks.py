@@ -102,7 +102,7 @@ def chunk_function(step: ca.Function, phi: ca.Function, c: tuple[float, ...], nx
 
 
 #: Illinois iterations in one call of the root function, and the most in all (as ``_find_root``)
-ROOT_ITERATIONS = 8
+ROOT_ITERATIONS = 16
 ROOT_MAX_ITERATIONS = 300
 
 
