@@ -1,0 +1,146 @@
+"""Known-answer tests of the event simulator's fast path (many RK45 steps a CasADi call,
+event root finding in CasADi) and of the plan interpolant it evaluates."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from hybridopt.models import ContactModel, HybridModel
+from hybridopt.simulation import events
+from hybridopt.simulation.events import SimOptions, simulate_hybrid
+from hybridopt.simulation.plans import Plan, PlanInput, PlannedPhase
+from hybridopt.simulation.time_stepping import QPOptions, TimeStepper
+
+pytestmark = pytest.mark.unit
+
+G, E, H0 = 9.81, 0.8, 1.0
+
+
+def oscillator() -> HybridModel:
+    """x' = v, v' = −x + u: one mode, no guard."""
+    m = HybridModel("osc")
+    x, v = m.state("x"), m.state("v")
+    u = m.input("u")
+    m.add_mode("free", {"x": v, "v": -x + u})
+    return m
+
+
+def ball() -> HybridModel:
+    m = HybridModel("ball")
+    z, vz = m.state("z"), m.state("vz")
+    g, e = m.param("g", G), m.param("e", E)
+    m.add_guard("ground", z)
+    m.add_mode("flight", {"z": vz, "vz": -g})
+    m.add_transition("flight", "flight", guard="ground", jump={"vz": -e * vz})
+    return m
+
+
+def _plan(scheme: str, stride: int, t: np.ndarray, u: np.ndarray) -> Plan:
+    return Plan(["x", "v"], ["u"], scheme,
+                [PlannedPhase(0, "free", t, np.zeros((2, t.size)), u[None, :], stride)])
+
+
+def _counted(monkeypatch) -> list[int]:
+    """Count the fast path's calls (a test that it ran at all)."""
+    calls = [0]
+    orig = events._HybridRun.fast_steps
+
+    def counted(self, *args):
+        calls[0] += 1
+        return orig(self, *args)
+
+    monkeypatch.setattr(events._HybridRun, "fast_steps", counted)
+    return calls
+
+
+def test_fast_path_follows_the_closed_form_with_a_linear_input(monkeypatch):
+    """u = a + b t (exact for a trapezoidal plan): x = a + b t + (x0 − a) cos t + (v0 − b) sin t."""
+    a, b, x0, v0 = 0.3, -0.7, 1.0, 0.5
+    t = np.linspace(0.0, 6.0, 41)
+    inputs = PlanInput(_plan("trapezoidal", 1, t, a + b * t))
+    calls = _counted(monkeypatch)
+    tr = simulate_hybrid(oscillator().bind(), [x0, v0], "free", 6.0, inputs=inputs,
+                         options=SimOptions(rtol=1e-11, atol=1e-13, output_times=tuple(t)))
+    assert calls[0] >= 1
+    exact = a + b * tr.t + (x0 - a) * np.cos(tr.t) + (v0 - b) * np.sin(tr.t)
+    assert np.max(np.abs(tr.state("x") - exact)) < 1e-9
+    assert np.allclose(tr.t, t)
+    assert np.max(np.abs(tr.u[:, 0] - (a + b * t))) < 1e-12
+
+
+@pytest.mark.parametrize("scheme,stride", [("hermite-simpson", 2), ("radau", 3)])
+def test_fast_path_takes_the_python_loops_steps(monkeypatch, scheme, stride):
+    """The same run with the fast path and with one CasADi call a step agrees to ~rtol."""
+    n = 12
+    tau = np.linspace(0, 1, stride + 1) if scheme != "radau" else \
+        np.array([0.0, 0.155051025721682, 0.644948974278318, 1.0])
+    t = np.concatenate([k / n * 3 + tau[:-1] * 3 / n for k in range(n)] + [[3.0]])
+    u = np.sin(3 * t) + 0.2 * t**2  # not a polynomial: every interval's own interpolant
+    plan = _plan(scheme, stride, t, u)
+    out = {}
+    for fast in (True, False):
+        monkeypatch.setattr(events, "FAST_PATH", fast)
+        out[fast] = simulate_hybrid(oscillator().bind(), [0.2, -0.1], "free", 3.0, inputs=PlanInput(plan),
+                                    options=SimOptions(rtol=1e-10, atol=1e-12, output_times=tuple(t)))
+    assert np.array_equal(out[True].t, out[False].t)
+    assert np.max(np.abs(out[True].x - out[False].x)) < 1e-9
+    assert np.max(np.abs(out[True].u - out[False].u)) < 1e-13
+
+
+def test_fast_event_times_of_a_bouncing_ball(monkeypatch):
+    """Impacts at t1 + Σ 2 eʲ v1 / g, to the event tolerance, found by the CasADi root finder."""
+    t1, v1 = math.sqrt(2 * H0 / G), math.sqrt(2 * G * H0)
+    exact = [t1 + sum(2 * E**j * v1 / G for j in range(1, k)) for k in range(1, 6)]
+    calls = _counted(monkeypatch)
+    opts = SimOptions(rtol=1e-11, atol=1e-13)
+    tr = simulate_hybrid(ball().bind(), [H0, 0.0], "flight", 3.0, options=opts)
+    found = [ev.t for ev in tr.events if ev.kind == "guard"][:5]
+    assert calls[0] >= 5
+    assert np.max(np.abs(np.array(found) - exact)) < 1e-10
+    monkeypatch.setattr(events, "FAST_PATH", False)
+    slow = simulate_hybrid(ball().bind(), [H0, 0.0], "flight", 3.0, options=opts)
+    assert np.max(np.abs(np.array(found) - [ev.t for ev in slow.events if ev.kind == "guard"][:5])) < 1e-12
+
+
+@pytest.mark.parametrize("scheme,stride", [("trapezoidal", 1), ("hermite-simpson", 2), ("radau", 3)])
+def test_segment_polynomials_are_the_interpolant(scheme, stride):
+    """The fast path's monomial coefficients (in the interval's own time) give ``PlanInput.many``."""
+    n = 5
+    tau = np.linspace(0, 1, stride + 1) if scheme != "radau" else \
+        np.array([0.0, 0.155051025721682, 0.644948974278318, 1.0])
+    t = np.concatenate([k * 0.2 + tau[:-1] * 0.2 for k in range(n)] + [[1.0]])
+    inputs = PlanInput(_plan(scheme, stride, t, np.cos(4 * t)))
+    starts = np.array([0.0, 0.21, 0.55, 0.8])
+    D = inputs.segment_data(starts, starts + 0.01)
+    for j, s0 in enumerate(starts):
+        times = s0 + np.array([0.0, 0.003, 0.01])
+        tk, ih, lo, hi = D[1:5, j]
+        s = (np.clip(times, lo, hi) - tk) * ih
+        coef = D[5:, j]  # nu = 1: by power
+        horner = sum(c * s**m for m, c in enumerate(coef))
+        assert np.max(np.abs(horner - inputs.many(times)[0])) < 1e-12
+        assert tk <= s0 < tk + 1 / ih
+
+
+def test_contact_step_from_a_guess_reaches_the_same_fixed_point():
+    """The implicit QP step started at another iterate (a plan's next knot) converges to the
+    same step as from its start (the brick landing with friction)."""
+    m = ContactModel("brick")
+    x, y = m.coordinate("x"), m.coordinate("y")
+    m.velocity("vx")
+    m.velocity("vy")
+    fx = m.input("fx")
+    mass, g = m.param("m", 2.0), m.param("g", G)
+    m.set_mass([[mass, 0], [0, mass]])
+    m.set_forces({"vx": fx, "vy": -mass * g})
+    m.add_contact("ground", y, tangent=x, friction=0.5)
+    stepper = TimeStepper(m.bind(), QPOptions(h=0.01, implicit=True))
+    q, v, u = np.array([0.0, 0.004]), np.array([1.0, -0.5]), np.array([0.3])
+    plain = stepper.step(q, v, u)
+    warm = stepper.step(q, v, u, guess=(q + 0.01 * np.array([0.9, -0.4]), np.array([0.9, -0.4])))
+    assert plain.impulse_normal[0] > 1e-3  # it lands: the contact is active
+    assert np.max(np.abs(warm.v - plain.v)) < 1e-10
+    assert np.max(np.abs(warm.impulse_normal - plain.impulse_normal)) < 1e-10
