@@ -11,8 +11,10 @@ import pytest
 from hybridopt.models import ContactModel, HybridModel
 from hybridopt.simulation import events
 from hybridopt.simulation.events import SimOptions, simulate_hybrid
+from hybridopt.simulation.local_check import phase_replays
 from hybridopt.simulation.plans import Plan, PlanInput, PlannedPhase
 from hybridopt.simulation.time_stepping import QPOptions, TimeStepper
+from hybridopt.simulation.verify import VerifyOptions, _replay
 
 pytestmark = pytest.mark.unit
 
@@ -144,3 +146,21 @@ def test_contact_step_from_a_guess_reaches_the_same_fixed_point():
     assert plain.impulse_normal[0] > 1e-3  # it lands: the contact is active
     assert np.max(np.abs(warm.v - plain.v)) < 1e-10
     assert np.max(np.abs(warm.impulse_normal - plain.impulse_normal)) < 1e-10
+
+
+def test_a_one_phase_plan_shares_its_replay_with_the_global_one():
+    """For one phase the phase replay is the global replay: same verdict, reason and events as
+    a separate run (here a flight plan of 1 s whose ball hits the ground at √(2 H0 / g))."""
+    model = ball().bind()
+    t = np.linspace(0.0, 1.0, 21)
+    X = np.vstack([H0 - 0.5 * G * t**2, -G * t])
+    plan = Plan(["z", "vz"], [], "trapezoidal", [PlannedPhase(0, "flight", t, X, np.zeros((0, t.size)), 1)])
+    opt = VerifyOptions()
+    block, traj = _replay(model, plan, opt, None)
+    alone = phase_replays(model, plan, opt.sim)
+    shared = phase_replays(model, plan, opt.sim, None, traj)
+    assert not alone["ok"] and not shared["ok"]
+    a, s = alone["phases"][0], shared["phases"][0]
+    assert a["reason"] == s["reason"]
+    assert a["events"][0]["t"] == pytest.approx(math.sqrt(2 * H0 / G), abs=1e-10)
+    assert [e["t"] for e in a["events"]] == pytest.approx([e["t"] for e in s["events"]], abs=1e-9)

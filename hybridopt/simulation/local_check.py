@@ -34,7 +34,7 @@ import casadi as ca
 import numpy as np
 
 from hybridopt.models import HybridModel
-from hybridopt.simulation.events import ScheduledSwitch, SimOptions, simulate_hybrid
+from hybridopt.simulation.events import ScheduledSwitch, SimOptions, Trajectory, simulate_hybrid
 from hybridopt.simulation.plans import Plan, PlanInput, PlannedPhase
 from hybridopt.transcription.schemes import Scheme, scheme_of_points
 
@@ -207,10 +207,12 @@ def local_check(model: HybridModel, plan: Plan, errors: list[PhaseLocalError], a
 
 
 def phase_replays(model: HybridModel, plan: Plan, sim: SimOptions,
-                  inputs: PlanInput | None = None) -> dict[str, Any]:
+                  inputs: PlanInput | None = None, single: Trajectory | None = None) -> dict[str, Any]:
     """Replay every phase from its own first knot; check its switch (see the module docstring).
 
-    ``inputs``: the plan's own :class:`PlanInput` when the caller has built it (shared)."""
+    ``inputs``: the plan's own :class:`PlanInput` when the caller has built it (shared);
+    ``single``: for a plan of one phase, the global replay, which is that phase's replay (the
+    same start, mode, inputs and horizon; only its output times differ)."""
     inputs = inputs or plan.inputs()
     results = []
     for p, ph in enumerate(plan.phases):
@@ -229,8 +231,11 @@ def phase_replays(model: HybridModel, plan: Plan, sim: SimOptions,
         schedule = [ScheduledSwitch(ph.t1, ph.mode, nxt.mode)] if nxt is not None and not guarded else []
         span = duration + (spacing if guarded else 0.0)
         opts = SimOptions(**{**sim.__dict__, "output_times": (ph.t0 + span,)})
-        traj = simulate_hybrid(model, ph.points_X[:, 0], ph.mode, span, inputs=inputs.alone(p),
-                               schedule=schedule, options=opts, t0=ph.t0)
+        if single is not None and len(plan.phases) == 1:
+            traj = single
+        else:
+            traj = simulate_hybrid(model, ph.points_X[:, 0], ph.mode, span, inputs=inputs.alone(p),
+                                   schedule=schedule, options=opts, t0=ph.t0)
         events = [e for e in traj.events if e.kind in ("guard", "scheduled", "settle")]
         ok, reason, found_t = True, "", None
         if guarded:

@@ -88,10 +88,11 @@ def verify_plan(model: HybridModel, plan: Plan, options: VerifyOptions | None = 
     """
     opt = options or VerifyOptions()
     inputs = plan.inputs()  # one interpolant for the global and the phase replays
-    block = replay_plan(model, plan, opt, inputs)
+    block, traj = _replay(model, plan, opt, inputs)
     local = local_check(model, plan, errors if errors is not None else local_errors(model, plan),
                         opt.atol, opt.rtol)
-    phases = phase_replays(model, plan, opt.sim, inputs)
+    # a plan of one phase: its phase replay is the global replay (same start, inputs, horizon)
+    phases = phase_replays(model, plan, opt.sim, inputs, traj if len(plan.phases) == 1 else None)
     horizon = max(plan.t1 - plan.t0, 1e-12)
     rate = block["growth_rate"]
     lin_rate = linear_growth_rate(model, plan)
@@ -128,7 +129,12 @@ def replay_plan(model: HybridModel, plan: Plan, options: VerifyOptions | None = 
                 inputs: PlanInput | None = None) -> dict[str, Any]:
     """Replay ``plan`` through the event-based simulator of the bound ``model``; return the block
     (``inputs``: the plan's :class:`PlanInput`, when the caller has built it)."""
-    opt = options or VerifyOptions()
+    return _replay(model, plan, options or VerifyOptions(), inputs)[0]
+
+
+def _replay(model: HybridModel, plan: Plan, opt: VerifyOptions,
+            inputs: PlanInput | None) -> tuple[dict[str, Any], Trajectory]:
+    """Return the global replay's block and its trajectory."""
     if list(plan.state_names) != list(model.state_names):
         raise PlanError("the plan's states do not match the model's: "
                         f"{', '.join(plan.state_names)} vs {', '.join(model.state_names)}")
@@ -233,7 +239,7 @@ def replay_plan(model: HybridModel, plan: Plan, options: VerifyOptions | None = 
         "stopped": traj.stopped,
         "events": [e.to_dict() for e in traj.events],
         "growth_rate": growth_rate(np.concatenate(drift_t), np.concatenate(drift)),
-    }
+    }, traj
 
 
 def verify_solution(solution: Any, model: HybridModel | None = None,
