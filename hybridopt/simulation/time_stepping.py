@@ -136,12 +136,55 @@ class TimeStepper:
                                         {"h": ca.Sparsity.dense(self.nf, self.nf),
                                          "a": ca.Sparsity(0, self.nf)},
                                         _solver_options(self.opt.solver))
+        self._build_fused()
         # solver memory is created on the first call: make that call here, silenced
         self.normal_qp(h=np.eye(self.nq), g=np.zeros(self.nq), a=np.zeros((self.nc, self.nq)),
                        lba=np.full(self.nc, -np.inf), uba=np.full(self.nc, np.inf))
         if self.friction_qp is not None:
             self.friction_qp(h=np.eye(self.nf), g=np.zeros(self.nf), lbx=-np.ones(self.nf),
                              ubx=np.ones(self.nf))
+
+    def _build_fused(self) -> None:
+        """One Function per stage of a step, packed arguments (a CasADi call from Python costs
+        ~10× the small QP): ``first`` = the terms at the linearization point and the normal QP,
+        ``friction`` = one staggered-projection round (the friction QP, then the normal QP)."""
+        nq, nc, nf, h = self.nq, self.nc, self.nf, self.opt.h
+        q, v, ql, vl = (ca.MX.sym(n, nq) for n in ("q", "v", "q_lin", "v_lin"))
+        u = ca.MX.sym("u", self.model.nu)
+        M, F, phi_lin, Jn, Jt = self.fun(ql, vl, u)
+        phi = phi_lin + ca.mtimes(Jn, q - ql)
+        p0 = ca.mtimes(M, v) + h * F
+        v_new, lam = self._normal_mx(M, p0, phi, Jn)
+        data = ca.vertcat(ca.vec(M), p0, phi, ca.vec(Jn), ca.vec(Jt))
+        self._warm: set[str] = set()
+        self._first = ca.Function("first_step", [ca.vertcat(q, v, ql, vl, u)], [ca.vertcat(v_new, lam, data)])
+        self._friction = None
+        if nf:
+            d, lam_in = ca.MX.sym("data", data.numel()), ca.MX.sym("lam", nc)
+            i = 0
+            M = ca.reshape(d[i:i + nq * nq], nq, nq)
+            i += nq * nq
+            p0, i = d[i:i + nq], i + nq
+            phi, i = d[i:i + nc], i + nc
+            Jn = ca.reshape(d[i:i + nc * nq], nc, nq)
+            i += nc * nq
+            Jt = ca.reshape(d[i:i + nf * nq], nf, nq)
+            v_star = ca.solve(M, p0 + ca.mtimes(Jn.T, lam_in))
+            idx = [self.contact_names.index(n) for n in self.friction_names]
+            bound = ca.DM(self.mu) * lam_in[idx]
+            H = ca.mtimes(Jt, ca.solve(M, Jt.T))
+            beta = self.friction_qp(h=H, g=ca.mtimes(Jt, v_star), a=ca.DM(0, nf), lba=ca.DM(0, 1),
+                                    uba=ca.DM(0, 1), lbx=-bound, ubx=bound)["x"]
+            v_new, lam = self._normal_mx(M, p0 + ca.mtimes(Jt.T, beta), phi, Jn)
+            self._friction = ca.Function("friction_round", [ca.vertcat(d, lam_in)],
+                                         [ca.vertcat(beta, v_new, lam)])
+
+    def _normal_mx(self, M: ca.MX, b: ca.MX, phi: ca.MX, Jn: ca.MX) -> tuple[ca.MX, ca.MX]:
+        """The normal QP of :meth:`_normal` in a CasADi graph."""
+        nq, nc = self.nq, self.nc
+        sol = self.normal_qp(h=M, g=-b, a=Jn, lba=-phi / self.opt.h, uba=ca.DM.inf(nc),
+                             lbx=-ca.DM.inf(nq), ubx=ca.DM.inf(nq))
+        return sol["x"], ca.fmax(-sol["lam_a"], 0.0)
 
     def terms(self, q: np.ndarray, v: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, ...]:
         """Return M, F, φ, J_n, J_t at (q, v, u) as numpy arrays."""
@@ -177,10 +220,9 @@ class TimeStepper:
         h = self.opt.h
         q_lin, v_lin = (q, v) if guess is None or not self.opt.implicit else guess
         outer = self.opt.implicit_iters if self.opt.implicit else 1
+        u = np.asarray(u, dtype=float).ravel()
         for _ in range(outer):
-            M, F, phi_lin, Jn, Jt = self.terms(q_lin, v_lin, u)
-            phi = phi_lin + Jn @ (q - q_lin)
-            v_new, lam, beta, iters = self._solve(M, M @ v + h * F, phi, Jn, Jt)
+            v_new, lam, beta, iters = self._solve_fused(np.concatenate([q, v, q_lin, v_lin, u]))
             change = float(np.max(np.abs(v_new - v_lin), initial=0.0))
             q_lin, v_lin = q + h * v_new, v_new
             if change <= self.opt.implicit_tol * max(1.0, float(np.max(np.abs(v_new), initial=0.0))):
@@ -189,6 +231,34 @@ class TimeStepper:
         for k, n in enumerate(self.friction_names):
             tangent[self.contact_names.index(n)] = beta[k]
         return StepResult(q + h * v_new, v_new, lam, tangent, iters)
+
+    def _call(self, fn: ca.Function, arg: np.ndarray) -> ca.DM:
+        """Call a fused Function; its first call (which creates its QP instances) silenced."""
+        if fn.name() in self._warm:
+            return fn(arg)
+        with _quiet_stdout():
+            out = fn(arg)
+        self._warm.add(fn.name())
+        return out
+
+    def _solve_fused(self, args: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
+        """:meth:`_solve` by the fused Functions: the normal QP, then friction rounds until the
+        impulses settle (the same iteration and test)."""
+        nq, nc, nf = self.nq, self.nc, self.nf
+        out = np.asarray(self._call(self._first, args), dtype=float).ravel()
+        v_new, lam, data = out[:nq], out[nq:nq + nc], out[nq + nc:]
+        beta = np.zeros(nf)
+        iters = 0
+        if nf:
+            for iters in range(1, self.opt.friction_iters + 1):  # noqa: B007 (reported below)
+                r = np.asarray(self._call(self._friction, np.concatenate([data, lam])), dtype=float).ravel()
+                beta_new, v_new, lam_new = r[:nf], r[nf:nf + nq], r[nf + nq:]
+                change = np.max(np.abs(beta_new - beta), initial=0.0) + np.max(np.abs(lam_new - lam),
+                                                                                 initial=0.0)
+                beta, lam = beta_new, lam_new
+                if change <= self.opt.friction_tol * max(1.0, np.max(np.abs(lam), initial=0.0)):
+                    break
+        return v_new, lam, beta, iters
 
     def _solve(self, M, p0, phi, Jn, Jt) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
         """Normal QP, then alternate friction and normal QPs until the impulses settle."""

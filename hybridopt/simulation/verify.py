@@ -29,6 +29,7 @@ global part of the ``verification`` block (its top-level keys) reports:
 from __future__ import annotations
 
 import traceback
+import weakref
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -275,7 +276,7 @@ def verify_contact(model: ContactModel, t: np.ndarray, X: np.ndarray, U: np.ndar
     h = float(t[-1] - t[0]) / N
     if np.max(np.abs(np.diff(t) - h), initial=0.0) > 1e-9 * max(1.0, abs(t[-1])):
         raise PlanError("the contact-implicit plan's knots are not evenly spaced")
-    stepper = TimeStepper(model, QPOptions(h=h, implicit=True))
+    stepper = _stepper(model, h)
     nq = model.nq
     Xs = np.empty_like(X, dtype=float)
     Xs[:, 0] = X[:, 0]
@@ -355,6 +356,17 @@ def verify_contact(model: ContactModel, t: np.ndarray, X: np.ndarray, U: np.ndar
                       "per_state": dict(zip(model.state_names, map(float, tol)))},
         "first_exceeded": first,
     }
+
+
+#: the implicit QP steppers of bound contact models, by step length (built once a model)
+_STEPPERS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def _stepper(model: ContactModel, h: float) -> TimeStepper:
+    store = _STEPPERS.setdefault(model, {})
+    if h not in store:
+        store[h] = TimeStepper(model, QPOptions(h=h, implicit=True))
+    return store[h]
 
 
 def _runs(labels: list[str]) -> list[str]:
