@@ -164,3 +164,29 @@ def test_a_one_phase_plan_shares_its_replay_with_the_global_one():
     assert a["reason"] == s["reason"]
     assert a["events"][0]["t"] == pytest.approx(math.sqrt(2 * H0 / G), abs=1e-10)
     assert [e["t"] for e in a["events"]] == pytest.approx([e["t"] for e in s["events"]], abs=1e-9)
+
+
+def test_contact_steps_at_once_are_the_steps_one_by_one():
+    """``step_many`` (each stage of all steps in one mapped call) iterates every column as
+    ``step`` does: the same states, impulses and friction rounds (landing, sliding, flying)."""
+    m = ContactModel("brick")
+    x, y = m.coordinate("x"), m.coordinate("y")
+    m.velocity("vx")
+    m.velocity("vy")
+    fx = m.input("fx")
+    mass, g = m.param("m", 2.0), m.param("g", G)
+    m.set_mass([[mass, 0], [0, mass]])
+    m.set_forces({"vx": fx, "vy": -mass * g})
+    m.add_contact("ground", y, tangent=x, friction=0.5)
+    stepper = TimeStepper(m.bind(), QPOptions(h=0.01, implicit=True))
+    Q = np.array([[0.0, 0.1, 0.2, 0.3], [0.004, 0.0, 0.5, 0.0]])
+    V = np.array([[1.0, 2.0, 0.0, 0.01], [-0.5, 0.0, 1.0, 0.0]])
+    U = np.array([[0.3, -1.0, 0.0, 20.0]])
+    many = stepper.step_many(Q, V, U, guess=(Q + 0.01 * V, V))
+    for n, res in enumerate(many):
+        one = stepper.step(Q[:, n], V[:, n], U[:, n], guess=(Q[:, n] + 0.01 * V[:, n], V[:, n]))
+        assert np.max(np.abs(res.v - one.v)) < 1e-13
+        assert np.max(np.abs(res.impulse_normal - one.impulse_normal)) < 1e-13
+        assert np.max(np.abs(res.impulse_tangent - one.impulse_tangent)) < 1e-13
+        assert res.iterations == one.iterations
+    assert many[1].impulse_normal[0] > 0 and many[2].impulse_normal[0] == 0  # in contact; flying

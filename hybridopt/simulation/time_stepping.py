@@ -157,6 +157,7 @@ class TimeStepper:
         v_new, lam = self._normal_mx(M, p0, phi, Jn)
         data = ca.vertcat(ca.vec(M), p0, phi, ca.vec(Jn), ca.vec(Jt))
         self._warm: set[str] = set()
+        self._maps: dict[tuple[str, int], ca.Function] = {}
         self._first = ca.Function("first_step", [ca.vertcat(q, v, ql, vl, u)], [ca.vertcat(v_new, lam, data)])
         self._friction = None
         if nf:
@@ -231,6 +232,62 @@ class TimeStepper:
         for k, n in enumerate(self.friction_names):
             tangent[self.contact_names.index(n)] = beta[k]
         return StepResult(q + h * v_new, v_new, lam, tangent, iters)
+
+    def step_many(self, Q: np.ndarray, V: np.ndarray, U: np.ndarray,
+                  guess: tuple[np.ndarray, np.ndarray] | None = None) -> list[StepResult]:
+        """:meth:`step` from every column of (Q, V, U) at once (independent steps, e.g. each
+        from a plan's knot): each stage of all steps in one mapped call, every column iterated
+        exactly as :meth:`step` iterates it (converged columns keep their values)."""
+        nq, nc, nf, h, opt = self.nq, self.nc, self.nf, self.opt.h, self.opt
+        N = Q.shape[1]
+        U = np.asarray(U, float).reshape(self.model.nu, N)
+        QL, VL = (Q, V) if guess is None or not opt.implicit else guess
+        QL, VL = np.array(QL, float), np.array(VL, float)
+        first = self._mapped(self._first, N)
+        friction = self._mapped(self._friction, N) if nf else None
+        v_out, lam_out = np.zeros((nq, N)), np.zeros((nc, N))
+        beta_out, it_out = np.zeros((nf, N)), np.zeros(N, dtype=int)
+        todo = np.ones(N, dtype=bool)
+        for _ in range(opt.implicit_iters if opt.implicit else 1):
+            out = np.asarray(self._call(first, np.vstack([Q, V, QL, VL, U])), dtype=float)
+            v_new, lam, data = out[:nq], out[nq:nq + nc], out[nq + nc:]
+            beta = np.zeros((nf, N))
+            iters = np.zeros(N, dtype=int)
+            rounds = todo.copy() if nf else np.zeros(N, dtype=bool)
+            for k in range(1, opt.friction_iters + 1):
+                if not rounds.any():
+                    break
+                r = np.asarray(self._call(friction, np.vstack([data, lam])), dtype=float)
+                beta_new, v_r, lam_new = r[:nf], r[nf:nf + nq], r[nf + nq:]
+                change = (np.max(np.abs(beta_new - beta), axis=0, initial=0.0)
+                          + np.max(np.abs(lam_new - lam), axis=0, initial=0.0))
+                c = rounds  # the columns still in their friction rounds take this round
+                beta[:, c], v_new[:, c], lam[:, c], iters[c] = beta_new[:, c], v_r[:, c], lam_new[:, c], k
+                rounds = rounds & ~(change <= opt.friction_tol * np.maximum(
+                    1.0, np.max(np.abs(lam), axis=0, initial=0.0)))
+            change = np.max(np.abs(v_new - VL), axis=0, initial=0.0)
+            c = todo
+            v_out[:, c], lam_out[:, c], beta_out[:, c] = v_new[:, c], lam[:, c], beta[:, c]
+            it_out[c] = iters[c]
+            QL[:, c], VL[:, c] = Q[:, c] + h * v_new[:, c], v_new[:, c]
+            todo = todo & ~(change <= opt.implicit_tol * np.maximum(
+                1.0, np.max(np.abs(v_new), axis=0, initial=0.0)))
+            if not todo.any():
+                break
+        results = []
+        for n in range(N):
+            tangent = np.zeros(nc)
+            for k, name in enumerate(self.friction_names):
+                tangent[self.contact_names.index(name)] = beta_out[k, n]
+            results.append(StepResult(Q[:, n] + h * v_out[:, n], v_out[:, n], lam_out[:, n], tangent,
+                                      int(it_out[n])))
+        return results
+
+    def _mapped(self, fn: ca.Function, n: int) -> ca.Function:
+        key = (fn.name(), n)
+        if key not in self._maps:
+            self._maps[key] = fn.map(n)
+        return self._maps[key]
 
     def _call(self, fn: ca.Function, arg: np.ndarray) -> ca.DM:
         """Call a fused Function; its first call (which creates its QP instances) silenced."""

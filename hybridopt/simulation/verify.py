@@ -304,9 +304,9 @@ def verify_contact(model: ContactModel, t: np.ndarray, X: np.ndarray, U: np.ndar
             force_dev[key] = float(np.max(np.abs(np.asarray(forces[key])[:N] - imp[i] / h)))
     # local: every step from the plan's own knot (the NLP's step and the QP's are the same equations)
     local_err = np.empty((X.shape[0], N))
-    for n in range(N):
-        res = stepper.step(X[:nq, n], X[nq:, n], U[:, n] if U.size else np.zeros(0),
-                           guess=(X[:nq, n + 1], X[nq:, n + 1]))
+    steps = stepper.step_many(X[:nq, :N], X[nq:, :N], U[:, :N] if U.size else np.zeros((0, N)),
+                              guess=(X[:nq, 1:], X[nq:, 1:]))  # independent: all at once
+    for n, res in enumerate(steps):
         local_err[:, n] = X[:, n + 1] - np.concatenate([res.q, res.v])
     summed = np.sum(np.abs(local_err), axis=1)
     bad_local = np.flatnonzero(summed > tol)
