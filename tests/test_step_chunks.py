@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from hybridopt.models import ContactModel, HybridModel
-from hybridopt.simulation import events
+from hybridopt.simulation import events, time_stepping
 from hybridopt.simulation.events import SimOptions, simulate_hybrid
 from hybridopt.simulation.local_check import phase_replays
 from hybridopt.simulation.plans import Plan, PlanInput, PlannedPhase
@@ -190,3 +190,46 @@ def test_contact_steps_at_once_are_the_steps_one_by_one():
         assert np.max(np.abs(res.impulse_tangent - one.impulse_tangent)) < 1e-13
         assert res.iterations == one.iterations
     assert many[1].impulse_normal[0] > 0 and many[2].impulse_normal[0] == 0  # in contact; flying
+
+
+def _brick_stepper(implicit: bool) -> TimeStepper:
+    m = ContactModel("brick")
+    x, y = m.coordinate("x"), m.coordinate("y")
+    m.velocity("vx")
+    m.velocity("vy")
+    fx = m.input("fx")
+    mass, g = m.param("m", 2.0), m.param("g", G)
+    m.set_mass([[mass, 0], [0, mass]])
+    m.set_forces({"vx": fx, "vy": -mass * g})
+    m.add_contact("ground", y, tangent=x, friction=0.5)
+    return TimeStepper(m.bind(), QPOptions(h=0.01, implicit=implicit))
+
+
+@pytest.mark.parametrize("rounds", [1, 3])
+@pytest.mark.parametrize("implicit", [False, True])
+def test_fused_step_is_the_numpy_step(monkeypatch, rounds, implicit):
+    """The fused Functions (terms, normal QP and the first friction rounds in one call; later
+    rounds one a call) give the step of the numpy formulation (``terms`` + ``_solve``)."""
+    monkeypatch.setattr(time_stepping, "FUSED_ROUNDS", rounds)
+    stepper = _brick_stepper(implicit)
+    h = stepper.opt.h
+    iterations = []
+    for q, v, u in [([0.0, 0.004], [1.0, -0.5], [0.3]), ([0.1, 0.0], [2.0, 0.0], [-1.0]),
+                    ([0.0, 0.0], [0.01, 0.0], [20.0])]:
+        q, v, u = np.array(q), np.array(v), np.array(u)
+        q_lin, v_lin = q, v
+        for _ in range(stepper.opt.implicit_iters if implicit else 1):  # the reference loop
+            M, F, phi_lin, Jn, Jt = stepper.terms(q_lin, v_lin, u)
+            phi = phi_lin + Jn @ (q - q_lin)
+            v_ref, lam_ref, beta_ref, it_ref = stepper._solve(M, M @ v + h * F, phi, Jn, Jt)
+            change = np.max(np.abs(v_ref - v_lin))
+            q_lin, v_lin = q + h * v_ref, v_ref
+            if change <= stepper.opt.implicit_tol * max(1.0, np.max(np.abs(v_ref))):
+                break
+        res = stepper.step(q, v, u)
+        assert np.max(np.abs(res.v - v_ref)) < 1e-12
+        assert np.max(np.abs(res.impulse_normal - lam_ref)) < 1e-12
+        assert np.max(np.abs(res.impulse_tangent - beta_ref)) < 1e-12
+        assert res.iterations == it_ref
+        iterations.append(it_ref)
+    assert max(iterations) > 1  # with one fused round, the later rounds ran one a call

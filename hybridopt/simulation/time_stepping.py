@@ -32,6 +32,9 @@ import numpy as np
 from hybridopt.models import ContactModel
 from hybridopt.simulation.events import Event, InputSignal, Trajectory, ZeroInput
 
+#: staggered-projection rounds fused with a step's first stage into one call
+FUSED_ROUNDS = 3
+
 
 @dataclass
 class QPOptions:
@@ -179,6 +182,24 @@ class TimeStepper:
             v_new, lam = self._normal_mx(M, p0 + ca.mtimes(Jt.T, beta), phi, Jn)
             self._friction = ca.Function("friction_round", [ca.vertcat(d, lam_in)],
                                          [ca.vertcat(beta, v_new, lam)])
+            # the first stage and the first rounds in one call (a step mostly needs two rounds);
+            # a round after the impulses settled leaves them as they were
+            a = ca.MX.sym("a", self._first.size1_in(0))
+            out = self._first(a)
+            v, lam, data = out[:nq], out[nq:nq + nc], out[nq + nc:]
+            beta, iters, done = ca.MX.zeros(nf), ca.MX(0), ca.MX(0)
+            for k in range(1, min(FUSED_ROUNDS, self.opt.friction_iters) + 1):
+                r = self._friction(ca.vertcat(data, lam))
+                beta_new, v_r, lam_new = r[:nf], r[nf:nf + nq], r[nf + nq:]
+                change = ca.mmax(ca.fabs(beta_new - beta)) + ca.mmax(ca.fabs(lam_new - lam))
+                beta = ca.if_else(done, beta, beta_new)
+                v = ca.if_else(done, v, v_r)
+                lam_next = ca.if_else(done, lam, lam_new)
+                iters = ca.if_else(done, iters, k)
+                settled = change <= self.opt.friction_tol * ca.fmax(1.0, ca.mmax(ca.fabs(lam_next)))
+                done = ca.logic_or(done, settled)
+                lam = lam_next
+            self._outer = ca.Function("step_rounds", [a], [ca.vertcat(v, lam, beta, iters, done, data)])
 
     def _normal_mx(self, M: ca.MX, b: ca.MX, phi: ca.MX, Jn: ca.MX) -> tuple[ca.MX, ca.MX]:
         """The normal QP of :meth:`_normal` in a CasADi graph."""
@@ -302,12 +323,16 @@ class TimeStepper:
         """:meth:`_solve` by the fused Functions: the normal QP, then friction rounds until the
         impulses settle (the same iteration and test)."""
         nq, nc, nf = self.nq, self.nc, self.nf
-        out = np.asarray(self._call(self._first, args), dtype=float).ravel()
-        v_new, lam, data = out[:nq], out[nq:nq + nc], out[nq + nc:]
-        beta = np.zeros(nf)
-        iters = 0
-        if nf:
-            for iters in range(1, self.opt.friction_iters + 1):  # noqa: B007 (reported below)
+        if not nf:
+            out = np.asarray(self._call(self._first, args), dtype=float).ravel()
+            return out[:nq], out[nq:nq + nc], np.zeros(0), 0
+        out = np.asarray(self._call(self._outer, args), dtype=float).ravel()
+        i = nq + nc + nf
+        v_new, lam, beta, iters, done, data = (out[:nq], out[nq:nq + nc], out[nq + nc:i], int(out[i]),
+                                               out[i + 1], out[i + 2:])
+        if not done:  # more rounds, one a call
+            first_round = iters + 1
+            for iters in range(first_round, self.opt.friction_iters + 1):  # noqa: B007 (reported below)
                 r = np.asarray(self._call(self._friction, np.concatenate([data, lam])), dtype=float).ravel()
                 beta_new, v_new, lam_new = r[:nf], r[nf:nf + nq], r[nf + nq:]
                 change = np.max(np.abs(beta_new - beta), initial=0.0) + np.max(np.abs(lam_new - lam),
