@@ -221,7 +221,7 @@ class _ModeIntegrator:
         xn, err = self.step(x, U, h)
         #: the step with the watched guards at its start and end (one call instead of three)
         self.step_phi = ca.Function(f"{self.step.name()}_phi", [x, U, h],
-                                    [xn, err, self.phi(x), self.phi(xn)])
+                                    [ca.vertcat(xn, err, self.phi(x), self.phi(xn))])  # packed
 
 
 def _hold_function(model: HybridModel, mode: str, guard: str) -> ca.Function:
@@ -419,8 +419,9 @@ class _HybridRun:
     def do_step_phi(self, it: _ModeIntegrator, tt: float, xx: np.ndarray,
                     h: float) -> tuple[np.ndarray, ...]:
         """One step and the watched guards at its start and end: (x_new, err, φ(x), φ(x_new))."""
-        out = it.step_phi(xx, self.stage_inputs(it, tt, h), h)
-        return tuple(np.array(o).ravel() for o in out)
+        out = np.asarray(it.step_phi(xx, self.stage_inputs(it, tt, h), h), dtype=float).ravel()
+        nx, ng = self.model.nx, len(it.guard_names)
+        return out[:nx], out[nx:2 * nx], out[2 * nx:2 * nx + ng], out[2 * nx + ng:]
 
     def switch(self, tt: float, x_minus: np.ndarray, target: str, guard: str | None, kind: str) -> np.ndarray:
         """Record x⁻, jump to ``target`` (x⁺ = g(x⁻)), record x⁺; return x⁺."""

@@ -284,16 +284,19 @@ def _jacobian(model: HybridModel, mode: str) -> ca.Function:
 def linear_growth_rate(model: HybridModel, plan: Plan) -> float:
     """Return max over the knots of the largest real part of eig(∂f/∂x): the linearization's
     fastest local growth rate (positive where the dynamics are unstable, 0 for a free flight)."""
-    best = -np.inf
+    best, nx = -np.inf, model.nx
+    knots: dict[str, list[tuple[np.ndarray, np.ndarray]]] = {}
     for ph in plan.phases:
-        fn = _cached(model, ("A", ph.mode), lambda m=ph.mode: _jacobian(model, m))
-        s, nx = ph.stride, model.nx
+        s = ph.stride
         U = ph.points_U if ph.points_U.size else np.zeros((model.nu, len(ph.points_t)))
-        X, U = ph.points_X[:, ::s], U[:, ::s]
+        knots.setdefault(ph.mode, []).append((ph.points_X[:, ::s], U[:, ::s]))
+    for mode, parts in knots.items():
+        fn = _cached(model, ("A", mode), lambda m=mode: _jacobian(model, m))
+        X, U = np.hstack([p[0] for p in parts]), np.hstack([p[1] for p in parts])
         n = X.shape[1]
         if n == 0 or nx == 0:
             continue
-        # one call for every knot (the Function maps over the columns), one batched eig
+        # one call for every knot of the mode (the Function maps over the columns), one batched eig
         A = np.asarray(fn(X, U), float).reshape(nx, n, nx).transpose(1, 0, 2)
         best = max(best, float(np.max(np.linalg.eigvals(A).real)))
     return best if np.isfinite(best) else 0.0
