@@ -7,6 +7,12 @@ accepted state is the method's continuous extension), to ``event_tol`` seconds, 
 transition's jump map ``x⁺ = g(x⁻)`` is applied before integration resumes in the target mode.
 The mode sequence is found by the simulation, never prescribed.
 
+RK45 runs on a *fast path* (:mod:`~hybridopt.simulation.step_chunks`) when the inputs are a
+plan's (or constant): the steps of up to 32 segments between stops in one CasADi call, the same
+step control, handing back to the Python loop before any step that ends with a watched guard at
+φ ≤ 0; crossings are then located by the same Illinois iteration, run in CasADi. It takes the
+steps the Python loop would take (``FAST_PATH = False`` runs that loop alone).
+
 Which transitions can fire from mode ``a``:
 
 - guarded ``a → b`` with guard ``g`` not in ``a``'s contact set: fires when φ_g crosses zero
@@ -37,21 +43,7 @@ import numpy as np
 from hybridopt.models import HybridModel
 from hybridopt.output.files import write_csv
 from hybridopt.simulation import step_chunks
-
-# Dormand–Prince 5(4) tableau
-_DP_C = (0.0, 1 / 5, 3 / 10, 4 / 5, 8 / 9, 1.0)
-_DP_A = (
-    (),
-    (1 / 5,),
-    (3 / 40, 9 / 40),
-    (44 / 45, -56 / 15, 32 / 9),
-    (19372 / 6561, -25360 / 2187, 64448 / 6561, -212 / 729),
-    (9017 / 3168, -355 / 33, 46732 / 5247, 49 / 176, -5103 / 18656),
-    (35 / 384, 0.0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84),
-)
-_DP_B5 = (35 / 384, 0.0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84, 0.0)
-_DP_B4 = (5179 / 57600, 0.0, 7571 / 16695, 393 / 640, -92097 / 339200, 187 / 2100, 1 / 40)
-_RK4_C = (0.0, 0.5, 1.0)
+from hybridopt.simulation.step_chunks import ModeIntegrator as _ModeIntegrator
 
 #: take RK45 steps many a CasADi call (:mod:`~hybridopt.simulation.step_chunks`); False: one a call
 FAST_PATH = True
@@ -172,56 +164,6 @@ class Trajectory:
             "settled": self.settled,
             "stopped": self.stopped,
         }
-
-
-class _ModeIntegrator:
-    """One mode's stepping Functions (state, stage inputs, step length) and watched guards."""
-
-    def __init__(self, model: HybridModel, mode: str, method: str):
-        f = model.dynamics_function(mode)
-        x = ca.SX.sym("x", model.nx)
-        h = ca.SX.sym("h")
-        nu = model.nu
-        if method == "rk4":
-            U = ca.SX.sym("U", nu, 3)
-            k1 = f(x, U[:, 0])
-            k2 = f(x + h / 2 * k1, U[:, 1])
-            k3 = f(x + h / 2 * k2, U[:, 1])
-            k4 = f(x + h * k3, U[:, 2])
-            xn = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-            self.step = ca.Function(f"rk4_{mode}", [x, U, h], [xn, ca.DM.zeros(model.nx)])
-            self.c = _RK4_C
-        elif method == "rk45":
-            U = ca.SX.sym("U", nu, 6)
-            ks = []
-            for i in range(7):
-                xi = x + h * sum((a * k for a, k in zip(_DP_A[i], ks)), ca.SX.zeros(model.nx))
-                ks.append(f(xi, U[:, min(i, 5)]))
-            x5 = x + h * sum((b * k for b, k in zip(_DP_B5, ks)), ca.SX.zeros(model.nx))
-            x4 = x + h * sum((b * k for b, k in zip(_DP_B4, ks)), ca.SX.zeros(model.nx))
-            self.step = ca.Function(f"dp45_{mode}", [x, U, h], [x5, x5 - x4])
-            self.c = _DP_C
-        else:
-            raise ValueError(f"unknown integration method {method!r}; use 'rk45' or 'rk4'")
-        self.f = f
-        contact = set(model.modes[mode].contact)
-        #: guard name -> list of (target, transition) that it can fire
-        self.watched: dict[str, list[str]] = {}
-        self.unguarded: list[str] = []
-        for (src, dst), tr in model.transitions.items():
-            if src != mode:
-                continue
-            if tr.guard is None:
-                self.unguarded.append(dst)
-            elif tr.guard not in contact:
-                self.watched.setdefault(tr.guard, []).append(dst)
-        self.guard_names = list(self.watched)
-        phis = [model.guards[g] for g in self.guard_names]
-        self.phi = ca.Function(f"phi_{mode}", [model.x], [ca.vertcat(*phis) if phis else ca.DM.zeros(0)])
-        xn, err = self.step(x, U, h)
-        #: the step with the watched guards at its start and end (one call instead of three)
-        self.step_phi = ca.Function(f"{self.step.name()}_phi", [x, U, h],
-                                    [ca.vertcat(xn, err, self.phi(x), self.phi(xn))])  # packed
 
 
 def _hold_function(model: HybridModel, mode: str, guard: str) -> ca.Function:
@@ -562,83 +504,14 @@ class _HybridRun:
             self.x = self.switch(t_e, x_e, target, g, "guard")
         self.t = t_e
 
-    def segment_data(self, starts: np.ndarray, ends: np.ndarray) -> tuple[np.ndarray, int]:
-        """Return the fast path's segment columns and the input polynomials' length q."""
-        nu, n = self.model.nu, len(starts)
-        inputs = self.inputs
-        if nu and hasattr(inputs, "segment_data"):
-            return inputs.segment_data(starts, ends, self.phase, self.mode), int(inputs.q)
-        D = np.zeros((5 + nu, n))
-        D[0], D[2], D[4] = ends, 1.0, 1.0
-        if nu:
-            D[5:] = np.asarray(inputs(float(starts[0])), dtype=float).reshape(nu, 1)
-        return D, 1
-
     def fast_steps(self, it: _ModeIntegrator, i_stop: int, t_sched: float,
                    h_try: float) -> tuple[float, int, float]:
-        """Take the RK45 steps of up to ``SEGMENTS_PER_CALL`` segments in one CasADi call
-        (:mod:`~hybridopt.simulation.step_chunks`); record the outputs passed; return (next
-        trial step, trial steps taken, status of the segment it stopped in)."""
-        opt, C = self.opt, step_chunks.SEGMENTS_PER_CALL
-        stops, t_end = self.stops, self.t_end
-        last = min(t_sched, t_end)
-        ends: list[float] = []
-        cur, j = self.t, i_stop
-        while len(ends) < C and cur < t_end - 1e-14 and (not ends or last > cur + 1e-14):
-            while j < len(stops) and stops[j] <= cur + 1e-14:
-                j += 1
-            cur = min(stops[j] if j < len(stops) else t_end, last)
-            ends.append(cur)
-            if cur >= last:
-                break
-        n = len(ends)
-        starts = np.array([self.t, *ends[:-1]])
-        D, q = self.segment_data(starts, np.array(ends))
-        if n < C:
-            D = np.hstack([D, np.repeat(D[:, -1:], C - n, axis=1)])
-        nx = self.model.nx
-        key = ("rk45 chunk", self.mode, q, opt.atol, opt.rtol, opt.max_step)
-        F = self.integrators.get(key)
-        if F is None:
-            F = self.integrators[key] = step_chunks.chunk_function(
-                it.step, it.phi, it.c, nx, self.model.nu, q, opt.atol, opt.rtol, opt.max_step)
-        z0 = np.concatenate([self.x, [self.t, h_try, step_chunks.DONE, 0.0]])
-        Z = np.asarray(F(z0, D), dtype=float)[:, :n]
-        status = Z[nx + 2]
-        for k in range(n):
-            if status[k] != step_chunks.DONE:
-                break
-            tk = ends[k]
-            if tk in self.out_set or abs(tk - t_end) < 1e-14:
-                self.record(tk, Z[:nx, k])
-        z = Z[:, n - 1]
-        trials = int(z[nx + 3])
-        if trials:
-            self.x, self.t = z[:nx].copy(), float(z[nx])
-            self._phi_cache = None
-            for g in it.guard_names:  # every accepted step ended with the guards positive
-                self.surface.pop(g, None)
-        bad = np.flatnonzero(status != step_chunks.DONE)
-        if not bad.size:
-            return float(z[nx + 1]), trials, step_chunks.DONE
-        if status[bad[0]] == step_chunks.FROZEN:  # its next step is the Python loop's
-            self._python_until = ends[bad[0]]
-        return float(z[nx + 1]), trials, float(status[bad[0]])
+        """Up to 32 segments of RK45 steps in one call (:func:`step_chunks.run_segments`)."""
+        return step_chunks.run_segments(self, it, i_stop, t_sched, h_try)
 
     def fast_root(self, it: _ModeIntegrator, k: int, h: float, fa: float, fb: float, level: float) -> float:
-        """``_find_root`` of φ_k(step(x, τ)) − level on [0, h], its iterations in CasADi calls."""
-        D, q = self.segment_data(np.array([self.t]), np.array([self.t + h]))
-        key = ("illinois", self.mode, q, self.opt.event_tol)
-        R = self.integrators.get(key)
-        if R is None:
-            R = self.integrators[key] = step_chunks.root_function(
-                it.step, it.phi, it.c, self.model.nx, self.model.nu, q, self.opt.event_tol)
-        sel = np.zeros(len(it.guard_names))
-        sel[k] = 1.0
-        r = np.array([0.0, h, fa, fb, 0.0, 0.0, 0.0, 0.0, level])
-        while r[6] == 0:
-            r = np.asarray(R(r, self.x, self.t, D[:, 0], sel), dtype=float).ravel()
-        return float(r[7])
+        """``_find_root`` in CasADi calls (:func:`step_chunks.locate_crossing`)."""
+        return step_chunks.locate_crossing(self, it, k, h, fa, fb, level)
 
     # -- the loop ----------------------------------------------------------------------------
     def run(self) -> Trajectory:

@@ -1,4 +1,5 @@
-"""Many adaptive Dormand–Prince steps in one CasADi call: the event simulator's fast path.
+"""The event simulator's CasADi Functions: each mode's step (:class:`ModeIntegrator`) and the
+fast path, many adaptive Dormand–Prince steps in one call.
 
 A *segment* is the stretch between two consecutive stops of the simulation (output times,
 input breakpoints, a scheduled switch, the end), in one mode and inside one interval of the
@@ -22,7 +23,78 @@ The packed state ``z = [x; t; h_try; status; trials]``: status 0 running, 1 segm
 
 from __future__ import annotations
 
+from typing import Any
+
 import casadi as ca
+import numpy as np
+
+from hybridopt.models import HybridModel
+
+# Dormand–Prince 5(4) tableau
+_DP_C = (0.0, 1 / 5, 3 / 10, 4 / 5, 8 / 9, 1.0)
+_DP_A = (
+    (),
+    (1 / 5,),
+    (3 / 40, 9 / 40),
+    (44 / 45, -56 / 15, 32 / 9),
+    (19372 / 6561, -25360 / 2187, 64448 / 6561, -212 / 729),
+    (9017 / 3168, -355 / 33, 46732 / 5247, 49 / 176, -5103 / 18656),
+    (35 / 384, 0.0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84),
+)
+_DP_B5 = (35 / 384, 0.0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84, 0.0)
+_DP_B4 = (5179 / 57600, 0.0, 7571 / 16695, 393 / 640, -92097 / 339200, 187 / 2100, 1 / 40)
+_RK4_C = (0.0, 0.5, 1.0)
+
+
+class ModeIntegrator:
+    """One mode's stepping Functions (state, stage inputs, step length) and watched guards."""
+
+    def __init__(self, model: HybridModel, mode: str, method: str):
+        f = model.dynamics_function(mode)
+        x = ca.SX.sym("x", model.nx)
+        h = ca.SX.sym("h")
+        nu = model.nu
+        if method == "rk4":
+            U = ca.SX.sym("U", nu, 3)
+            k1 = f(x, U[:, 0])
+            k2 = f(x + h / 2 * k1, U[:, 1])
+            k3 = f(x + h / 2 * k2, U[:, 1])
+            k4 = f(x + h * k3, U[:, 2])
+            xn = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+            self.step = ca.Function(f"rk4_{mode}", [x, U, h], [xn, ca.DM.zeros(model.nx)])
+            self.c = _RK4_C
+        elif method == "rk45":
+            U = ca.SX.sym("U", nu, 6)
+            ks = []
+            for i in range(7):
+                xi = x + h * sum((a * k for a, k in zip(_DP_A[i], ks)), ca.SX.zeros(model.nx))
+                ks.append(f(xi, U[:, min(i, 5)]))
+            x5 = x + h * sum((b * k for b, k in zip(_DP_B5, ks)), ca.SX.zeros(model.nx))
+            x4 = x + h * sum((b * k for b, k in zip(_DP_B4, ks)), ca.SX.zeros(model.nx))
+            self.step = ca.Function(f"dp45_{mode}", [x, U, h], [x5, x5 - x4])
+            self.c = _DP_C
+        else:
+            raise ValueError(f"unknown integration method {method!r}; use 'rk45' or 'rk4'")
+        self.f = f
+        contact = set(model.modes[mode].contact)
+        #: guard name -> list of (target, transition) that it can fire
+        self.watched: dict[str, list[str]] = {}
+        self.unguarded: list[str] = []
+        for (src, dst), tr in model.transitions.items():
+            if src != mode:
+                continue
+            if tr.guard is None:
+                self.unguarded.append(dst)
+            elif tr.guard not in contact:
+                self.watched.setdefault(tr.guard, []).append(dst)
+        self.guard_names = list(self.watched)
+        phis = [model.guards[g] for g in self.guard_names]
+        self.phi = ca.Function(f"phi_{mode}", [model.x], [ca.vertcat(*phis) if phis else ca.DM.zeros(0)])
+        xn, err = self.step(x, U, h)
+        #: the step with the watched guards at its start and end (one call instead of three)
+        self.step_phi = ca.Function(f"{self.step.name()}_phi", [x, U, h],
+                                    [ca.vertcat(xn, err, self.phi(x), self.phi(xn))])  # packed
+
 
 #: trial steps per segment in one call, and segments per call
 TRIALS_PER_SEGMENT = 4
@@ -150,5 +222,90 @@ def root_function(step: ca.Function, phi: ca.Function, c: tuple[float, ...], nx:
     return ca.Function("illinois_chunk", [rm, xm, tm, dm, sm], [out])
 
 
+def segment_columns(run: Any, starts: np.ndarray, ends: np.ndarray) -> tuple[np.ndarray, int]:
+    """Return the segment columns of a run's inputs (a plan's, or constant) and their q."""
+    nu, n = run.model.nu, len(starts)
+    inputs = run.inputs
+    if nu and hasattr(inputs, "segment_data"):
+        return inputs.segment_data(starts, ends, run.phase, run.mode), int(inputs.q)
+    D = np.zeros((5 + nu, n))
+    D[0], D[2], D[4] = ends, 1.0, 1.0
+    if nu:
+        D[5:] = np.asarray(inputs(float(starts[0])), dtype=float).reshape(nu, 1)
+    return D, 1
+
+
+def run_segments(run: Any, it: Any, i_stop: int, t_sched: float,
+                 h_try: float) -> tuple[float, int, float]:
+    """Take the RK45 steps of up to ``SEGMENTS_PER_CALL`` segments of the event simulator's run
+    (``events._HybridRun``, in mode integrator ``it``) in one call of :func:`chunk_function`;
+    record the outputs passed; return (next trial step, trial steps taken, status of the
+    segment it stopped in). The segments start at ``run.t`` and end at the run's next stops
+    (skipping stops within 1e-14, as the Python loop does), at most at ``t_sched``."""
+    opt, C = run.opt, SEGMENTS_PER_CALL
+    stops, t_end = run.stops, run.t_end
+    last = min(t_sched, t_end)
+    ends: list[float] = []
+    cur, j = run.t, i_stop
+    while len(ends) < C and cur < t_end - 1e-14 and (not ends or last > cur + 1e-14):
+        while j < len(stops) and stops[j] <= cur + 1e-14:
+            j += 1
+        cur = min(stops[j] if j < len(stops) else t_end, last)
+        ends.append(cur)
+        if cur >= last:
+            break
+    n = len(ends)
+    starts = np.array([run.t, *ends[:-1]])
+    D, q = segment_columns(run, starts, np.array(ends))
+    if n < C:
+        D = np.hstack([D, np.repeat(D[:, -1:], C - n, axis=1)])
+    nx = run.model.nx
+    key = ("rk45 chunk", run.mode, q, opt.atol, opt.rtol, opt.max_step)
+    F = run.integrators.get(key)
+    if F is None:
+        F = run.integrators[key] = chunk_function(
+            it.step, it.phi, it.c, nx, run.model.nu, q, opt.atol, opt.rtol, opt.max_step)
+    z0 = np.concatenate([run.x, [run.t, h_try, DONE, 0.0]])
+    Z = np.asarray(F(z0, D), dtype=float)[:, :n]
+    status = Z[nx + 2]
+    for k in range(n):
+        if status[k] != DONE:
+            break
+        tk = ends[k]
+        if tk in run.out_set or abs(tk - t_end) < 1e-14:
+            run.record(tk, Z[:nx, k])
+    z = Z[:, n - 1]
+    trials = int(z[nx + 3])
+    if trials:
+        run.x, run.t = z[:nx].copy(), float(z[nx])
+        run._phi_cache = None
+        for g in it.guard_names:  # every accepted step ended with the guards positive
+            run.surface.pop(g, None)
+    bad = np.flatnonzero(status != DONE)
+    if not bad.size:
+        return float(z[nx + 1]), trials, DONE
+    if status[bad[0]] == FROZEN:  # its next step is the Python loop's
+        run._python_until = ends[bad[0]]
+    return float(z[nx + 1]), trials, float(status[bad[0]])
+
+
+def locate_crossing(run: Any, it: Any, k: int, h: float, fa: float, fb: float, level: float) -> float:
+    """``events._find_root`` of φ_k(step(x, τ)) − level on [0, h] for a run's step from
+    (run.t, run.x), its iterations in calls of :func:`root_function`."""
+    D, q = segment_columns(run, np.array([run.t]), np.array([run.t + h]))
+    key = ("illinois", run.mode, q, run.opt.event_tol)
+    R = run.integrators.get(key)
+    if R is None:
+        R = run.integrators[key] = root_function(
+            it.step, it.phi, it.c, run.model.nx, run.model.nu, q, run.opt.event_tol)
+    sel = np.zeros(len(it.guard_names))
+    sel[k] = 1.0
+    r = np.array([0.0, h, fa, fb, 0.0, 0.0, 0.0, 0.0, level])
+    while r[6] == 0:
+        r = np.asarray(R(r, run.x, run.t, D[:, 0], sel), dtype=float).ravel()
+    return float(r[7])
+
+
 __all__ = ["DONE", "FROZEN", "ROOT_ITERATIONS", "RUNNING", "SEGMENTS_PER_CALL", "TRIALS_PER_SEGMENT",
-           "UNFINISHED", "chunk_function", "root_function"]
+           "UNFINISHED", "ModeIntegrator", "chunk_function", "locate_crossing", "root_function",
+           "run_segments", "segment_columns"]
