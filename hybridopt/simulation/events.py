@@ -503,6 +503,7 @@ class _HybridRun:
             self.last_fire[key] = t_e
             self.x = self.switch(t_e, x_e, target, g, "guard")
         self.t = t_e
+        self._python_until = -math.inf  # after the event the fast path may resume at once
 
     def fast_steps(self, it: _ModeIntegrator, i_stop: int, t_sched: float,
                    h_try: float) -> tuple[float, int, float]:
