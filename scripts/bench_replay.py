@@ -2,8 +2,9 @@
 
 For each configs/*.yaml: the solve without verification (build + Ipopt + measurements +
 discretization-error estimate), then the verification alone (``attach_verification``: for a
-hybrid plan the global replay, the local check and the phase replays; for a contact-implicit
-one the QP-step replay), each the median of ``--repeat`` runs in one process after a warm-up;
+hybrid plan the global replay, the local check on the local errors the solve computed, as in
+the CLI, and the phase replays; for a contact-implicit one the QP-step replay), each the
+median of ``--repeat`` runs in one process (the first run builds the CasADi Functions);
 the share is verify / (solve + verify). A cProfile of the verification of one config
 (``--profile NAME``) shows where it goes.
 
