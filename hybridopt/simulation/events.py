@@ -7,6 +7,12 @@ accepted state is the method's continuous extension), to ``event_tol`` seconds, 
 transition's jump map ``x⁺ = g(x⁻)`` is applied before integration resumes in the target mode.
 The mode sequence is found by the simulation, never prescribed.
 
+RK45 runs on a *fast path* (:mod:`~hybridopt.simulation.step_chunks`) when the inputs are a
+plan's (or constant): the steps of up to 32 segments between stops in one CasADi call, the same
+step control, handing back to the Python loop before any step that ends with a watched guard at
+φ ≤ 0; crossings are then located by the same Illinois iteration, run in CasADi. It takes the
+steps the Python loop would take (``FAST_PATH = False`` runs that loop alone).
+
 Which transitions can fire from mode ``a``:
 
 - guarded ``a → b`` with guard ``g`` not in ``a``'s contact set: fires when φ_g crosses zero
@@ -36,21 +42,11 @@ import numpy as np
 
 from hybridopt.models import HybridModel
 from hybridopt.output.files import write_csv
+from hybridopt.simulation import step_chunks
+from hybridopt.simulation.step_chunks import ModeIntegrator as _ModeIntegrator
 
-# Dormand–Prince 5(4) tableau
-_DP_C = (0.0, 1 / 5, 3 / 10, 4 / 5, 8 / 9, 1.0)
-_DP_A = (
-    (),
-    (1 / 5,),
-    (3 / 40, 9 / 40),
-    (44 / 45, -56 / 15, 32 / 9),
-    (19372 / 6561, -25360 / 2187, 64448 / 6561, -212 / 729),
-    (9017 / 3168, -355 / 33, 46732 / 5247, 49 / 176, -5103 / 18656),
-    (35 / 384, 0.0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84),
-)
-_DP_B5 = (35 / 384, 0.0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84, 0.0)
-_DP_B4 = (5179 / 57600, 0.0, 7571 / 16695, 393 / 640, -92097 / 339200, 187 / 2100, 1 / 40)
-_RK4_C = (0.0, 0.5, 1.0)
+#: take RK45 steps many a CasADi call (:mod:`~hybridopt.simulation.step_chunks`); False: one a call
+FAST_PATH = True
 
 
 class InputSignal(Protocol):
@@ -168,52 +164,6 @@ class Trajectory:
             "settled": self.settled,
             "stopped": self.stopped,
         }
-
-
-class _ModeIntegrator:
-    """One mode's stepping Functions (state, stage inputs, step length) and watched guards."""
-
-    def __init__(self, model: HybridModel, mode: str, method: str):
-        f = model.dynamics_function(mode)
-        x = ca.SX.sym("x", model.nx)
-        h = ca.SX.sym("h")
-        nu = model.nu
-        if method == "rk4":
-            U = ca.SX.sym("U", nu, 3)
-            k1 = f(x, U[:, 0])
-            k2 = f(x + h / 2 * k1, U[:, 1])
-            k3 = f(x + h / 2 * k2, U[:, 1])
-            k4 = f(x + h * k3, U[:, 2])
-            xn = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-            self.step = ca.Function(f"rk4_{mode}", [x, U, h], [xn, ca.DM.zeros(model.nx)])
-            self.c = _RK4_C
-        elif method == "rk45":
-            U = ca.SX.sym("U", nu, 6)
-            ks = []
-            for i in range(7):
-                xi = x + h * sum((a * k for a, k in zip(_DP_A[i], ks)), ca.SX.zeros(model.nx))
-                ks.append(f(xi, U[:, min(i, 5)]))
-            x5 = x + h * sum((b * k for b, k in zip(_DP_B5, ks)), ca.SX.zeros(model.nx))
-            x4 = x + h * sum((b * k for b, k in zip(_DP_B4, ks)), ca.SX.zeros(model.nx))
-            self.step = ca.Function(f"dp45_{mode}", [x, U, h], [x5, x5 - x4])
-            self.c = _DP_C
-        else:
-            raise ValueError(f"unknown integration method {method!r}; use 'rk45' or 'rk4'")
-        self.f = f
-        contact = set(model.modes[mode].contact)
-        #: guard name -> list of (target, transition) that it can fire
-        self.watched: dict[str, list[str]] = {}
-        self.unguarded: list[str] = []
-        for (src, dst), tr in model.transitions.items():
-            if src != mode:
-                continue
-            if tr.guard is None:
-                self.unguarded.append(dst)
-            elif tr.guard not in contact:
-                self.watched.setdefault(tr.guard, []).append(dst)
-        self.guard_names = list(self.watched)
-        phis = [model.guards[g] for g in self.guard_names]
-        self.phi = ca.Function(f"phi_{mode}", [model.x], [ca.vertcat(*phis) if phis else ca.DM.zeros(0)])
 
 
 def _hold_function(model: HybridModel, mode: str, guard: str) -> ca.Function:
@@ -354,6 +304,12 @@ class _HybridRun:
         self.stopped: str | None = None
         #: (state, integrator, its watched guard values): the last step's end, reused as the next start
         self._phi_cache: tuple[np.ndarray, _ModeIntegrator, np.ndarray] | None = None
+        #: the fast path (many RK45 steps a call) applies: RK45 and inputs it can represent
+        self.fast = FAST_PATH and opt.method == "rk45" and (
+            model.nu == 0 or isinstance(inputs, (ZeroInput, ConstantInput))
+            or hasattr(inputs, "segment_data"))
+        self._python_until = -math.inf  # the Python loop alone up to this time (after a freeze)
+        self._rows_u_later = model.nu > 0 and hasattr(inputs, "at")
 
     # -- pieces ------------------------------------------------------------------------------
     def integ(self, m: str) -> _ModeIntegrator:
@@ -366,22 +322,48 @@ class _HybridRun:
         return np.asarray(self.inputs(tt, self.phase, self.mode), dtype=float).ravel()
 
     def record(self, tt: float, xx: np.ndarray) -> None:
-        for col, v in zip(self.rows, (tt, self.phase, self.mode, xx.copy(), self.u_at(tt))):
+        # a plan's inputs (``at``) are evaluated for all rows at once when the run ends
+        u = None if self._rows_u_later or not self.model.nu else self.u_at(tt)
+        for col, v in zip(self.rows, (tt, self.phase, self.mode, xx.copy(), u)):
             col.append(v)
+
+    def rows_u(self) -> np.ndarray:
+        """Return the recorded rows' inputs (rows × nu)."""
+        rows_t, rows_p, rows_m, _, rows_u = self.rows
+        nu = self.model.nu
+        if not nu:
+            return np.zeros((len(rows_t), 0))
+        if not self._rows_u_later:
+            return np.array(rows_u).reshape(len(rows_t), nu)
+        U = np.zeros((len(rows_t), nu))
+        start = 0
+        for i in range(1, len(rows_t) + 1):  # runs of rows in one stretch
+            if i == len(rows_t) or rows_p[i] != rows_p[start] or rows_m[i] != rows_m[start]:
+                U[start:i] = self.inputs.at(np.array(rows_t[start:i]), rows_p[start], rows_m[start]).T
+                start = i
+        return U
+
+    def stage_inputs(self, it: _ModeIntegrator, tt: float, h: float) -> np.ndarray:
+        """Return the inputs at a step's stages (nu × stages)."""
+        if self.model.nu == 0:
+            return np.zeros((0, len(it.c)))
+        many = getattr(self.inputs, "many", None)
+        if many is not None:  # a plan's inputs: all stages in one vectorized evaluation
+            return many(tt + np.asarray(it.c) * h, self.phase, self.mode)
+        return np.column_stack([self.u_at(tt + ci * h) for ci in it.c])
 
     def do_step(self, it: _ModeIntegrator, tt: float, xx: np.ndarray,
                 h: float) -> tuple[np.ndarray, np.ndarray]:
         """One step of the mode's integrator, inputs sampled at its stages."""
-        if self.model.nu == 0:
-            U = np.zeros((0, len(it.c)))
-        else:
-            many = getattr(self.inputs, "many", None)
-            if many is not None:  # a plan's inputs: all stages in one vectorized evaluation
-                U = many(tt + np.asarray(it.c) * h, self.phase, self.mode)
-            else:
-                U = np.column_stack([self.u_at(tt + ci * h) for ci in it.c])
-        xn, err = it.step(xx, U, h)
+        xn, err = it.step(xx, self.stage_inputs(it, tt, h), h)
         return np.array(xn).ravel(), np.array(err).ravel()
+
+    def do_step_phi(self, it: _ModeIntegrator, tt: float, xx: np.ndarray,
+                    h: float) -> tuple[np.ndarray, ...]:
+        """One step and the watched guards at its start and end: (x_new, err, φ(x), φ(x_new))."""
+        out = np.asarray(it.step_phi(xx, self.stage_inputs(it, tt, h), h), dtype=float).ravel()
+        nx, ng = self.model.nx, len(it.guard_names)
+        return out[:nx], out[nx:2 * nx], out[2 * nx:2 * nx + ng], out[2 * nx + ng:]
 
     def switch(self, tt: float, x_minus: np.ndarray, target: str, guard: str | None, kind: str) -> np.ndarray:
         """Record x⁻, jump to ``target`` (x⁺ = g(x⁻)), record x⁺; return x⁺."""
@@ -444,8 +426,10 @@ class _HybridRun:
                 x_new = _project(self.held[g], x_new, self.u_at(t_new))
         return x_new
 
-    def first_crossing(self, it: _ModeIntegrator, h: float, x_new: np.ndarray) -> tuple[float, str] | None:
-        """Return (time into the step, guard) of the earliest guard crossing, or None."""
+    def first_crossing(self, it: _ModeIntegrator, h: float, x_new: np.ndarray,
+                       g_new: np.ndarray | None = None) -> tuple[float, str] | None:
+        """Return (time into the step, guard) of the earliest guard crossing, or None
+        (``g_new``: the watched guards at ``x_new``, when the step computed them)."""
         if not it.guard_names:
             return None
         opt, t, x = self.opt, self.t, self.x
@@ -454,7 +438,8 @@ class _HybridRun:
             g_old = cached[2]  # the guards at the current state, computed as last step's g_new
         else:
             g_old = np.array(it.phi(x)).ravel()
-        g_new = np.array(it.phi(x_new)).ravel()
+        if g_new is None:
+            g_new = np.array(it.phi(x_new)).ravel()
         self._phi_cache = (x_new, it, g_new)
         best: tuple[float, str] | None = None
         for k, g in enumerate(it.guard_names):
@@ -468,7 +453,8 @@ class _HybridRun:
                 return float(np.array(it.phi(self.do_step(it, t, x, tau)[0])).ravel()[k])
 
             if g_old[k] > 0:
-                tau = _find_root(fun, 0.0, h, g_old[k], g_new[k], opt.event_tol)
+                tau = (self.fast_root(it, k, h, g_old[k], g_new[k], 0.0) if self.fast else
+                       _find_root(fun, 0.0, h, g_old[k], g_new[k], opt.event_tol))
             else:
                 # starting on the surface: a lift-off and return inside the step (found by
                 # sampling), else penetration, which counts once it exceeds guard_tol
@@ -477,8 +463,10 @@ class _HybridRun:
                 if found is not None:
                     tau = found
                 elif g_new[k] < level:
-                    tau = _find_root(lambda s, f=fun, c=level: f(s) - c, 0.0, h,
-                                     g_old[k] - level, g_new[k] - level, opt.event_tol)
+                    tau = (self.fast_root(it, k, h, g_old[k] - level, g_new[k] - level, level)
+                           if self.fast else
+                           _find_root(lambda s, f=fun, c=level: f(s) - c, 0.0, h,
+                                      g_old[k] - level, g_new[k] - level, opt.event_tol))
                 else:
                     continue
             if best is None or tau < best[0]:
@@ -488,9 +476,15 @@ class _HybridRun:
     def fire(self, it: _ModeIntegrator, tau: float, g: str) -> None:
         """Take the transition on guard ``g`` crossed ``tau`` into the step (or settle onto it)."""
         model = self.model
-        x_e, _ = self.do_step(it, self.t, self.x, tau) if tau > 0 else (self.x, None)
+        if self.fast:  # the state at the crossing and its guards in one call
+            x_e, _, _, g_e = self.do_step_phi(it, self.t, self.x, tau) if tau > 0 else \
+                (self.x, None, None, np.array(it.phi(self.x)).ravel())
+            phi_e = float(g_e[it.guard_names.index(g)])
+        else:
+            x_e, _ = self.do_step(it, self.t, self.x, tau) if tau > 0 else (self.x, None)
+            phi_e = float(model.guard_function(g)(x_e))
         t_e = self.t + tau
-        self.surface[g] = min(0.0, float(model.guard_function(g)(x_e)))
+        self.surface[g] = min(0.0, phi_e)
         target = it.watched[g][0]
         key = (self.mode, target, g)
         if key in self.last_fire and t_e - self.last_fire[key] < self.opt.zeno_interval:
@@ -509,6 +503,16 @@ class _HybridRun:
             self.last_fire[key] = t_e
             self.x = self.switch(t_e, x_e, target, g, "guard")
         self.t = t_e
+        self._python_until = -math.inf  # after the event the fast path may resume at once
+
+    def fast_steps(self, it: _ModeIntegrator, i_stop: int, t_sched: float,
+                   h_try: float) -> tuple[float, int, float]:
+        """Up to 32 segments of RK45 steps in one call (:func:`step_chunks.run_segments`)."""
+        return step_chunks.run_segments(self, it, i_stop, t_sched, h_try)
+
+    def fast_root(self, it: _ModeIntegrator, k: int, h: float, fa: float, fb: float, level: float) -> float:
+        """``_find_root`` in CasADi calls (:func:`step_chunks.locate_crossing`)."""
+        return step_chunks.locate_crossing(self, it, k, h, fa, fb, level)
 
     # -- the loop ----------------------------------------------------------------------------
     def run(self) -> Trajectory:
@@ -532,15 +536,28 @@ class _HybridRun:
                 i_stop += 1
             t_next_stop = self.stops[i_stop] if i_stop < len(self.stops) else self.t_end
             t_limit = min(t_next_stop, t_sched, self.t_end)
+            budget = step_chunks.SEGMENTS_PER_CALL * step_chunks.TRIALS_PER_SEGMENT
+            if (self.fast and not self.held and self.t >= self._python_until
+                    and steps + budget < opt.max_steps):
+                h_try, trials, status = self.fast_steps(it, i_stop, t_sched, h_try)
+                if trials:
+                    steps += trials - 1
+                    continue
             h = min(opt.step if opt.method == "rk4" else h_try, t_limit - self.t)
-            x_new, err = self.do_step(it, self.t, self.x, h)
+            g_new = None
+            if self.fast and it.guard_names:  # the guards at both ends in the same call
+                x_new, err, g_old, g_new = self.do_step_phi(it, self.t, self.x, h)
+                self._phi_cache = (self.x, it, g_old)
+            else:
+                x_new, err = self.do_step(it, self.t, self.x, h)
             accepted, h_try = self.accept(h, h_try, t_limit, x_new, err)
             if self.stopped is not None:
                 break
             if not accepted:
                 continue
-            x_new = self.hold_or_release(x_new, self.t + h)
-            best = self.first_crossing(it, h, x_new)
+            x_held = self.hold_or_release(x_new, self.t + h)
+            best = self.first_crossing(it, h, x_held, g_new if x_held is x_new else None)
+            x_new = x_held
             if best is not None:
                 self.fire(it, *best)
                 continue
@@ -548,7 +565,7 @@ class _HybridRun:
             self.x = x_new
             if self.t in self.out_set or abs(self.t - self.t_end) < 1e-14:
                 self.record(self.t, self.x)
-        rows_t, rows_p, rows_m, rows_x, rows_u = self.rows
+        rows_t, rows_p, rows_m, rows_x, _ = self.rows
         model = self.model
         return Trajectory(
             state_names=list(model.state_names),
@@ -557,7 +574,7 @@ class _HybridRun:
             modes=rows_m,
             phases=np.array(rows_p, dtype=int),
             x=np.array(rows_x).reshape(len(rows_t), model.nx),
-            u=np.array(rows_u).reshape(len(rows_t), model.nu),
+            u=self.rows_u(),
             events=self.events,
             settled=self.settled,
             stopped=self.stopped,

@@ -34,8 +34,8 @@ import casadi as ca
 import numpy as np
 
 from hybridopt.models import HybridModel
-from hybridopt.simulation.events import ScheduledSwitch, SimOptions, simulate_hybrid
-from hybridopt.simulation.plans import Plan, PlannedPhase
+from hybridopt.simulation.events import ScheduledSwitch, SimOptions, Trajectory, simulate_hybrid
+from hybridopt.simulation.plans import Plan, PlanInput, PlannedPhase
 from hybridopt.transcription.schemes import Scheme, scheme_of_points
 
 #: the integrator of the local re-integration and its tolerances
@@ -206,8 +206,14 @@ def local_check(model: HybridModel, plan: Plan, errors: list[PhaseLocalError], a
             "failures": failures[:10], **est}
 
 
-def phase_replays(model: HybridModel, plan: Plan, sim: SimOptions) -> dict[str, Any]:
-    """Replay every phase from its own first knot; check its switch (see the module docstring)."""
+def phase_replays(model: HybridModel, plan: Plan, sim: SimOptions,
+                  inputs: PlanInput | None = None, single: Trajectory | None = None) -> dict[str, Any]:
+    """Replay every phase from its own first knot; check its switch (see the module docstring).
+
+    ``inputs``: the plan's own :class:`PlanInput` when the caller has built it (shared);
+    ``single``: for a plan of one phase, the global replay, which is that phase's replay (the
+    same start, mode, inputs and horizon; only its output times differ)."""
+    inputs = inputs or plan.inputs()
     results = []
     for p, ph in enumerate(plan.phases):
         duration = ph.t1 - ph.t0
@@ -222,12 +228,14 @@ def phase_replays(model: HybridModel, plan: Plan, sim: SimOptions) -> dict[str, 
         if duration <= 1e-12:
             results.append({**entry, "ok": True, "note": "zero duration, not replayed"})
             continue
-        alone = Plan(plan.state_names, plan.input_names, plan.scheme, [ph])
         schedule = [ScheduledSwitch(ph.t1, ph.mode, nxt.mode)] if nxt is not None and not guarded else []
         span = duration + (spacing if guarded else 0.0)
         opts = SimOptions(**{**sim.__dict__, "output_times": (ph.t0 + span,)})
-        traj = simulate_hybrid(model, ph.points_X[:, 0], ph.mode, span, inputs=alone.inputs(),
-                               schedule=schedule, options=opts, t0=ph.t0)
+        if single is not None and len(plan.phases) == 1:
+            traj = single
+        else:
+            traj = simulate_hybrid(model, ph.points_X[:, 0], ph.mode, span, inputs=inputs.alone(p),
+                                   schedule=schedule, options=opts, t0=ph.t0)
         events = [e for e in traj.events if e.kind in ("guard", "scheduled", "settle")]
         ok, reason, found_t = True, "", None
         if guarded:
@@ -276,14 +284,21 @@ def _jacobian(model: HybridModel, mode: str) -> ca.Function:
 def linear_growth_rate(model: HybridModel, plan: Plan) -> float:
     """Return max over the knots of the largest real part of eig(∂f/∂x): the linearization's
     fastest local growth rate (positive where the dynamics are unstable, 0 for a free flight)."""
-    best = -np.inf
+    best, nx = -np.inf, model.nx
+    knots: dict[str, list[tuple[np.ndarray, np.ndarray]]] = {}
     for ph in plan.phases:
-        fn = _cached(model, ("A", ph.mode), lambda m=ph.mode: _jacobian(model, m))
         s = ph.stride
         U = ph.points_U if ph.points_U.size else np.zeros((model.nu, len(ph.points_t)))
-        for k in range(0, len(ph.points_t), s):
-            A = np.asarray(fn(ph.points_X[:, k], U[:, k]), float)
-            best = max(best, float(np.max(np.linalg.eigvals(A).real)))
+        knots.setdefault(ph.mode, []).append((ph.points_X[:, ::s], U[:, ::s]))
+    for mode, parts in knots.items():
+        fn = _cached(model, ("A", mode), lambda m=mode: _jacobian(model, m))
+        X, U = np.hstack([p[0] for p in parts]), np.hstack([p[1] for p in parts])
+        n = X.shape[1]
+        if n == 0 or nx == 0:
+            continue
+        # one call for every knot of the mode (the Function maps over the columns), one batched eig
+        A = np.asarray(fn(X, U), float).reshape(nx, n, nx).transpose(1, 0, 2)
+        best = max(best, float(np.max(np.linalg.eigvals(A).real)))
     return best if np.isfinite(best) else 0.0
 
 

@@ -32,6 +32,9 @@ import numpy as np
 from hybridopt.models import ContactModel
 from hybridopt.simulation.events import Event, InputSignal, Trajectory, ZeroInput
 
+#: staggered-projection rounds fused with a step's first stage into one call
+FUSED_ROUNDS = 3
+
 
 @dataclass
 class QPOptions:
@@ -136,12 +139,74 @@ class TimeStepper:
                                         {"h": ca.Sparsity.dense(self.nf, self.nf),
                                          "a": ca.Sparsity(0, self.nf)},
                                         _solver_options(self.opt.solver))
+        self._build_fused()
         # solver memory is created on the first call: make that call here, silenced
         self.normal_qp(h=np.eye(self.nq), g=np.zeros(self.nq), a=np.zeros((self.nc, self.nq)),
                        lba=np.full(self.nc, -np.inf), uba=np.full(self.nc, np.inf))
         if self.friction_qp is not None:
             self.friction_qp(h=np.eye(self.nf), g=np.zeros(self.nf), lbx=-np.ones(self.nf),
                              ubx=np.ones(self.nf))
+
+    def _build_fused(self) -> None:
+        """One Function per stage of a step, packed arguments (a CasADi call from Python costs
+        ~10× the small QP): ``first`` = the terms at the linearization point and the normal QP,
+        ``friction`` = one staggered-projection round (the friction QP, then the normal QP)."""
+        nq, nc, nf, h = self.nq, self.nc, self.nf, self.opt.h
+        q, v, ql, vl = (ca.MX.sym(n, nq) for n in ("q", "v", "q_lin", "v_lin"))
+        u = ca.MX.sym("u", self.model.nu)
+        M, F, phi_lin, Jn, Jt = self.fun(ql, vl, u)
+        phi = phi_lin + ca.mtimes(Jn, q - ql)
+        p0 = ca.mtimes(M, v) + h * F
+        v_new, lam = self._normal_mx(M, p0, phi, Jn)
+        data = ca.vertcat(ca.vec(M), p0, phi, ca.vec(Jn), ca.vec(Jt))
+        self._warm: set[str] = set()
+        self._maps: dict[tuple[str, int], ca.Function] = {}
+        self._first = ca.Function("first_step", [ca.vertcat(q, v, ql, vl, u)], [ca.vertcat(v_new, lam, data)])
+        self._friction = None
+        if nf:
+            d, lam_in = ca.MX.sym("data", data.numel()), ca.MX.sym("lam", nc)
+            i = 0
+            M = ca.reshape(d[i:i + nq * nq], nq, nq)
+            i += nq * nq
+            p0, i = d[i:i + nq], i + nq
+            phi, i = d[i:i + nc], i + nc
+            Jn = ca.reshape(d[i:i + nc * nq], nc, nq)
+            i += nc * nq
+            Jt = ca.reshape(d[i:i + nf * nq], nf, nq)
+            v_star = ca.solve(M, p0 + ca.mtimes(Jn.T, lam_in))
+            idx = [self.contact_names.index(n) for n in self.friction_names]
+            bound = ca.DM(self.mu) * lam_in[idx]
+            H = ca.mtimes(Jt, ca.solve(M, Jt.T))
+            beta = self.friction_qp(h=H, g=ca.mtimes(Jt, v_star), a=ca.DM(0, nf), lba=ca.DM(0, 1),
+                                    uba=ca.DM(0, 1), lbx=-bound, ubx=bound)["x"]
+            v_new, lam = self._normal_mx(M, p0 + ca.mtimes(Jt.T, beta), phi, Jn)
+            self._friction = ca.Function("friction_round", [ca.vertcat(d, lam_in)],
+                                         [ca.vertcat(beta, v_new, lam)])
+            # the first stage and the first rounds in one call (a step mostly needs two rounds);
+            # a round after the impulses settled leaves them as they were
+            a = ca.MX.sym("a", self._first.size1_in(0))
+            out = self._first(a)
+            v, lam, data = out[:nq], out[nq:nq + nc], out[nq + nc:]
+            beta, iters, done = ca.MX.zeros(nf), ca.MX(0), ca.MX(0)
+            for k in range(1, min(FUSED_ROUNDS, self.opt.friction_iters) + 1):
+                r = self._friction(ca.vertcat(data, lam))
+                beta_new, v_r, lam_new = r[:nf], r[nf:nf + nq], r[nf + nq:]
+                change = ca.mmax(ca.fabs(beta_new - beta)) + ca.mmax(ca.fabs(lam_new - lam))
+                beta = ca.if_else(done, beta, beta_new)
+                v = ca.if_else(done, v, v_r)
+                lam_next = ca.if_else(done, lam, lam_new)
+                iters = ca.if_else(done, iters, k)
+                settled = change <= self.opt.friction_tol * ca.fmax(1.0, ca.mmax(ca.fabs(lam_next)))
+                done = ca.logic_or(done, settled)
+                lam = lam_next
+            self._outer = ca.Function("step_rounds", [a], [ca.vertcat(v, lam, beta, iters, done, data)])
+
+    def _normal_mx(self, M: ca.MX, b: ca.MX, phi: ca.MX, Jn: ca.MX) -> tuple[ca.MX, ca.MX]:
+        """The normal QP of :meth:`_normal` in a CasADi graph."""
+        nq, nc = self.nq, self.nc
+        sol = self.normal_qp(h=M, g=-b, a=Jn, lba=-phi / self.opt.h, uba=ca.DM.inf(nc),
+                             lbx=-ca.DM.inf(nq), ubx=ca.DM.inf(nq))
+        return sol["x"], ca.fmax(-sol["lam_a"], 0.0)
 
     def terms(self, q: np.ndarray, v: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, ...]:
         """Return M, F, φ, J_n, J_t at (q, v, u) as numpy arrays."""
@@ -165,21 +230,21 @@ class TimeStepper:
                                uba=ca.DM(0, 1), lbx=-bound, ubx=bound)
         return np.array(sol["x"]).ravel()
 
-    def step(self, q: np.ndarray, v: np.ndarray, u: np.ndarray) -> StepResult:
+    def step(self, q: np.ndarray, v: np.ndarray, u: np.ndarray,
+             guess: tuple[np.ndarray, np.ndarray] | None = None) -> StepResult:
         """Advance one backward-Euler step of length h from (q, v) with input u.
 
         Explicit (default): M, forces and Jacobians at (qₙ, vₙ), as the QP above. Implicit
         (``implicit=True``): at the step's end (q⁺, v⁺), as the contact-implicit NLP does — the
         QP is re-linearized at the last iterate, with φ(q⁺) ≈ φ(q̂) + J(q̂)(qₙ + h v − q̂), until
-        v⁺ stops changing.
+        v⁺ stops changing; the first iterate is (qₙ, vₙ), or ``guess`` (a plan's next knot).
         """
         h = self.opt.h
-        q_lin, v_lin = q, v
+        q_lin, v_lin = (q, v) if guess is None or not self.opt.implicit else guess
         outer = self.opt.implicit_iters if self.opt.implicit else 1
+        u = np.asarray(u, dtype=float).ravel()
         for _ in range(outer):
-            M, F, phi_lin, Jn, Jt = self.terms(q_lin, v_lin, u)
-            phi = phi_lin + Jn @ (q - q_lin)
-            v_new, lam, beta, iters = self._solve(M, M @ v + h * F, phi, Jn, Jt)
+            v_new, lam, beta, iters = self._solve_fused(np.concatenate([q, v, q_lin, v_lin, u]))
             change = float(np.max(np.abs(v_new - v_lin), initial=0.0))
             q_lin, v_lin = q + h * v_new, v_new
             if change <= self.opt.implicit_tol * max(1.0, float(np.max(np.abs(v_new), initial=0.0))):
@@ -188,6 +253,94 @@ class TimeStepper:
         for k, n in enumerate(self.friction_names):
             tangent[self.contact_names.index(n)] = beta[k]
         return StepResult(q + h * v_new, v_new, lam, tangent, iters)
+
+    def step_many(self, Q: np.ndarray, V: np.ndarray, U: np.ndarray,
+                  guess: tuple[np.ndarray, np.ndarray] | None = None) -> list[StepResult]:
+        """:meth:`step` from every column of (Q, V, U) at once (independent steps, e.g. each
+        from a plan's knot): each stage of all steps in one mapped call, every column iterated
+        exactly as :meth:`step` iterates it (converged columns keep their values)."""
+        nq, nc, nf, h, opt = self.nq, self.nc, self.nf, self.opt.h, self.opt
+        N = Q.shape[1]
+        U = np.asarray(U, float).reshape(self.model.nu, N)
+        QL, VL = (Q, V) if guess is None or not opt.implicit else guess
+        QL, VL = np.array(QL, float), np.array(VL, float)
+        first = self._mapped(self._first, N)
+        friction = self._mapped(self._friction, N) if nf else None
+        v_out, lam_out = np.zeros((nq, N)), np.zeros((nc, N))
+        beta_out, it_out = np.zeros((nf, N)), np.zeros(N, dtype=int)
+        todo = np.ones(N, dtype=bool)
+        for _ in range(opt.implicit_iters if opt.implicit else 1):
+            out = np.asarray(self._call(first, np.vstack([Q, V, QL, VL, U])), dtype=float)
+            v_new, lam, data = out[:nq], out[nq:nq + nc], out[nq + nc:]
+            beta = np.zeros((nf, N))
+            iters = np.zeros(N, dtype=int)
+            rounds = todo.copy() if nf else np.zeros(N, dtype=bool)
+            for k in range(1, opt.friction_iters + 1):
+                if not rounds.any():
+                    break
+                r = np.asarray(self._call(friction, np.vstack([data, lam])), dtype=float)
+                beta_new, v_r, lam_new = r[:nf], r[nf:nf + nq], r[nf + nq:]
+                change = (np.max(np.abs(beta_new - beta), axis=0, initial=0.0)
+                          + np.max(np.abs(lam_new - lam), axis=0, initial=0.0))
+                c = rounds  # the columns still in their friction rounds take this round
+                beta[:, c], v_new[:, c], lam[:, c], iters[c] = beta_new[:, c], v_r[:, c], lam_new[:, c], k
+                rounds = rounds & ~(change <= opt.friction_tol * np.maximum(
+                    1.0, np.max(np.abs(lam), axis=0, initial=0.0)))
+            change = np.max(np.abs(v_new - VL), axis=0, initial=0.0)
+            c = todo
+            v_out[:, c], lam_out[:, c], beta_out[:, c] = v_new[:, c], lam[:, c], beta[:, c]
+            it_out[c] = iters[c]
+            QL[:, c], VL[:, c] = Q[:, c] + h * v_new[:, c], v_new[:, c]
+            todo = todo & ~(change <= opt.implicit_tol * np.maximum(
+                1.0, np.max(np.abs(v_new), axis=0, initial=0.0)))
+            if not todo.any():
+                break
+        results = []
+        for n in range(N):
+            tangent = np.zeros(nc)
+            for k, name in enumerate(self.friction_names):
+                tangent[self.contact_names.index(name)] = beta_out[k, n]
+            results.append(StepResult(Q[:, n] + h * v_out[:, n], v_out[:, n], lam_out[:, n], tangent,
+                                      int(it_out[n])))
+        return results
+
+    def _mapped(self, fn: ca.Function, n: int) -> ca.Function:
+        key = (fn.name(), n)
+        if key not in self._maps:
+            self._maps[key] = fn.map(n)
+        return self._maps[key]
+
+    def _call(self, fn: ca.Function, arg: np.ndarray) -> ca.DM:
+        """Call a fused Function; its first call (which creates its QP instances) silenced."""
+        if fn.name() in self._warm:
+            return fn(arg)
+        with _quiet_stdout():
+            out = fn(arg)
+        self._warm.add(fn.name())
+        return out
+
+    def _solve_fused(self, args: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
+        """:meth:`_solve` by the fused Functions: the normal QP, then friction rounds until the
+        impulses settle (the same iteration and test)."""
+        nq, nc, nf = self.nq, self.nc, self.nf
+        if not nf:
+            out = np.asarray(self._call(self._first, args), dtype=float).ravel()
+            return out[:nq], out[nq:nq + nc], np.zeros(0), 0
+        out = np.asarray(self._call(self._outer, args), dtype=float).ravel()
+        i = nq + nc + nf
+        v_new, lam, beta, iters, done, data = (out[:nq], out[nq:nq + nc], out[nq + nc:i], int(out[i]),
+                                               out[i + 1], out[i + 2:])
+        if not done:  # more rounds, one a call
+            first_round = iters + 1
+            for iters in range(first_round, self.opt.friction_iters + 1):  # noqa: B007 (reported below)
+                r = np.asarray(self._call(self._friction, np.concatenate([data, lam])), dtype=float).ravel()
+                beta_new, v_new, lam_new = r[:nf], r[nf:nf + nq], r[nf + nq:]
+                change = np.max(np.abs(beta_new - beta), initial=0.0) + np.max(np.abs(lam_new - lam),
+                                                                                 initial=0.0)
+                beta, lam = beta_new, lam_new
+                if change <= self.opt.friction_tol * max(1.0, np.max(np.abs(lam), initial=0.0)):
+                    break
+        return v_new, lam, beta, iters
 
     def _solve(self, M, p0, phi, Jn, Jt) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
         """Normal QP, then alternate friction and normal QPs until the impulses settle."""

@@ -29,6 +29,7 @@ global part of the ``verification`` block (its top-level keys) reports:
 from __future__ import annotations
 
 import traceback
+import weakref
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -45,7 +46,7 @@ from hybridopt.simulation.local_check import (
     local_errors,
     phase_replays,
 )
-from hybridopt.simulation.plans import Plan, PlanError
+from hybridopt.simulation.plans import Plan, PlanError, PlanInput
 from hybridopt.simulation.time_stepping import QPOptions, TimeStepper
 from hybridopt.transcription.base import label_runs
 
@@ -87,10 +88,12 @@ def verify_plan(model: HybridModel, plan: Plan, options: VerifyOptions | None = 
     ``errors`` are the plan's local errors when the caller has them (the solve's own estimate).
     """
     opt = options or VerifyOptions()
-    block = replay_plan(model, plan, opt)
+    inputs = plan.inputs()  # one interpolant for the global and the phase replays
+    block, traj = _replay(model, plan, opt, inputs)
     local = local_check(model, plan, errors if errors is not None else local_errors(model, plan),
                         opt.atol, opt.rtol)
-    phases = phase_replays(model, plan, opt.sim)
+    # a plan of one phase: its phase replay is the global replay (same start, inputs, horizon)
+    phases = phase_replays(model, plan, opt.sim, inputs, traj if len(plan.phases) == 1 else None)
     horizon = max(plan.t1 - plan.t0, 1e-12)
     rate = block["growth_rate"]
     lin_rate = linear_growth_rate(model, plan)
@@ -123,17 +126,24 @@ def verify_plan(model: HybridModel, plan: Plan, options: VerifyOptions | None = 
     return block
 
 
-def replay_plan(model: HybridModel, plan: Plan, options: VerifyOptions | None = None) -> dict[str, Any]:
-    """Replay ``plan`` through the event-based simulator of the bound ``model``; return the block."""
-    opt = options or VerifyOptions()
+def replay_plan(model: HybridModel, plan: Plan, options: VerifyOptions | None = None,
+                inputs: PlanInput | None = None) -> dict[str, Any]:
+    """Replay ``plan`` through the event-based simulator of the bound ``model``; return the block
+    (``inputs``: the plan's :class:`PlanInput`, when the caller has built it)."""
+    return _replay(model, plan, options or VerifyOptions(), inputs)[0]
+
+
+def _replay(model: HybridModel, plan: Plan, opt: VerifyOptions,
+            inputs: PlanInput | None) -> tuple[dict[str, Any], Trajectory]:
+    """Return the global replay's block and its trajectory."""
     if list(plan.state_names) != list(model.state_names):
         raise PlanError("the plan's states do not match the model's: "
                         f"{', '.join(plan.state_names)} vs {', '.join(model.state_names)}")
     schedule = plan.schedule(model)
     times = np.unique(np.concatenate([ph.points_t for ph in plan.phases]))
     sim_opt = SimOptions(**{**opt.sim.__dict__, "output_times": tuple(times)})
-    traj = simulate_hybrid(model, plan.x0, plan.phases[0].mode, plan.t1 - plan.t0, inputs=plan.inputs(),
-                           schedule=schedule, options=sim_opt, t0=plan.t0)
+    traj = simulate_hybrid(model, plan.x0, plan.phases[0].mode, plan.t1 - plan.t0,
+                           inputs=inputs or plan.inputs(), schedule=schedule, options=sim_opt, t0=plan.t0)
 
     # switches: planned p -> p+1 against the p-th event found
     found = [e for e in traj.events if e.kind in ("guard", "scheduled")]
@@ -230,7 +240,7 @@ def replay_plan(model: HybridModel, plan: Plan, options: VerifyOptions | None = 
         "stopped": traj.stopped,
         "events": [e.to_dict() for e in traj.events],
         "growth_rate": growth_rate(np.concatenate(drift_t), np.concatenate(drift)),
-    }
+    }, traj
 
 
 def verify_solution(solution: Any, model: HybridModel | None = None,
@@ -255,7 +265,8 @@ def verify_contact(model: ContactModel, t: np.ndarray, X: np.ndarray, U: np.ndar
     """Replay a contact-implicit solution step by step through the QP time stepper.
 
     Knot n's input drives the step from t_n to t_n+1 (h = the knot spacing; the step is the
-    implicit variant, M, forces and Jacobians at the step's end as in the NLP); the states at the
+    implicit variant, M, forces and Jacobians at the step's end as in the NLP, its fixed-point
+    iterations started at the plan's knot n+1, converged to ``implicit_tol``); the states at the
     knots, the contact schedule (φ ≤ ``models.contact.CONTACT_GAP`` at a knot) and, where the
     plan has them, the normal forces ``<contact>.normal`` are compared with the plan's.
     """
@@ -265,13 +276,14 @@ def verify_contact(model: ContactModel, t: np.ndarray, X: np.ndarray, U: np.ndar
     h = float(t[-1] - t[0]) / N
     if np.max(np.abs(np.diff(t) - h), initial=0.0) > 1e-9 * max(1.0, abs(t[-1])):
         raise PlanError("the contact-implicit plan's knots are not evenly spaced")
-    stepper = TimeStepper(model, QPOptions(h=h, implicit=True))
+    stepper = _stepper(model, h)
     nq = model.nq
     Xs = np.empty_like(X, dtype=float)
     Xs[:, 0] = X[:, 0]
     imp = np.zeros((stepper.nc, N))
     for n in range(N):
-        res = stepper.step(Xs[:nq, n], Xs[nq:, n], U[:, n] if U.size else np.zeros(0))
+        res = stepper.step(Xs[:nq, n], Xs[nq:, n], U[:, n] if U.size else np.zeros(0),
+                           guess=(X[:nq, n + 1], X[nq:, n + 1]))
         Xs[:nq, n + 1], Xs[nq:, n + 1] = res.q, res.v
         imp[:, n] = res.impulse_normal
     dev = np.abs(Xs - X)  # (nx, N+1)
@@ -282,7 +294,7 @@ def verify_contact(model: ContactModel, t: np.ndarray, X: np.ndarray, U: np.ndar
     bad = np.argwhere(dev.T > tol[None, :])
     first = None if not bad.size else {"t": float(t[bad[0][0]]), "state": model.state_names[bad[0][1]],
                                        "deviation": float(dev[bad[0][1], bad[0][0]])}
-    phi = np.array([np.array(stepper.phi(Xs[:nq, n])).ravel() for n in range(N + 1)]).T
+    phi = np.asarray(stepper.phi(Xs[:nq, :]), float).reshape(stepper.nc, N + 1)  # all knots, one call
     found_labels = model.contact_labels(phi)
     mismatched = [float(t[n]) for n in range(N + 1) if labels is not None and labels[n] != found_labels[n]]
     force_dev = {}
@@ -292,8 +304,9 @@ def verify_contact(model: ContactModel, t: np.ndarray, X: np.ndarray, U: np.ndar
             force_dev[key] = float(np.max(np.abs(np.asarray(forces[key])[:N] - imp[i] / h)))
     # local: every step from the plan's own knot (the NLP's step and the QP's are the same equations)
     local_err = np.empty((X.shape[0], N))
-    for n in range(N):
-        res = stepper.step(X[:nq, n], X[nq:, n], U[:, n] if U.size else np.zeros(0))
+    steps = stepper.step_many(X[:nq, :N], X[nq:, :N], U[:, :N] if U.size else np.zeros((0, N)),
+                              guess=(X[:nq, 1:], X[nq:, 1:]))  # independent: all at once
+    for n, res in enumerate(steps):
         local_err[:, n] = X[:, n + 1] - np.concatenate([res.q, res.v])
     summed = np.sum(np.abs(local_err), axis=1)
     bad_local = np.flatnonzero(summed > tol)
@@ -345,6 +358,17 @@ def verify_contact(model: ContactModel, t: np.ndarray, X: np.ndarray, U: np.ndar
     }
 
 
+#: the implicit QP steppers of bound contact models, by step length (built once a model)
+_STEPPERS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def _stepper(model: ContactModel, h: float) -> TimeStepper:
+    store = _STEPPERS.setdefault(model, {})
+    if h not in store:
+        store[h] = TimeStepper(model, QPOptions(h=h, implicit=True))
+    return store[h]
+
+
 def _runs(labels: list[str]) -> list[str]:
     """Collapse per-knot labels into the sequence of runs."""
     return [label for label, _, _ in label_runs(labels)]
@@ -354,8 +378,11 @@ def attach_verification(solution: Any, options: VerifyOptions | None = None,
                         errors: list[PhaseLocalError] | None = None) -> dict[str, Any]:
     """Put a ``verification`` block in ``solution.summary``; never raises (errors are reported).
 
-    ``errors``: the solution's local errors, when already computed (they are not computed twice).
+    ``errors``: the solution's local errors, when already computed (they are not computed twice;
+    by default those the solve left on ``solution.local_errors``).
     """
+    if errors is None:
+        errors = getattr(solution, "local_errors", None)
     try:
         problem = getattr(solution, "problem", None)
         if problem is not None and getattr(problem, "source", None) is not None:
