@@ -282,8 +282,9 @@ def verify_contact(model: ContactModel, t: np.ndarray, X: np.ndarray, U: np.ndar
     Xs[:, 0] = X[:, 0]
     imp = np.zeros((stepper.nc, N))
     for n in range(N):
-        res = stepper.step(Xs[:nq, n], Xs[nq:, n], U[:, n] if U.size else np.zeros(0),
-                           guess=(X[:nq, n + 1], X[nq:, n + 1]))
+        # the replay's own state starts the step's iteration, not the plan's next knot: where a
+        # step has several fixed points, an independent replay must not be steered to the plan's
+        res = stepper.step(Xs[:nq, n], Xs[nq:, n], U[:, n] if U.size else np.zeros(0))
         Xs[:nq, n + 1], Xs[nq:, n + 1] = res.q, res.v
         imp[:, n] = res.impulse_normal
     dev = np.abs(Xs - X)  # (nx, N+1)
