@@ -266,7 +266,7 @@ class StageNLP:
     def from_hybrid(self, w_h: np.ndarray) -> np.ndarray:
         trajs = self.tr.unpack(w_h)
         s, out = self.stride, []
-        for (p, k), st in zip(self.index, self.stages):
+        for p, k in self.index:
             t = trajs[p]
             ph = self.tr.phases[p]
             out += [t.X[:, k * s], t.U[:, k * s]]
