@@ -14,9 +14,12 @@ dynamics is the jump map, s_{p+1,0} = (g(x_{p,N}), u_{p+1,0}, T_{p+1}); the swit
 path row there. The cost is the same quadrature, split by interval. A contact guard φ that the
 mode's dynamics keep at zero (φ and φ̇ = ∇φ·f linear in x, ∇φ̇·f ≡ 0, checked symbolically) is
 held where the phase starts only (φ = 0, and φ̇ = 0 unless the jump into the phase zeroes it),
-not at every knot; a row that depends on bound-fixed variables only is dropped. Periodic
-problems (a row tying the last stage to the first) and time-dependent costs or constraints are
-not in stage form here and are reported as such.
+not at every knot; a row that depends on bound-fixed variables only is dropped. What couples
+distant stages is carried as states with c_{k+1} = c_k (as rockit does): the first knot's
+states that a periodic row compares with the last (tied to x_0 by a row of stage 0), the free
+periodic offsets, and, when a cost or constraint reads the time (or the terminal cost the total
+time T), the phase's start time t0 (t0 ← t0 + T_p at each switch). A non-uniform mesh is not in
+stage form here and is reported as such.
 
 Each problem is solved three ways from the same start point (the transcription's own guess):
 Ipopt on hybridopt's NLP, Ipopt on the stage NLP, fatrop (``structure_detection: manual``) on
@@ -24,7 +27,7 @@ the stage NLP; the stage solutions are mapped back and hybridopt's objective and
 violation are evaluated there.
 
     python scripts/bench_fatrop.py [--configs configs/hopper.yaml,...] [--knots 20,80,160]
-                                   [--repeat 3] [--json out.json]
+                                   [--repeat 3] [--stage-ipopt-repeat 1] [--json out.json]
 """
 
 from __future__ import annotations
@@ -46,6 +49,7 @@ import hybridopt
 from hybridopt.solve.guess import initial_point
 from hybridopt.transcription.hybrid import HybridTranscription
 from hybridopt.transcription.mechanical import entry_rows
+from hybridopt.transcription.periodic import closing_map
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -65,6 +69,11 @@ class Stage:
     F: ca.SX | None = None  # dynamics s_next = F(s, v)
     rows: list = field(default_factory=list)  # (expr, lo, hi)
     cost: ca.SX = field(default_factory=lambda: ca.SX(0))
+
+
+def _rows(v: ca.SX, a: int, b: int) -> ca.SX:
+    """Return entries a … b−1 of a column as a column (SX slicing of a 1 × 1 is not)."""
+    return ca.vertcat(ca.SX(0, 1), *[v[i] for i in range(a, b)])
 
 
 def _is_zero(e: ca.SX) -> bool:
@@ -94,32 +103,40 @@ class StageNLP:
     """The stage form of a HybridTranscription (see the module docstring)."""
 
     def __init__(self, tr: HybridTranscription):
-        if tr.periodic or tr.cycle is not None:
-            raise NotStageWise("periodic rows tie the last stage to the first")
         model, scheme = tr.model, tr.scheme
         if any(ph.mesh is not None for ph in tr.phases):
             raise NotStageWise("non-uniform mesh")
-        t_dep = [tr.running, tr.terminal] + [c.expr for c in model.constraints + tr.constraints]
-        if any(e is not None and ca.depends_on(e, model.t) for e in t_dep):
-            raise NotStageWise("time-dependent cost or constraint")
-        if tr.terminal is not None and ca.depends_on(tr.terminal, tr.T_symbol):
-            raise NotStageWise("terminal cost on the total time")
-        if tr.time_weight:
-            raise NotStageWise("time weight (needs the total time as a state)")
         self.tr = tr
         nx, nu, s = model.nx, model.nu, scheme.stride
         self.nx, self.nu, self.stride = nx, nu, s
+        P = len(tr.phases)
+        first_mode, last_mode = tr.phases[0].mode, tr.phases[-1].mode
+        cycle = tr.cycle
+        # what every stage carries unchanged (x_{k+1} = x_k rows): the first knot's states that
+        # a periodic row compares with the last, the free periodic offsets, and the phase's
+        # start time t0 when a cost or constraint needs the time
+        if tr.periodic:
+            tied = [model.state_names.index(n) for n in tr.periodic]
+        elif cycle is not None:
+            tied = [model.state_names.index(n) for n in cycle.states]
+        else:
+            tied = []
+        free_offsets = list(tr.offset_index)
+        t_dep = [tr.running] + [c.expr for c in model.constraints + tr.constraints]
+        needs_t = any(e is not None and ca.depends_on(e, model.t) for e in t_dep) or bool(
+            tr.time_weight) or (tr.terminal is not None and ca.depends_on(tr.terminal, tr.T_symbol))
+        self.tied, self.free_offsets, self.needs_t = tied, free_offsets, needs_t
+        nc = len(tied) + len(free_offsets) + int(needs_t)
         xlo = np.array([tr.state_bounds[n][0] for n in model.state_names])
         xhi = np.array([tr.state_bounds[n][1] for n in model.state_names])
         ulo = np.array([tr.input_bounds[n][0] for n in model.input_names])
         uhi = np.array([tr.input_bounds[n][1] for n in model.input_names])
         stages: list[Stage] = []
         self.index: list[tuple[int, int]] = []  # (phase, knot) of each stage
-        P = len(tr.phases)
         for p, ph in enumerate(tr.phases):
             N = ph.knots
             f = model.dynamics_function(ph.mode)
-            L = (ca.Function("L", [model.x, model.u], [model.in_mode(tr.running, ph.mode)])
+            L = (ca.Function("L", [model.x, model.u, model.t], [model.in_mode(tr.running, ph.mode)])
                  if tr.running is not None else None)
             cons = model.constraints_for(ph.mode, tr.constraints)
             cf, clo, chi = model.path_function(cons) if cons else (None, None, None)
@@ -140,7 +157,12 @@ class StageNLP:
                     T = Ts
                 else:
                     T = ca.SX(float(ph.duration))
+                cs = ca.SX.sym(f"c_{p}_{k}", nc)
+                parts.append(cs)
+                lo.append(np.full(nc, -np.inf))
+                hi.append(np.full(nc, np.inf))
                 st = Stage(ca.vertcat(*parts), ca.SX(0, 1), np.concatenate(lo), np.concatenate(hi))
+                t0 = cs[nc - 1] if needs_t else ca.SX(0)
                 h = T / N
                 # guards at the knot
                 for gname in model.guards:
@@ -163,7 +185,7 @@ class StageNLP:
                     else:
                         st.rows.append((phi, 0.0, np.inf))
                 if cf is not None:
-                    st.rows.append((cf(xs, us, 0.0), clo, chi))
+                    st.rows.append((cf(xs, us, t0 + T * k / N), clo, chi))
                 if k < N:
                     pts = [ca.SX.sym(f"z_{p}_{k}_{j}", nx + nu) for j in range(1, s + 1)]
                     st.v = ca.vertcat(*pts)
@@ -178,9 +200,10 @@ class StageNLP:
                         st.rows.append((dfc, 0.0, 0.0))
                     if scheme.first_input_free and nu and k == 0:
                         st.rows.append((us - Ub[1], 0.0, 0.0))
-                    st.F = ca.vertcat(pts[-1], T) if ph.free else pts[-1]
+                    st.F = ca.vertcat(pts[-1], T, cs) if ph.free else ca.vertcat(pts[-1], cs)
                     if L is not None:
-                        Lb = [L(xj, uj) for xj, uj in zip(Xb, Ub)]
+                        Lb = [L(xj, uj, t0 + h * (k + tau))
+                              for xj, uj, tau in zip(Xb, Ub, scheme.tau)]
                         st.cost = scheme.quadrature(h, Lb)
                 elif p < P - 1:
                     nxt = tr.phases[p + 1]
@@ -197,7 +220,8 @@ class StageNLP:
                         vparts.append(ca.SX.sym(f"T_{p + 1}"))
                     st.v = ca.vertcat(*vparts)
                     st.lbv, st.ubv = np.full(st.v.numel(), -np.inf), np.full(st.v.numel(), np.inf)
-                    st.F = ca.vertcat(model.jump_function(a, b)(xs), st.v)
+                    c_next = ca.vertcat(_rows(cs, 0, nc - 1), t0 + T) if needs_t else cs
+                    st.F = ca.vertcat(model.jump_function(a, b)(xs), st.v, c_next)
                 stages.append(st)
                 self.index.append((p, k))
         # boundary conditions on the first and last stage states
@@ -210,13 +234,55 @@ class StageNLP:
                 lo, hi = tr.final[name]
                 stages[-1].lbs[i] = max(stages[-1].lbs[i], lo)
                 stages[-1].ubs[i] = min(stages[-1].ubs[i], hi)
+        first, last = stages[0], stages[-1]
+        nT0 = nx + nu + int(tr.phases[0].free)
+        if needs_t:  # the first phase starts at t = 0
+            first.lbs[nT0 + nc - 1] = first.ubs[nT0 + nc - 1] = 0.0
+        # the carried first-knot states: c = x_0[tied] where the sequence starts
+        x0c = _rows(first.s, nT0, nT0 + len(tied))
+        if tied:
+            first.rows.append((x0c - first.s[tied], 0.0, 0.0))
+        xT = last.s[:nx]
+        nTl = nx + nu + int(tr.phases[-1].free)
+        cl = _rows(last.s, nTl, nTl + nc)
+        x0c_last = _rows(cl, 0, len(tied))
+        offsets_last = {n: cl[len(tied) + j] for j, n in enumerate(free_offsets)}
+        closing = None
+        if tr.periodic:
+            off = np.array(list(tr.periodic.values()))
+            last.rows.append((xT[tied] - x0c_last, off, off))
+        if cycle is not None:
+            for j, n in enumerate(free_offsets):  # a free offset's bounds, where it is carried from
+                first.lbs[nT0 + len(tied) + j], first.ubs[nT0 + len(tied) + j] = cycle.offsets[n]
+            if cycle.jump:
+                closing = model.transitions[(last_mode, first_mode)]
+                if closing.guard is not None:
+                    last.rows.append((model.guard_function(closing.guard)(xT), 0.0, 0.0))
+                if closing.checks is not None:
+                    chk = ca.Function("chk", [model.x], [closing.checks])
+                    last.rows.append((chk(xT), np.array(closing.checks_lo), np.array(closing.checks_hi)))
+            post = closing_map(model, cycle, first_mode, last_mode)(xT)
+            values = {n: offsets_last[n] if n in offsets_last else ca.SX(float(cycle.offsets[n]))
+                      for n in cycle.symbols}
+            rows = [post[i] - x0c_last[j] - values[n] for j, (i, n) in enumerate(zip(tied, cycle.states))]
+            if rows:
+                last.rows.append((ca.vertcat(*rows), 0.0, 0.0))
+        T_total = ca.SX(0)
+        if needs_t:
+            T_last = last.s[nx + nu] if tr.phases[-1].free else ca.SX(float(tr.phases[-1].duration))
+            T_total = cl[nc - 1] + T_last
         if tr.terminal is not None:
-            phi_T = ca.Function("Phi", [model.x], [model.in_mode(tr.terminal, tr.phases[-1].mode)])
-            stages[-1].cost = stages[-1].cost + phi_T(stages[-1].s[:nx])
-        first_mode = tr.phases[0].mode
-        entry = entry_rows(model, first_mode, tr.initial, positions_only=False)
-        if entry is not None:
-            stages[0].rows.insert(0, (entry(stages[0].s[:nx]), 0.0, 0.0))
+            syms = cycle.offset_symbols() if cycle else []
+            phi_T = ca.Function("Phi", [model.x, tr.T_symbol, *syms],
+                                [model.in_mode(tr.terminal, last_mode)])
+            last.cost = last.cost + phi_T(xT, T_total, *[values[n] for n in cycle.symbols] if cycle else [])
+        if tr.time_weight:
+            last.cost = last.cost + tr.time_weight * T_total
+        if closing is None or closing.holds != "all":
+            entry = entry_rows(model, first_mode, tr.initial, positions_only=closing is not None)
+            if entry is not None:
+                first.rows.insert(0, (entry(first.s[:nx]), 0.0, 0.0))
+        self.nc = nc
         self.stages = stages
         self._assemble()
 
@@ -266,12 +332,14 @@ class StageNLP:
     def from_hybrid(self, w_h: np.ndarray) -> np.ndarray:
         trajs = self.tr.unpack(w_h)
         s, out = self.stride, []
+        carry = [trajs[0].X[self.tied, 0], [trajs.offsets[n] for n in self.free_offsets]]
         for p, k in self.index:
             t = trajs[p]
             ph = self.tr.phases[p]
             out += [t.X[:, k * s], t.U[:, k * s]]
             if ph.free:
                 out.append([t.duration])
+            out += carry + ([[t.t[0]]] if self.needs_t else [])
             if k < ph.knots:
                 for j in range(1, s + 1):
                     out += [t.X[:, k * s + j], t.U[:, k * s + j]]
@@ -288,6 +356,8 @@ class StageNLP:
         U = {p: np.zeros((nu, ph.knots * s + 1)) for p, ph in enumerate(tr.phases)}
         T = {p: float(ph.duration_guess()) for p, ph in enumerate(tr.phases)}
         o = 0
+        n0 = nx + nu + int(tr.phases[0].free) + len(self.tied)
+        offsets = {n: float(w_s[n0 + j]) for j, n in enumerate(self.free_offsets)}
         for (p, k), st in zip(self.index, self.stages):
             ph = tr.phases[p]
             X[p][:, k * s] = w_s[o:o + nx]
@@ -308,6 +378,8 @@ class StageNLP:
             w[lay.u] = U[p].ravel(order="F")
             if lay.T is not None:
                 w[lay.T] = T[p]
+        for n, k in tr.offset_index.items():
+            w[k] = offsets[n]
         return w
 
     def nlp(self) -> dict:
@@ -362,7 +434,8 @@ def fatrop_opts(sn: StageNLP, extra: dict | None = None) -> dict:
             "fatrop": {"print_level": 0, "max_iter": 3000, **(extra or {})}}
 
 
-def bench(path: Path, knots: int | None, repeat: int, fatrop_extra: dict | None = None) -> dict:
+def bench(path: Path, knots: int | None, repeat: int, fatrop_extra: dict | None = None,
+          stage_ipopt_repeat: int | None = None) -> dict:
     data = yaml.safe_load(path.read_text())
     data.pop("output", None)
     if knots is not None:
@@ -394,12 +467,20 @@ def bench(path: Path, knots: int | None, repeat: int, fatrop_extra: dict | None 
         "fatrop/stage": lambda: solve("fatrop", sn.nlp(), fatrop_opts(sn, fatrop_extra),
                                       ws0, sn.lbw, sn.ubw, sn.lbg, sn.ubg),
     }
-    for key, fn in runs.items():
-        results = [fn() for _ in range(repeat)]
+    # paired runs: the solvers take turns, so a change of the machine's load hits all of them
+    done: dict[str, list] = {key: [] for key in runs}
+    for i in range(repeat):
+        for key, fn in runs.items():
+            if key == "ipopt/stage" and stage_ipopt_repeat is not None and i >= stage_ipopt_repeat:
+                continue
+            done[key].append(fn())
+    row["load_average"] = os.getloadavg()
+    for key, results in done.items():
         r = results[0]
         entry = {k: r[k] for k in ("status", "success", "iterations", "build_s") if k in r}
         entry["solve_s"] = statistics.median(x["solve_s"] for x in results)
         entry["solve_s_all"] = [round(x["solve_s"], 4) for x in results]
+        entry["build_plus_solve_s"] = entry["build_s"] + entry["solve_s"]
         if "error" in r:
             entry["error"] = r["error"]
         if "w" in r:
@@ -411,23 +492,50 @@ def bench(path: Path, knots: int | None, repeat: int, fatrop_extra: dict | None 
     return row
 
 
+def table(rows: list[dict]) -> list[str]:
+    """Return markdown rows: config, knots, stages, then per solver status, iterations, build s,
+    median solve s and the objective of its answer in hybridopt's NLP (and that NLP's violation)."""
+    out = ["| config | knots | stages | solver | status | iterations | build s | solve s (runs) "
+           "| objective in hybridopt's NLP | violation |", "|" + "---|" * 10]
+    for r in rows:
+        if "not_stage_wise" in r:
+            out.append(f"| {r['config']} | {r['knots']} | – | – | not in stage form: {r['not_stage_wise']} "
+                       "| | | | | |")
+            continue
+        for key in ("ipopt/hybrid", "ipopt/stage", "fatrop/stage"):
+            e = r[key]
+            runs = ", ".join(f"{x:.3g}" for x in e["solve_s_all"])
+            obj = f"{e['hybrid_objective']:.13g}" if "hybrid_objective" in e else e.get("error", "–")
+            viol = f"{e['hybrid_violation']:.1e}" if "hybrid_violation" in e else "–"
+            out.append(f"| {r['config']} | {r['knots']} | {r['stages']} | {key} | {e['status']} "
+                       f"| {e['iterations']} | {e['build_s']:.2f} | {e['solve_s']:.3g} ({runs}) "
+                       f"| {obj} | {viol} |")
+    return out
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--configs", default="configs/hopper.yaml")
     ap.add_argument("--knots", default="20,80,160", help="knots a phase; 'file' keeps the file's")
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--fatrop", default="", help="extra fatrop options, JSON")
+    ap.add_argument("--stage-ipopt-repeat", type=int, help="repeats of Ipopt on the stage NLP")
     ap.add_argument("--json")
+    ap.add_argument("--table", help="print the markdown table of an earlier --json file and stop")
     a = ap.parse_args()
+    if a.table:
+        print("\n".join(table(json.loads(Path(a.table).read_text()))))
+        return
     extra = json.loads(a.fatrop) if a.fatrop else None
     rows = []
     print(f"load average at start: {os.getloadavg()}")
     for c in a.configs.split(","):
         for k in a.knots.split(","):
-            row = bench(ROOT / c, None if k == "file" else int(k), a.repeat, extra)
+            row = bench(ROOT / c, None if k == "file" else int(k), a.repeat, extra, a.stage_ipopt_repeat)
             rows.append(row)
             print(json.dumps(row, default=float))
     print(f"load average at end: {os.getloadavg()}")
+    print("\n".join(table(rows)))
     if a.json:
         Path(a.json).write_text(json.dumps(rows, indent=1, default=float))
 
