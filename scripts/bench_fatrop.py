@@ -27,7 +27,8 @@ the stage NLP; the stage solutions are mapped back and hybridopt's objective and
 violation are evaluated there.
 
     python scripts/bench_fatrop.py [--configs configs/hopper.yaml,...] [--knots 20,80,160]
-                                   [--repeat 3] [--stage-ipopt-repeat 1] [--json out.json]
+                                   [--repeat 3] [--stage-ipopt-repeat 1] [--every-knot] [--fatrop JSON]
+                                   [--json out.json] [--table out.json]
 """
 
 from __future__ import annotations
@@ -102,7 +103,8 @@ def _held_by_dynamics(model, guard: str, mode: str) -> ca.SX | None:
 class StageNLP:
     """The stage form of a HybridTranscription (see the module docstring)."""
 
-    def __init__(self, tr: HybridTranscription):
+    def __init__(self, tr: HybridTranscription, every_knot: bool = False):
+        """``every_knot``: hold each contact guard at every knot, as hybridopt's NLP does."""
         model, scheme = tr.model, tr.scheme
         if any(ph.mesh is not None for ph in tr.phases):
             raise NotStageWise("non-uniform mesh")
@@ -142,7 +144,7 @@ class StageNLP:
             cf, clo, chi = model.path_function(cons) if cons else (None, None, None)
             contact = model.modes[ph.mode].contact
             domain = set(model.domain_of(ph.mode))
-            held = {g: _held_by_dynamics(model, g, ph.mode) for g in contact}
+            held = {g: None if every_knot else _held_by_dynamics(model, g, ph.mode) for g in contact}
             entered = tr.model.transitions[(tr.phases[p - 1].mode, ph.mode)] if p > 0 else None
             for k in range(N + 1):
                 xs = ca.SX.sym(f"x_{p}_{k}", nx)
@@ -435,7 +437,7 @@ def fatrop_opts(sn: StageNLP, extra: dict | None = None) -> dict:
 
 
 def bench(path: Path, knots: int | None, repeat: int, fatrop_extra: dict | None = None,
-          stage_ipopt_repeat: int | None = None) -> dict:
+          stage_ipopt_repeat: int | None = None, every_knot: bool = False) -> dict:
     data = yaml.safe_load(path.read_text())
     data.pop("output", None)
     if knots is not None:
@@ -451,7 +453,7 @@ def bench(path: Path, knots: int | None, repeat: int, fatrop_extra: dict | None 
            "knots": knots or tr.phases[0].knots, "phases": len(tr.phases), "n_hybrid": tr.n_variables,
            "m_hybrid": tr.n_constraints}
     try:
-        sn = StageNLP(tr)
+        sn = StageNLP(tr, every_knot)
     except NotStageWise as exc:
         row["not_stage_wise"] = str(exc)
         return row
@@ -520,6 +522,8 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--fatrop", default="", help="extra fatrop options, JSON")
     ap.add_argument("--stage-ipopt-repeat", type=int, help="repeats of Ipopt on the stage NLP")
+    ap.add_argument("--every-knot", action="store_true",
+                    help="hold contact guards at every knot (hybridopt's redundant rows)")
     ap.add_argument("--json")
     ap.add_argument("--table", help="print the markdown table of an earlier --json file and stop")
     a = ap.parse_args()
@@ -531,7 +535,8 @@ def main() -> None:
     print(f"load average at start: {os.getloadavg()}")
     for c in a.configs.split(","):
         for k in a.knots.split(","):
-            row = bench(ROOT / c, None if k == "file" else int(k), a.repeat, extra, a.stage_ipopt_repeat)
+            row = bench(ROOT / c, None if k == "file" else int(k), a.repeat, extra, a.stage_ipopt_repeat,
+                        a.every_knot)
             rows.append(row)
             print(json.dumps(row, default=float))
     print(f"load average at end: {os.getloadavg()}")
