@@ -15,7 +15,7 @@ path row there. The cost is the same quadrature, split by interval. A contact gu
 mode's dynamics keep at zero (φ and φ̇ = ∇φ·f linear in x, ∇φ̇·f ≡ 0, checked symbolically) is
 held where the phase starts only (φ = 0, and φ̇ = 0 unless the jump into the phase zeroes it),
 not at every knot; a row that depends on bound-fixed variables only is dropped. What couples
-distant stages is carried as states with c_{k+1} = c_k (as rockit does): the first knot's
+distant stages is carried as states with c_{k+1} = c_k: the first knot's
 states that a periodic row compares with the last (tied to x_0 by a row of stage 0), the free
 periodic offsets, and, when a cost or constraint reads the time (or the terminal cost the total
 time T), the phase's start time t0 (t0 ← t0 + T_p at each switch). A non-uniform mesh is not in
