@@ -3,14 +3,14 @@
 The stage form of a HybridTranscription (issue 14, "Structure"): one stage per knot of every
 phase, so stage k of phase p holds
 
-    state   s = (x_k, u_k, T_p)            (T_p only when the duration is free)
+    state   s = (x_k, u_k, T_p, c)         (T_p only when the duration is free; c: see below)
     control v = (x_{k,1}, u_{k,1}, …, x_{k,s}, u_{k,s})   the interval's further points
                                                           (its last one is knot k+1)
-    dynamics s_{k+1} = (x_{k,s}, u_{k,s}, T_p)            explicit gap closing
+    dynamics s_{k+1} = (x_{k,s}, u_{k,s}, T_p, c)         explicit gap closing
     path    the scheme's defects of interval k in (s, v), guards and path constraints at knot k
 
 and the last knot of phase p is a stage whose control is (u_{p+1,0}, T_{p+1}) and whose
-dynamics is the jump map, s_{p+1,0} = (g(x_{p,N}), u_{p+1,0}, T_{p+1}); the switch guard is a
+dynamics is the jump map, s_{p+1,0} = (g(x_{p,N}), u_{p+1,0}, T_{p+1}, c); the switch guard is a
 path row there. The cost is the same quadrature, split by interval. A contact guard φ that the
 mode's dynamics keep at zero (φ and φ̇ = ∇φ·f linear in x, ∇φ̇·f ≡ 0, checked symbolically) is
 held where the phase starts only (φ = 0, and φ̇ = 0 unless the jump into the phase zeroes it),
