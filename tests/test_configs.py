@@ -25,6 +25,8 @@ def test_shipped_config_solves(path, tmp_path):
     assert r["max_path_violation"] < 1e-6
     if s.get("method") == "contact-implicit":
         assert r["max_complementarity"] < 1e-6
+    # a shipped file passes its own independent check (`hybridopt solve` would exit 3 otherwise)
+    assert s["verification"]["ok"] is True, s["verification"].get("message")
     files = solution.write(tmp_path, animate=False)
     assert (tmp_path / "solution.csv") in files and (tmp_path / "summary.json") in files
 

@@ -212,3 +212,27 @@ def test_contact_model_export_has_the_same_dynamics_when_free():
         x, u = rng.uniform(-1, 1, 8) + np.array([0, 2, 0, 0, 0, 0, 0, 0]), rng.uniform(-9, 9, 2)
         a = np.asarray(hm.dynamics_function("flight")(x, u), float).ravel()[4:]
         assert np.max(np.abs(np.asarray(fx(x, u), float).ravel() - a)) < 1e-12
+
+
+def test_a_release_needs_the_foot_to_accelerate_away_in_closed_form():
+    """SLIP stance -> flight: the released foot (at rest on the ground) leaves only if the flight
+    dynamics lift it, z̈f = −f_z/mf − g ≥ 0 with the leg force f = (k(l0 − l) − c l̇ + Fa) ℓ + τ ℓ⊥;
+    an impact that also releases (the compass gait's strike) gives the foot its velocity instead."""
+    from hybridopt.problems import slip_mech
+
+    from hybridopt.transcription.mechanical import leaving_function
+
+    hm = hybrid_model(slip_mech.build().bind())
+    fn = leaving_function(hm, "stance", "flight")
+    m, mf, k, c, l0, g = 80.0, 8.0, 16000.0, 200.0, 1.0, 9.81
+    for xb, zb, vxb, vzb, Fa, tau in [(0.2, 0.9, 3.0, 1.0, 0.0, 0.0), (0.3, 0.95, 2.5, 1.8, -900.0, 150.0),
+                                      (-0.1, 0.97, 3.5, -0.4, 400.0, -300.0)]:
+        x = np.array([xb, zb, 0.0, 0.0, vxb, vzb, 0.0, 0.0])  # foot at rest on the ground
+        length = math.hypot(xb, zb)
+        lx, lz = xb / length, zb / length
+        ldot = lx * vxb + lz * vzb
+        F = k * (l0 - length) - c * ldot + Fa
+        fz = F * lz - tau * lx
+        assert float(fn(x, [Fa, tau])) == pytest.approx(-fz / mf - g, rel=1e-12, abs=1e-9)
+    walker = hybrid_model(compass_gait_mech.build().bind())
+    assert all(t.leaving is None for t in walker.transitions.values())  # impacts that release

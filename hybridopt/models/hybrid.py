@@ -66,6 +66,11 @@ class Transition:
     holds: str = "all"
     #: outputs that must be ≥ 0 (an impact's normal impulses), checked on the solution
     nonnegative: tuple[str, ...] = ()
+    #: functions of (x⁺, u⁺) held ≥ 0 at the first point of the phase the switch enters, e.g. a
+    #: released contact's normal acceleration in the new mode, φ̈ = ∂(∇φ·f⁺)/∂x · f⁺ ≥ 0 (φ = 0 and
+    #: φ̇ = 0 there: a contact that would accelerate into the ground cannot be released)
+    leaving: ca.SX | None = None
+    leaving_labels: tuple[str, ...] = ()
 
 
 class HybridModel(_Symbols):

@@ -173,6 +173,17 @@ def hybrid_model(mech: MechanicalModel) -> HybridModel:
         if checks:
             t.checks, t.checks_lo, t.checks_hi = ca.vertcat(*checks), tuple(lo), tuple(hi)
             t.check_labels = tuple(names)
+        if tr.release and not tr.impact:
+            # on the ground and at rest there (φ = 0, φ̇ = 0), a released contact leaves only if
+            # the new mode accelerates it away: φ̈ = ∂φ̇/∂x · f⁺(x, u) ≥ 0, φ̇ = ∂φ/∂x · f⁺.
+            # (Released at an impact, it leaves with the impact's velocity instead.)
+            f_after = hm.modes[b].rhs
+            rows = []
+            for c in tr.release:
+                rate = ca.mtimes(ca.jacobian(mech.contacts[c].distance, x), f_after)
+                rows.append(ca.mtimes(ca.jacobian(rate, x), f_after))
+            t.leaving = ca.vertcat(*rows)
+            t.leaving_labels = tuple(f"{c} leaves the ground (normal acceleration >= 0)" for c in tr.release)
 
     for c in mech.constraints:
         hm.constraints.append(PathConstraint(c.expr, c.lo, c.hi, c.modes, c.label))

@@ -33,7 +33,7 @@ from hybridopt.output.files import TableCSV
 from hybridopt.transcription.base import NLP, PhaseArrays
 from hybridopt.transcription.base import boundary_value as _boundary_value
 from hybridopt.transcription.base import midpoint as _midpoint
-from hybridopt.transcription.mechanical import entry_rows, switch_outputs
+from hybridopt.transcription.mechanical import entry_rows, leaving_function, switch_outputs
 from hybridopt.transcription.periodic import Cycle, closing_map
 from hybridopt.transcription.residuals import measure_hybrid
 from hybridopt.transcription.schemes import Scheme, point_blocks
@@ -310,6 +310,10 @@ class HybridTranscription:
                 chk = ca.Function("chk", [model.x], [tr.checks])
                 add(f"switch {p}->{p + 1} checks", chk(xm), np.array(tr.checks_lo), np.array(tr.checks_hi),
                     end)
+            leaving = leaving_function(model, a, b)
+            if leaving is not None:  # a released contact must accelerate away under the new mode
+                add(f"switch {p}->{p + 1} release", leaving(Xs[p + 1][:, 0], Us[p + 1][:, 0]), 0.0, np.inf,
+                    [0], list(tr.leaving_labels))
 
         # a mechanical mode's contact holds (position, velocity) where the sequence starts,
         # unless the cycle closes through an impact (which establishes them, as every switch does)
@@ -337,7 +341,7 @@ class HybridTranscription:
             idx = [model.state_names.index(n) for n in self.periodic]
             off = np.array(list(self.periodic.values()))
             add("periodic", Xs[-1][idx, -1] - Xs[0][idx, 0], off, off, None, list(self.periodic))
-        offsets = self._cycle_constraints(add, w, lbw, ubw, Xs)
+        offsets = self._cycle_constraints(add, w, lbw, ubw, Xs, Us)
 
         T_total = t0
         if self.terminal is not None:
@@ -357,7 +361,7 @@ class HybridTranscription:
         self.n_constraints = self.g.numel()
 
     def _cycle_constraints(self, add, w: ca.SX, lbw: np.ndarray, ubw: np.ndarray,
-                           Xs: list[ca.SX]) -> list[ca.SX]:
+                           Xs: list[ca.SX], Us: list[ca.SX]) -> list[ca.SX]:
         """Add the long-form periodic rows (closing guard, ``g(x_T)[s] = x_0[s] + offset[s]``);
         return each listed state's offset (a variable or a number) for the terminal cost."""
         cycle = self.cycle
@@ -374,6 +378,9 @@ class HybridTranscription:
                 chk = ca.Function("chk", [self.model.x], [tr.checks])
                 add(f"cycle {last}->{first} checks", chk(xT), np.array(tr.checks_lo),
                     np.array(tr.checks_hi))
+            leaving = leaving_function(self.model, last, first)
+            if leaving is not None:
+                add(f"cycle {last}->{first} release", leaving(Xs[0][:, 0], Us[0][:, 0]), 0.0, np.inf)
         post = closing_map(self.model, cycle, first, last)(xT)
         values: dict[str, ca.SX] = {}
         rows = []

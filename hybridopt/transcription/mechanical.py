@@ -6,6 +6,8 @@
 - :func:`switch_outputs`: each switch's named outputs (impulses Λ) for the summary.
 - :func:`contact_drift`: the largest |φ| of an active contact and motion of its tangent
   coordinate over a phase's knots.
+- :func:`leaving_function`: a release's condition, the released contacts' normal acceleration
+  φ̈ ≥ 0 under the new mode's dynamics and first input (φ = φ̇ = 0 there).
 """
 
 from __future__ import annotations
@@ -101,3 +103,20 @@ def impulse_violation(model: HybridModel, a: str, b: str, xm: np.ndarray) -> flo
         return 0.0
     fn = ca.Function("imp", [model.x], [ca.vertcat(*[tr.outputs[n] for n in tr.nonnegative])])
     return float(max(0.0, -np.min(np.asarray(fn(xm), float))))
+
+
+def leaving_function(model: HybridModel, a: str, b: str) -> ca.Function | None:
+    """Return (x⁺, u⁺) ↦ the released contacts' normal accelerations in mode ``b`` (held ≥ 0
+    at the first point of the phase a release enters), or None for a switch that releases none."""
+    tr = model.transitions[(a, b)]
+    if tr.leaving is None:
+        return None
+    return ca.Function("leaving", [model.x, model.u], [tr.leaving])
+
+
+def leaving_violation(model: HybridModel, a: str, b: str, x: np.ndarray, u: np.ndarray) -> float:
+    """Return how far below 0 a released contact's normal acceleration is where it is released."""
+    fn = leaving_function(model, a, b)
+    if fn is None:
+        return 0.0
+    return float(max(0.0, -np.min(np.asarray(fn(x, u), float))))

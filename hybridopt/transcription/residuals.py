@@ -14,7 +14,12 @@ import casadi as ca
 import numpy as np
 
 from hybridopt.models import HybridModel, PathConstraint
-from hybridopt.transcription.mechanical import contact_drift, impulse_violation, switch_check_violation
+from hybridopt.transcription.mechanical import (
+    contact_drift,
+    impulse_violation,
+    leaving_violation,
+    switch_check_violation,
+)
 from hybridopt.transcription.periodic import Cycle, cycle_residual
 from hybridopt.transcription.schemes import Scheme, point_blocks
 
@@ -105,7 +110,8 @@ def measure_hybrid(
             res.max_guard_violation = max(res.max_guard_violation,
                                           abs(float(_numeric(model.guard_function(t.guard), xm).item())))
         res.max_guard_violation = max(res.max_guard_violation,
-                                      switch_check_violation(model, a.mode, b.mode, xm))
+                                      switch_check_violation(model, a.mode, b.mode, xm),
+                                      leaving_violation(model, a.mode, b.mode, b.X[:, 0], b.U[:, 0]))
         res.max_impulse_violation = max(res.max_impulse_violation,
                                         impulse_violation(model, a.mode, b.mode, xm))
         xp = _numeric(model.jump_function(a.mode, b.mode), xm).ravel()
@@ -125,7 +131,8 @@ def measure_hybrid(
         res.max_guard_violation = max(res.max_guard_violation, guard)
         if cycle.jump:
             res.max_guard_violation = max(res.max_guard_violation, switch_check_violation(
-                model, trajs[-1].mode, trajs[0].mode, xf))
+                model, trajs[-1].mode, trajs[0].mode, xf), leaving_violation(
+                model, trajs[-1].mode, trajs[0].mode, x0, trajs[0].U[:, 0]))
             res.max_impulse_violation = max(res.max_impulse_violation, impulse_violation(
                 model, trajs[-1].mode, trajs[0].mode, xf))
     res.max_boundary_violation = max(0.0, res.max_boundary_violation)
