@@ -224,7 +224,7 @@ def test_a_release_needs_the_foot_to_accelerate_away_in_closed_form():
 
     hm = hybrid_model(slip_mech.build().bind())
     fn = leaving_function(hm, "stance", "flight")
-    m, mf, k, c, l0, g = 80.0, 8.0, 16000.0, 200.0, 1.0, 9.81
+    mf, k, c, l0, g = 8.0, 16000.0, 200.0, 1.0, 9.81  # the body mass does not enter
     for xb, zb, vxb, vzb, Fa, tau in [(0.2, 0.9, 3.0, 1.0, 0.0, 0.0), (0.3, 0.95, 2.5, 1.8, -900.0, 150.0),
                                       (-0.1, 0.97, 3.5, -0.4, 400.0, -300.0)]:
         x = np.array([xb, zb, 0.0, 0.0, vxb, vzb, 0.0, 0.0])  # foot at rest on the ground
