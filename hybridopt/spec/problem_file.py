@@ -43,7 +43,7 @@ from hybridopt.spec.tracking import check_tracking
 from hybridopt.spec.values import bounds as value_bounds
 from hybridopt.spec.values import constant, number_or_bounds
 from hybridopt.spec.yaml_lines import MAX_BYTES, Document, YAMLProblem, load_text
-from hybridopt.transcription.hybrid import PhaseSpec
+from hybridopt.transcription.hybrid import INVARIANTS, PhaseSpec
 from hybridopt.transcription.schemes import SCHEMES, make_scheme
 
 __all__ = ["ConfigError", "load_problem", "SECTION_CHECKS"]
@@ -418,6 +418,7 @@ def load_problem(path: str | Path, out_override: str | None = None,
 
     name, method = _name_and_method(report, data, path)
     scheme_name, default_knots, degree, refine = _transcription(report, data, method)
+    invariants = _invariants(report, data)
     output = _output(report, data.get("output"), name, out_override)
     solver = _solver(report, data.get("solver"))
     guess, guess_spec = _guess(report, data, path)
@@ -458,7 +459,7 @@ def load_problem(path: str | Path, out_override: str | None = None,
         state_bounds=state_bounds, input_bounds=input_bounds, constraints=constraints,
         running=running, terminal=terminal, T_symbol=T_sym, time_weight=time_weight,
         guess=guess, solver=solver, output=output, horizon=horizon,
-        complementarity=complementarity, sections=sections, refine=refine,
+        complementarity=complementarity, sections=sections, refine=refine, invariants=invariants,
         cycle=cycle, notes=notes, guess_spec=guess_spec,
     )
 
@@ -483,7 +484,8 @@ def _transcription(report: Report, data: dict, method: str):
     """Return the ``transcription`` section: scheme name, default knots, Radau degree, refine."""
     tr = data.get("transcription", {}) or {}
     scheme_name, default_knots, degree, refine = "hermite-simpson", DEFAULT_KNOTS, 3, None
-    if check_mapping(report, ("transcription",), tr, {"scheme", "knots", "degree", "refine"}) is None:
+    if check_mapping(report, ("transcription",), tr, {"scheme", "knots", "degree", "refine",
+                                                          "invariants"}) is None:
         return scheme_name, default_knots, degree, refine
     refine = check_refine(report, tr.get("refine"))
     scheme_name = tr.get("scheme", scheme_name)
@@ -497,6 +499,16 @@ def _transcription(report: Report, data: dict, method: str):
         report.error(("transcription", "refine"), "mesh refinement needs method 'hybrid' (a "
                      "contact-implicit horizon has one fixed step)")
     return scheme_name, default_knots, degree, refine
+
+
+def _invariants(report: Report, data: dict) -> str:
+    """Return ``transcription.invariants``: how a contact guard the mode keeps is imposed."""
+    tr = data.get("transcription", {}) or {}
+    value = tr.get("invariants", "knots") if isinstance(tr, dict) else "knots"
+    if value not in INVARIANTS:
+        report.expected(("transcription", "invariants"), f"one of {', '.join(INVARIANTS)}", value)
+        return "knots"
+    return value
 
 
 def _guess(report: Report, data: dict, path: Path) -> tuple[str | Path, Any]:

@@ -4,11 +4,15 @@ Phase p runs mode m_p for a duration T_p (fixed, or a decision variable in bound
 intervals of length h_p = T_p / N_p, with states X_p and inputs U_p at every collocation point.
 
 - dynamics: the scheme's defects with ``f_{m_p}`` vanish in every interval;
-- guards: each guard in m_p's contact set is φ = 0 at every knot, each guard of m_p's domain
-  (its ``domain``, else the guards of the transitions leaving it) φ ≥ 0;
+- guards: each guard in m_p's contact set is φ = 0 at every knot — or only where the phase
+  starts (φ and its rate ∇φ·f) when m_p's dynamics keep it (:mod:`~hybridopt.transcription.invariants`),
+  and not even there when the jump or the fixed initial values give it — each guard of m_p's
+  domain (its ``domain``, else the guards of the transitions leaving it) φ ≥ 0;
 - switch p → p+1 (modes a → b): φ_guard(x_p(end)) = 0 when the transition names a guard, and
   ``x_{p+1}(0) = g_ab(x_p(end))``; time is continuous, so t0_{p+1} = t0_p + T_p;
-- boundary: ``initial``/``final`` bound the first/last point, ``periodic`` ties them (the long
+- boundary: ``initial``/``final`` bound the first/last point (a fixed final value the last
+  phase already implies — a held guard, or a state its mode keeps at a value the jump or the
+  initial values set — is left to them), ``periodic`` ties them (the long
   form, :class:`~hybridopt.transcription.periodic.Cycle`, may close through a jump and have
   free offsets, which are variables after all phases);
 - path constraints of the model and of the file hold at every knot of the modes they name;
@@ -33,10 +37,16 @@ from hybridopt.output.files import TableCSV
 from hybridopt.transcription.base import NLP, PhaseArrays
 from hybridopt.transcription.base import boundary_value as _boundary_value
 from hybridopt.transcription.base import midpoint as _midpoint
+from hybridopt.transcription.invariants import HeldGuard, Invariants
 from hybridopt.transcription.mechanical import entry_rows, switch_outputs
 from hybridopt.transcription.periodic import Cycle, closing_map
 from hybridopt.transcription.residuals import measure_hybrid
 from hybridopt.transcription.schemes import Scheme, point_blocks
+
+
+#: how a contact guard the mode's dynamics keep is imposed: "knots" (φ = 0 at every knot, with
+#: linearly dependent rows) or "once" (where the phase starts, and implied final values left free)
+INVARIANTS = ("knots", "once")
 
 
 @dataclass
@@ -122,7 +132,8 @@ class HybridTranscription:
                    state_bounds=problem.state_bounds, input_bounds=problem.input_bounds,
                    constraints=problem.constraints, running=problem.running,
                    terminal=problem.terminal, T_symbol=problem.T_symbol,
-                   time_weight=problem.time_weight, cycle=problem.cycle)
+                   time_weight=problem.time_weight, cycle=problem.cycle,
+                   invariants=problem.invariants)
 
     @property
     def scheme_name(self) -> str:
@@ -145,6 +156,7 @@ class HybridTranscription:
         T_symbol: ca.SX,
         time_weight: float,
         cycle: Cycle | None = None,
+        invariants: str = "knots",
     ):
         self.model = model
         self.phases = phases
@@ -156,6 +168,10 @@ class HybridTranscription:
         self.time_weight = time_weight
         self.cycle = cycle
         self.nx, self.nu = model.nx, model.nu
+        if invariants not in INVARIANTS:
+            raise ValueError(f"invariants must be one of {INVARIANTS}, not {invariants!r}")
+        self.invariant_rows = invariants
+        self.invariants = Invariants(model)
         self._layout()
         self._build()
 
@@ -229,7 +245,7 @@ class HybridTranscription:
         t0 = ca.SX(0)
         cost = ca.SX(0)
         running_fns: dict[str, ca.Function] = {}  # per mode: named outputs take the mode's values
-        for ph, lay in zip(self.phases, self.layouts):
+        for p, (ph, lay) in enumerate(zip(self.phases, self.layouts)):
             M = lay.points
             X = ca.reshape(w[lay.x], self.nx, M)
             U = ca.reshape(w[lay.u], self.nu, M)
@@ -276,7 +292,16 @@ class HybridTranscription:
                 if gname not in domain and gname not in contact:
                     continue
                 phi = model.mapped(model.guard_function(gname), N + 1)(knots)
+                held = None
                 if gname in contact:
+                    held = self.invariants.held(ph.mode, gname) if self.invariant_rows == "once" else \
+                        HeldGuard(gname, 0, model.guard_function(gname))
+                if held is not None and held.order > 0:
+                    for what, fn in ((gname, held.phi), (f"{gname} rate", held.rate)):
+                        if fn is not None and not self._start_given(p, fn):
+                            add(f"phase {ph.index} ({ph.mode}) guard {what} == 0 at the start", fn(X[:, 0]),
+                                0.0, 0.0, [0])
+                elif held is not None:
                     add(f"phase {ph.index} ({ph.mode}) guard {gname} == 0", phi, 0.0, 0.0, np.arange(N + 1))
                 else:
                     add(f"phase {ph.index} ({ph.mode}) guard {gname} >= 0", phi, 0.0, np.inf,
@@ -329,7 +354,8 @@ class HybridTranscription:
                 lo, hi = self.initial[name]
                 k = first.x.start + i
                 lbw[k], ubw[k] = max(lbw[k], lo), min(ubw[k], hi)
-            if name in self.final:
+            if name in self.final and not (self.invariant_rows == "once" and
+                                           self._final_given(i, self.final[name])):
                 lo, hi = self.final[name]
                 k = last.x.start + self.nx * (last.points - 1) + i
                 lbw[k], ubw[k] = max(lbw[k], lo), min(ubw[k], hi)
@@ -355,6 +381,35 @@ class HybridTranscription:
         self.lbg = np.concatenate(lbg_parts) if lbg_parts else np.zeros(0)
         self.ubg = np.concatenate(ubg_parts) if ubg_parts else np.zeros(0)
         self.n_constraints = self.g.numel()
+
+    def _fixed_initial(self) -> dict[int, float]:
+        return {i: lo for i, n in enumerate(self.model.state_names)
+                if n in self.initial and self.initial[n][0] == self.initial[n][1]
+                for lo in [self.initial[n][0]]}
+
+    def _start_given(self, p: int, fn: ca.Function) -> bool:
+        """Return whether ``fn(x) = 0`` where phase ``p`` starts follows from other rows or bounds."""
+        if p > 0:
+            return self.invariants.given_by_switch(fn, self.phases[p - 1].mode, self.phases[p].mode)
+        return self.invariants.given_by_values(fn, self._fixed_initial())
+
+    def _final_given(self, i: int, bounds: tuple[float, float]) -> bool:
+        """Return whether the last phase already pins state ``i`` at its fixed final value: a
+        held contact guard, or the mode keeps the state constant at a value set where it starts."""
+        lo, hi = bounds
+        if lo != hi:
+            return False
+        inv, last = self.invariants, len(self.phases) - 1
+        mode = self.phases[last].mode
+        held = [inv.held(mode, g) for g in self.model.modes[mode].contact]
+        if any(inv.pins(h.phi, i, lo) for h in held):
+            return True
+        if not inv.constant_state(mode, i):
+            return False
+        if any(h.rate is not None and inv.pins(h.rate, i, lo) for h in held):
+            return True
+        state = ca.Function("state", [inv.x], [inv.x[i] - lo])
+        return self._start_given(last, state)
 
     def _cycle_constraints(self, add, w: ca.SX, lbw: np.ndarray, ubw: np.ndarray,
                            Xs: list[ca.SX]) -> list[ca.SX]:

@@ -1,0 +1,160 @@
+"""``transcription: {invariants: once}``: contact-set guards the dynamics keep are imposed once,
+and the equality Jacobian at the solution has full row rank on every shipped hybrid config."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+import pytest
+import yaml
+from conftest import converged
+from hybridopt.problems import hopper
+
+import hybridopt
+from hybridopt.cli import main
+from hybridopt.solve.guess import initial_point
+from hybridopt.transcription.invariants import Invariants, identically_zero
+
+CONFIGS_DIR = Path(__file__).parent.parent / "configs"
+#: the shipped configs the hybrid transcription solves (contact-implicit ones have no contact sets)
+CONFIGS = [p for p in sorted(CONFIGS_DIR.glob("*.yaml"))
+           if (yaml.safe_load(p.read_text()).get("method") or "hybrid") == "hybrid"]
+#: above this many knots a phase the rank is taken on the same file at :data:`COARSE` knots
+#: (the rows are the same kinds; a dense SVD of thousands of rows takes a minute on 2 cores)
+MAX_KNOTS, COARSE = 20, 10
+#: singular values below this fraction of the largest count as zero
+RANK_RTOL = 1e-9
+
+
+@pytest.mark.unit
+def test_identically_zero_structural_and_sampled():
+    x = ca.SX.sym("x", 2)
+    assert identically_zero(ca.SX(0), [x])
+    assert identically_zero(ca.sin(x[0]) ** 2 + ca.cos(x[0]) ** 2 - 1, [x])  # only by sampling
+    assert not identically_zero(x[0] * 1e-6, [x])
+    assert not identically_zero(ca.SX(1e-3), [x])
+
+
+@pytest.mark.unit
+def test_hopper_stance_holds_the_foot_to_second_order():
+    """φ = zf: stance keeps ψ = vzf constant (order 2); flight does not keep zf at all."""
+    model = hopper.build().bind({})
+    inv = Invariants(model)
+    stance = inv.held("stance", "foot")
+    assert stance.order == 2
+    rate = np.asarray(stance.rate(np.arange(8.0)), float).item()
+    assert rate == model.state_names.index("vzf")  # ψ(x) = vzf
+    assert inv.held("flight", "foot").order == 0
+    # landing copies zf (so the switch guard gives φ) and zeroes vzf (so the jump gives ψ)
+    assert inv.given_by_switch(stance.phi, "flight", "stance")
+    assert inv.given_by_switch(stance.rate, "flight", "stance")
+    assert not inv.given_by_switch(stance.rate, "stance", "flight")
+    assert inv.constant_state("stance", model.state_names.index("vxf"))
+    assert not inv.constant_state("stance", model.state_names.index("xf"))
+
+
+def _variant(src: Path, tmp_path: Path, invariants: str | None = "once", coarse: bool = False,
+             edit=None) -> Path:
+    """Copy a problem file with ``transcription.invariants`` set (and COARSE knots if asked)."""
+    data = yaml.safe_load(src.read_text())
+    tr = dict(data.get("transcription") or {})
+    if invariants is not None:
+        tr["invariants"] = invariants
+    if coarse:
+        tr["knots"] = COARSE
+        data["sequence"] = [_without_knots(e) for e in data["sequence"]]
+    data["transcription"] = tr
+    data.pop("output", None)
+    if edit is not None:
+        edit(data)
+    path = tmp_path / src.name
+    path.write_text(yaml.safe_dump(data))
+    return path
+
+
+@pytest.mark.unit
+def test_hopper_nlp_per_knot_foot_rows_only_by_default(tmp_path):
+    default = hybridopt.load(CONFIGS_DIR / "hopper.yaml", out="unused").transcribe()
+    assert sum("guard foot == 0" in g[0] for g in default.constraint_groups) == 4  # 4 stances
+    once = hybridopt.load(_variant(CONFIGS_DIR / "hopper.yaml", tmp_path), out="unused").transcribe()
+    labels = [g[0] for g in once.constraint_groups]
+    assert not [n for n in labels if "guard foot ==" in n]  # every one is given by a jump or initial
+    # 4 stances x 21 knots of the guard, and the final zf, vxf, vzf (left to the last stance)
+    assert default.n_constraints - once.n_constraints == 84
+    assert np.sum(default.lbw == default.ubw) - np.sum(once.lbw == once.ubw) == 3
+
+
+@pytest.mark.unit
+def test_a_bad_invariants_value_is_exit_2(tmp_path, capsys):
+    path = _variant(CONFIGS_DIR / "hopper.yaml", tmp_path, invariants="sometimes")
+    assert main(["check", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert "transcription.invariants" in err and "knots, once" in err and "sometimes" in err
+
+
+def equality_rank(tr, w: np.ndarray) -> tuple[int, int]:
+    """Return (equality rows, rank of their Jacobian in the free variables) at ``w``: the
+    system Ipopt factors (fixed variables are parameters to it)."""
+    eq = np.flatnonzero(tr.lbg == tr.ubg)
+    free = np.flatnonzero(tr.lbw < tr.ubw)
+    J = ca.Function("J", [tr.w], [ca.jacobian(tr.g, tr.w)])(w).full()[np.ix_(eq, free)]
+    s = np.linalg.svd(J, compute_uv=False)
+    return len(eq), int(np.sum(s > RANK_RTOL * s[0])) if s.size else 0
+
+
+def _max_knots(data: dict) -> int:
+    def walk(entries):
+        for e in entries:
+            yield e.get("knots", 0)
+            yield from walk(e.get("phases", []))
+    return max([(data.get("transcription") or {}).get("knots", 0), *walk(data["sequence"])])
+
+
+def _without_knots(entry: dict) -> dict:
+    entry = {k: v for k, v in entry.items() if k != "knots"}
+    if "phases" in entry:
+        entry["phases"] = [_without_knots(e) for e in entry["phases"]]
+    return entry
+
+
+def _solved_rank(path: Path, tmp_path: Path, invariants: str) -> tuple[int, int]:
+    coarse = _max_knots(yaml.safe_load(path.read_text())) > MAX_KNOTS
+    problem = hybridopt.load(_variant(path, tmp_path, invariants, coarse), out=str(tmp_path / "out"))
+    tr = problem.transcribe()
+    outcome = problem.strategy().run(tr, initial_point(problem, tr), problem.solver, verbose=False)
+    assert outcome.success, outcome.status
+    return equality_rank(tr, outcome.w)
+
+
+@pytest.mark.solve
+@pytest.mark.parametrize("path", CONFIGS, ids=[p.stem for p in CONFIGS])
+def test_equality_jacobian_has_full_row_rank_at_the_solution(path, tmp_path):
+    rows, rank = _solved_rank(path, tmp_path, "once")
+    assert rank == rows, f"{rows - rank} dependent equality rows"
+
+
+@pytest.mark.solve
+def test_the_default_hopper_nlp_has_the_dependent_rows(tmp_path):
+    """The rank test can fail: with the guard at every knot the hopper has 87 dependent rows
+    (4 stances × 21 knots, and the 3 final values the last stance implies)."""
+    rows, rank = _solved_rank(CONFIGS_DIR / "hopper.yaml", tmp_path, "knots")
+    assert rows - rank == 87
+
+
+@pytest.mark.solve
+def test_start_rows_kept_when_nothing_gives_them(tmp_path):
+    """A stance start with the foot's height and vertical speed left free gets the φ and ψ rows
+    at the start, and the solution still keeps the foot on the ground at every knot."""
+    def edit(data):
+        data["initial"] = {k: v for k, v in data["initial"].items() if k not in ("zf", "vzf")}
+        data.pop("tracking", None)
+    problem = hybridopt.load(_variant(CONFIGS_DIR / "hopper_gait_track.yaml", tmp_path, edit=edit),
+                             out=str(tmp_path / "out"))
+    labels = [g[0] for g in problem.transcribe().constraint_groups]
+    assert "phase 0 (stance) guard foot == 0 at the start" in labels
+    assert "phase 0 (stance) guard foot rate == 0 at the start" in labels
+    solution = converged(problem.solve(verify=False))
+    zf = solution.phases[0].states["zf"]
+    assert np.max(np.abs(zf)) < 1e-8
