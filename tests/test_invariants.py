@@ -1,5 +1,6 @@
-"""``transcription: {invariants: once}``: contact-set guards the dynamics keep are imposed once,
-and the equality Jacobian at the solution has full row rank on every shipped hybrid config."""
+"""Held contact guards: the rows the dynamics already imply are left out (``invariants:
+algebraic``, the default, or ``once``), and the equality Jacobian at the solution has full row
+rank on every shipped hybrid config."""
 
 from __future__ import annotations
 
@@ -26,6 +27,9 @@ CONFIGS = [p for p in sorted(CONFIGS_DIR.glob("*.yaml"))
 MAX_KNOTS, COARSE = 20, 10
 #: singular values below this fraction of the largest count as zero
 RANK_RTOL = 1e-9
+#: the configs whose NLP has dependent rows with ``invariants: knots`` (the hopper model's
+#: stance, the mechanical hopper's final values): the ones ``once`` changes
+HELD = ["hopper", "hopper_gait_track", "hopper_mech", "hopper_track", "hopper_track_lqr"]
 
 
 @pytest.mark.unit
@@ -55,7 +59,7 @@ def test_hopper_stance_holds_the_foot_to_second_order():
     assert not inv.constant_state("stance", model.state_names.index("xf"))
 
 
-def _variant(src: Path, tmp_path: Path, invariants: str | None = "once", coarse: bool = False,
+def _variant(src: Path, tmp_path: Path, invariants: str | None = None, coarse: bool = False,
              edit=None) -> Path:
     """Copy a problem file with ``transcription.invariants`` set (and COARSE knots if asked)."""
     data = yaml.safe_load(src.read_text())
@@ -75,15 +79,32 @@ def _variant(src: Path, tmp_path: Path, invariants: str | None = "once", coarse:
 
 
 @pytest.mark.unit
-def test_hopper_nlp_per_knot_foot_rows_only_by_default(tmp_path):
+def test_hopper_nlp_rows_by_rule(tmp_path):
+    def load(invariants):
+        return hybridopt.load(_variant(CONFIGS_DIR / "hopper.yaml", tmp_path, invariants),
+                              out="unused").transcribe()
+
+    def count(tr, label):
+        return sum(b - a for n, a, b in tr.constraint_groups if label in n)
+
+    knots, algebraic, once = load("knots"), load("algebraic"), load("once")
     default = hybridopt.load(CONFIGS_DIR / "hopper.yaml", out="unused").transcribe()
-    assert sum("guard foot == 0" in g[0] for g in default.constraint_groups) == 4  # 4 stances
-    once = hybridopt.load(_variant(CONFIGS_DIR / "hopper.yaml", tmp_path), out="unused").transcribe()
-    labels = [g[0] for g in once.constraint_groups]
-    assert not [n for n in labels if "guard foot ==" in n]  # every one is given by a jump or initial
-    # 4 stances x 21 knots of the guard, and the final zf, vxf, vzf (left to the last stance)
-    assert default.n_constraints - once.n_constraints == 84
-    assert np.sum(default.lbw == default.ubw) - np.sum(once.lbw == once.ubw) == 3
+    assert default.n_constraints == algebraic.n_constraints
+    assert count(knots, "guard foot == 0") == 4 * 21  # 4 stances x 21 knots
+    # algebraic: the knot rows stay but where a landing / initial gives them (4) and at the fixed end
+    assert count(algebraic, "guard foot == 0") == 4 * 21 - 5
+    # ... the vzf defects go (4 x 20), and the first zf and vxf defects of the last stance
+    assert count(knots, "defects") - count(algebraic, "defects") == 4 * 20 + 2
+    assert np.sum(knots.lbw == knots.ubw) == np.sum(algebraic.lbw == algebraic.ubw)  # fixes kept
+    # once: no per-knot foot rows at all (every start is given), the final zf, vxf, vzf left free
+    assert not [n for n, _, _ in once.constraint_groups if "guard foot ==" in n]
+    assert knots.n_constraints - once.n_constraints == 84
+    assert np.sum(knots.lbw == knots.ubw) - np.sum(once.lbw == once.ubw) == 3
+    # the algebraic NLP starts Ipopt from zero multipliers, as the redundant one did in effect
+    assert algebraic.solver_defaults == {"constr_mult_init_max": 0.0}
+    assert knots.solver_defaults == {} and once.solver_defaults == {}
+    ball = hybridopt.load(CONFIGS_DIR / "ball.yaml", out="unused").transcribe()
+    assert ball.solver_defaults == {}  # nothing left out
 
 
 @pytest.mark.unit
@@ -128,10 +149,13 @@ def _solved_rank(path: Path, tmp_path: Path, invariants: str) -> tuple[int, int]
     return equality_rank(tr, outcome.w)
 
 
+RANK_CASES = [(p, "algebraic") for p in CONFIGS] + [(p, "once") for p in CONFIGS if p.stem in HELD]
+
+
 @pytest.mark.solve
-@pytest.mark.parametrize("path", CONFIGS, ids=[p.stem for p in CONFIGS])
-def test_equality_jacobian_has_full_row_rank_at_the_solution(path, tmp_path):
-    rows, rank = _solved_rank(path, tmp_path, "once")
+@pytest.mark.parametrize("path, invariants", RANK_CASES, ids=[f"{p.stem}-{i}" for p, i in RANK_CASES])
+def test_equality_jacobian_has_full_row_rank_at_the_solution(path, invariants, tmp_path):
+    rows, rank = _solved_rank(path, tmp_path, invariants)
     assert rank == rows, f"{rows - rank} dependent equality rows"
 
 
@@ -144,17 +168,35 @@ def test_the_default_hopper_nlp_has_the_dependent_rows(tmp_path):
 
 
 @pytest.mark.solve
-def test_start_rows_kept_when_nothing_gives_them(tmp_path):
+def test_the_left_out_rows_hold_at_the_solution(tmp_path):
+    """With the vzf defects of every stance left out, the solution still has the foot planted:
+    zf = 0 and vzf = vxf = 0 at every knot of every stance (the rows were implied, not lost)."""
+    solution = converged(hybridopt.load(CONFIGS_DIR / "hopper.yaml", out=str(tmp_path)).solve(verify=False))
+    stances = [ph for ph in solution.phases if ph.mode == "stance"]
+    assert len(stances) == 4
+    for ph in stances:
+        for name in ("zf", "vzf", "vxf"):
+            assert np.max(np.abs(ph.states[name])) < 1e-8, (ph.index, name)
+
+
+@pytest.mark.solve
+@pytest.mark.parametrize("invariants", ["algebraic", "once"])
+def test_start_rows_kept_when_nothing_gives_them(invariants, tmp_path):
     """A stance start with the foot's height and vertical speed left free gets the φ and ψ rows
     at the start, and the solution still keeps the foot on the ground at every knot."""
     def edit(data):
         data["initial"] = {k: v for k, v in data["initial"].items() if k not in ("zf", "vzf")}
         data.pop("tracking", None)
-    problem = hybridopt.load(_variant(CONFIGS_DIR / "hopper_gait_track.yaml", tmp_path, edit=edit),
-                             out=str(tmp_path / "out"))
+    problem = hybridopt.load(_variant(CONFIGS_DIR / "hopper_gait_track.yaml", tmp_path, invariants,
+                                      edit=edit), out=str(tmp_path / "out"))
     labels = [g[0] for g in problem.transcribe().constraint_groups]
-    assert "phase 0 (stance) guard foot == 0 at the start" in labels
     assert "phase 0 (stance) guard foot rate == 0 at the start" in labels
+    if invariants == "once":
+        assert "phase 0 (stance) guard foot == 0 at the start" in labels
+    else:  # the knot rows stay, the first one included (nothing gives it)
+        tr = problem.transcribe()
+        (_, a, b), = [g for g in tr.constraint_groups if g[0] == "phase 0 (stance) guard foot == 0"]
+        assert b - a == 21
     solution = converged(problem.solve(verify=False))
     zf = solution.phases[0].states["zf"]
     assert np.max(np.abs(zf)) < 1e-8

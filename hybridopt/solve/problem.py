@@ -67,8 +67,8 @@ class Problem:
     guess_spec: dict[str, Any] | None = None  # `guess: {simulate: ...}`
     #: mesh refinement (``transcription.refine``), a ``spec.accuracy.RefineOptions``, or None
     refine: Any = None
-    #: ``transcription.invariants``: "knots" (a held contact guard at every knot) or "once"
-    invariants: str = "knots"
+    #: ``transcription.invariants``: how a held contact guard is imposed ("algebraic", "knots", "once")
+    invariants: str = "algebraic"
 
     def transcribe(self) -> Transcription:
         """Return the NLP of this problem (the transcription of its method)."""

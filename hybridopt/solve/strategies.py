@@ -71,7 +71,9 @@ class Direct:
     def run(self, tr: Transcription, w0: np.ndarray, solver_options: dict[str, Any] | None,
             verbose: bool = False) -> Outcome:
         start = time.perf_counter()
-        options = dict(solver_options or {})
+        # what the transcription asks of Ipopt (e.g. the algebraic rule's start multipliers), under
+        # the file's own options
+        options = {**getattr(tr, "solver_defaults", {}), **(solver_options or {})}
         if self.warm:
             options = {**WARM_START_IPOPT, **options}
         nlp = tr.nlp()

@@ -504,10 +504,10 @@ def _transcription(report: Report, data: dict, method: str):
 def _invariants(report: Report, data: dict) -> str:
     """Return ``transcription.invariants``: how a contact guard the mode keeps is imposed."""
     tr = data.get("transcription", {}) or {}
-    value = tr.get("invariants", "knots") if isinstance(tr, dict) else "knots"
+    value = tr.get("invariants", INVARIANTS[0]) if isinstance(tr, dict) else INVARIANTS[0]
     if value not in INVARIANTS:
         report.expected(("transcription", "invariants"), f"one of {', '.join(INVARIANTS)}", value)
-        return "knots"
+        return INVARIANTS[0]
     return value
 
 

@@ -4,15 +4,16 @@ Phase p runs mode m_p for a duration T_p (fixed, or a decision variable in bound
 intervals of length h_p = T_p / N_p, with states X_p and inputs U_p at every collocation point.
 
 - dynamics: the scheme's defects with ``f_{m_p}`` vanish in every interval;
-- guards: each guard in m_p's contact set is φ = 0 at every knot — or only where the phase
-  starts (φ and its rate ∇φ·f) when m_p's dynamics keep it (:mod:`~hybridopt.transcription.invariants`),
-  and not even there when the jump or the fixed initial values give it — each guard of m_p's
-  domain (its ``domain``, else the guards of the transitions leaving it) φ ≥ 0;
+- guards: each guard in m_p's contact set is φ = 0 at every knot, each guard of m_p's domain
+  (its ``domain``, else the guards of the transitions leaving it) φ ≥ 0; when m_p's dynamics
+  keep a contact guard (∇φ·f ≡ 0, or its rate's), the rows that makes linearly dependent are
+  left out (``invariants``: :mod:`~hybridopt.transcription.algebraic` by default — the defects
+  the knot rows imply; or ``once``: φ only where the phase starts,
+  :mod:`~hybridopt.transcription.invariants`);
 - switch p → p+1 (modes a → b): φ_guard(x_p(end)) = 0 when the transition names a guard, and
   ``x_{p+1}(0) = g_ab(x_p(end))``; time is continuous, so t0_{p+1} = t0_p + T_p;
-- boundary: ``initial``/``final`` bound the first/last point (a fixed final value the last
-  phase already implies — a held guard, or a state its mode keeps at a value the jump or the
-  initial values set — is left to them), ``periodic`` ties them (the long
+- boundary: ``initial``/``final`` bound the first/last point (the row a fixed final value the
+  last phase already implies makes dependent is left out), ``periodic`` ties them (the long
   form, :class:`~hybridopt.transcription.periodic.Cycle`, may close through a jump and have
   free offsets, which are variables after all phases);
 - path constraints of the model and of the file hold at every knot of the modes they name;
@@ -34,6 +35,9 @@ import numpy as np
 from hybridopt.errors import GuessError
 from hybridopt.models import HybridModel, PathConstraint
 from hybridopt.output.files import TableCSV
+from hybridopt.transcription.algebraic import SOLVER_DEFAULTS as ALGEBRAIC_SOLVER_DEFAULTS
+from hybridopt.transcription.algebraic import PhaseRows
+from hybridopt.transcription.algebraic import plan as algebraic_plan
 from hybridopt.transcription.base import NLP, PhaseArrays
 from hybridopt.transcription.base import boundary_value as _boundary_value
 from hybridopt.transcription.base import midpoint as _midpoint
@@ -43,10 +47,11 @@ from hybridopt.transcription.periodic import Cycle, closing_map
 from hybridopt.transcription.residuals import measure_hybrid
 from hybridopt.transcription.schemes import Scheme, point_blocks
 
-
-#: how a contact guard the mode's dynamics keep is imposed: "knots" (φ = 0 at every knot, with
-#: linearly dependent rows) or "once" (where the phase starts, and implied final values left free)
-INVARIANTS = ("knots", "once")
+#: how a contact guard the mode's dynamics keep is imposed: "algebraic" (φ = 0 at every knot, the
+#: defects that implies left out: :mod:`~hybridopt.transcription.algebraic`), "knots" (φ = 0 at
+#: every knot and all defects: linearly dependent rows) or "once" (where the phase starts, and
+#: implied final values left free: :mod:`~hybridopt.transcription.invariants`)
+INVARIANTS = ("algebraic", "knots", "once")
 
 
 @dataclass
@@ -156,7 +161,7 @@ class HybridTranscription:
         T_symbol: ca.SX,
         time_weight: float,
         cycle: Cycle | None = None,
-        invariants: str = "knots",
+        invariants: str = "algebraic",
     ):
         self.model = model
         self.phases = phases
@@ -172,6 +177,16 @@ class HybridTranscription:
             raise ValueError(f"invariants must be one of {INVARIANTS}, not {invariants!r}")
         self.invariant_rows = invariants
         self.invariants = Invariants(model)
+        #: the algebraic rule's per-phase rows (invariants "algebraic"), and the Ipopt options
+        #: the pipeline applies under the file's own (``solver:``)
+        self.row_plan: list[PhaseRows] | None = None
+        self.solver_defaults: dict[str, Any] = {}
+        if invariants == "algebraic":
+            self.row_plan = algebraic_plan(model, [ph.mode for ph in phases], [ph.knots for ph in phases],
+                                           scheme.stride, self._fixed(initial), self._fixed(final),
+                                           self.invariants)
+            if not all(r.empty for r in self.row_plan):
+                self.solver_defaults = dict(ALGEBRAIC_SOLVER_DEFAULTS)
         self._layout()
         self._build()
 
@@ -221,19 +236,27 @@ class HybridTranscription:
         self.constraint_groups: list[tuple[str, int, int]] = []  # (label, start, stop)
         self.constraint_index: list[GroupIndex] = []  # per group: the knot and row of each entry
 
-        def add(label: str, expr: ca.SX, lo, hi, knots=None, rows: list[str] | None = None) -> None:
+        def add(label: str, expr: ca.SX, lo, hi, knots=None, rows: list[str] | None = None,
+                keep: np.ndarray | None = None) -> None:
             r = max(expr.size1(), 1)
             cols = np.asarray(knots if knots is not None else np.full(expr.size2(), -1), int)
             expr = ca.vec(expr)
             n = expr.numel()
+            at_knot, at_row = np.repeat(cols, r)[:n], np.tile(np.arange(r), n // r)
+            lo = np.broadcast_to(np.asarray(lo, float), (n,))
+            hi = np.broadcast_to(np.asarray(hi, float), (n,))
+            if keep is not None:  # entries (row, column) left out of the group
+                idx = np.flatnonzero(np.asarray(keep, bool).ravel(order="F"))
+                expr, lo, hi = expr[idx.tolist()], lo[idx], hi[idx]
+                at_knot, at_row = at_knot[idx], at_row[idx]
+                n = len(idx)
             if n == 0:
                 return
-            self.constraint_index.append(GroupIndex(np.repeat(cols, r)[:n], np.tile(np.arange(r), n // r),
-                                                    rows))
+            self.constraint_index.append(GroupIndex(at_knot, at_row, rows))
             start = self.constraint_groups[-1][2] if self.constraint_groups else 0
             g_parts.append(expr)
-            lbg_parts.append(np.broadcast_to(np.asarray(lo, float), (n,)))
-            ubg_parts.append(np.broadcast_to(np.asarray(hi, float), (n,)))
+            lbg_parts.append(lo)
+            ubg_parts.append(hi)
             self.constraint_groups.append((label, start, start + n))
 
         xlo = np.array([self.state_bounds[n][0] for n in model.state_names])
@@ -277,8 +300,14 @@ class HybridTranscription:
             f = model.mapped(model.dynamics_function(ph.mode), M)
             F = f(X, U)
             names_x, intervals = list(model.state_names), np.arange(N)
+            rows_p = self.row_plan[p] if self.row_plan else None
             for k, d in enumerate(scheme.defects(h, point_blocks(X, s, N), point_blocks(F, s, N))):
-                add(f"phase {ph.index} ({ph.mode}) defects[{k}]", d, 0.0, 0.0, intervals, names_x)
+                keep = None
+                if rows_p is not None and any(b == k for b, _, _ in rows_p.omit_defects):
+                    keep = np.ones((self.nx, N), bool)
+                    for _, i, j in (e for e in rows_p.omit_defects if e[0] == k):
+                        keep[i, j] = False
+                add(f"phase {ph.index} ({ph.mode}) defects[{k}]", d, 0.0, 0.0, intervals, names_x, keep)
 
             if scheme.first_input_free and self.nu:
                 add(f"phase {ph.index} ({ph.mode}) first input", U[:, 0] - U[:, 1], 0.0, 0.0, [0],
@@ -302,10 +331,18 @@ class HybridTranscription:
                             add(f"phase {ph.index} ({ph.mode}) guard {what} == 0 at the start", fn(X[:, 0]),
                                 0.0, 0.0, [0])
                 elif held is not None:
-                    add(f"phase {ph.index} ({ph.mode}) guard {gname} == 0", phi, 0.0, 0.0, np.arange(N + 1))
+                    keep = None
+                    if rows_p is not None and rows_p.omit_knots.get(gname):
+                        keep = np.array([[k not in rows_p.omit_knots[gname] for k in range(N + 1)]])
+                    add(f"phase {ph.index} ({ph.mode}) guard {gname} == 0", phi, 0.0, 0.0, np.arange(N + 1),
+                        keep=keep)
                 else:
                     add(f"phase {ph.index} ({ph.mode}) guard {gname} >= 0", phi, 0.0, np.inf,
                         np.arange(N + 1))
+
+            for what, fn in (rows_p.start_rows if rows_p is not None else []):
+                add(f"phase {ph.index} ({ph.mode}) guard {what} == 0 at the start", fn(X[:, 0]),
+                    0.0, 0.0, [0])
 
             # path constraints of the model and the file that apply in this mode
             cons = model.constraints_for(ph.mode, self.constraints)
@@ -382,10 +419,13 @@ class HybridTranscription:
         self.ubg = np.concatenate(ubg_parts) if ubg_parts else np.zeros(0)
         self.n_constraints = self.g.numel()
 
+    def _fixed(self, values: dict[str, tuple[float, float]]) -> dict[int, float]:
+        """Return the fixed entries (lo == hi) of ``initial`` or ``final`` by state index."""
+        return {i: values[n][0] for i, n in enumerate(self.model.state_names)
+                if n in values and values[n][0] == values[n][1]}
+
     def _fixed_initial(self) -> dict[int, float]:
-        return {i: lo for i, n in enumerate(self.model.state_names)
-                if n in self.initial and self.initial[n][0] == self.initial[n][1]
-                for lo in [self.initial[n][0]]}
+        return self._fixed(self.initial)
 
     def _start_given(self, p: int, fn: ca.Function) -> bool:
         """Return whether ``fn(x) = 0`` where phase ``p`` starts follows from other rows or bounds."""
