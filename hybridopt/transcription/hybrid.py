@@ -441,7 +441,12 @@ class HybridTranscription:
             return False
         inv, last = self.invariants, len(self.phases) - 1
         mode = self.phases[last].mode
-        held = [inv.held(mode, g) for g in self.model.modes[mode].contact]
+        contact = self.model.modes[mode].contact
+        # contact guards, and guards the dynamics hold from a start that gives them (a mechanical
+        # mode's contacts, held at acceleration level)
+        held = [h for g in self.model.guards for h in [inv.held(mode, g)]
+                if g in contact or (h.order > 0 and self._start_given(last, h.phi)
+                                    and (h.rate is None or self._start_given(last, h.rate)))]
         if any(inv.pins(h.phi, i, lo) for h in held):
             return True
         if not inv.constant_state(mode, i):
