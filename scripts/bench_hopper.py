@@ -7,7 +7,11 @@ the spec's linear start point. Variables per phase are laid out [X (8 × M, knot
 T]; constraints per phase are the defects, the guard at the knots (= 0 in stance, ≥ 0 in flight),
 the leg length (lmin ≤ l ≤ lmax, normalized) and, in stance, the ground reaction's normal and
 friction-cone rows; then each switch's guard and jump rows. The hand-written CasADi and Drake
-versions below are written out from that description without any hybridopt code.
+versions below are written out from that description without any hybridopt code. That NLP has
+87 linearly dependent equality rows; hybridopt's default transcription (``invariants:
+algebraic``) leaves them out (the stance vzf defects, the first landing guard rows, three rows the
+fixed final values imply) and starts Ipopt from zero multipliers, so its column solves the same
+problem (same optimum) with fewer rows; the hand-written columns keep the redundant NLP.
 
 Drake's column needs the ``drake`` package (``pip install drake``); it is skipped without it.
 Drake's IpoptSolver works from first derivatives only (limited-memory Hessian), so its iteration

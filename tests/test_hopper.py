@@ -249,8 +249,10 @@ def test_track_follows_the_fixed_schedule_and_the_reference(track):
 
 @pytest.mark.unit
 def test_bench_baseline_is_the_same_nlp():
-    """scripts/bench_hopper.py's hand-written CasADi NLP equals hybridopt's, row for row:
-    same bounds, start point, and the same cost and constraint values at points near it."""
+    """scripts/bench_hopper.py's hand-written CasADi NLP equals hybridopt's with ``invariants:
+    knots`` (every row, the 87 dependent ones included), row for row: same bounds, start point,
+    and the same cost and constraint values at points near it; the default (algebraic) NLP has
+    the same variables and bounds and 87 rows fewer."""
     import importlib.util
 
     import casadi as ca
@@ -259,8 +261,13 @@ def test_bench_baseline_is_the_same_nlp():
         "bench_hopper", CONFIG.parent.parent / "scripts" / "bench_hopper.py")
     bench = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(bench)
-    tr = hybridopt.load(CONFIG).transcribe()
+    problem = hybridopt.load(CONFIG)
+    default = problem.transcribe()
+    problem.invariants = "knots"
+    tr = problem.transcribe()
     hw = bench.handwritten_nlp(20)
+    assert np.array_equal(default.lbw, hw["lbw"]) and np.array_equal(default.ubw, hw["ubw"])
+    assert hw["lbg"].size - default.lbg.size == 87
     for key in ("lbw", "ubw", "lbg", "ubg"):
         ours = getattr(tr, key)
         assert ours.shape == hw[key].shape and np.array_equal(ours, hw[key]), key

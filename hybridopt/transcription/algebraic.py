@@ -74,10 +74,14 @@ def plan(model: HybridModel, modes: list[str], knots: list[int], blocks: int,
     last_block = blocks - 1
     out = []
 
-    def given(p: int, fn: ca.Function) -> bool:
-        if p > 0:
-            return inv.given_by_switch(fn, modes[p - 1], modes[p])
-        return inv.given_by_values(fn, initial)
+    memo: dict[tuple, bool] = {}
+
+    def given(p: int, fn: ca.Function, tag: float | None = None) -> bool:
+        key = (modes[p - 1], modes[p], fn.name(), tag) if p > 0 else (fn.name(), tag)
+        if key not in memo:
+            memo[key] = (inv.given_by_switch(fn, modes[p - 1], modes[p]) if p > 0
+                         else inv.given_by_values(fn, initial))
+        return memo[key]
 
     coord: dict[tuple[int, str], tuple[int, int | None]] = {}  # (phase, guard) -> (i of φ, j of ψ)
     for p, (mode, N) in enumerate(zip(modes, knots)):
@@ -133,6 +137,6 @@ def plan(model: HybridModel, modes: list[str], knots: list[int], blocks: int,
     for s, v in final.items():
         if s in handled or not inv.constant_state(mode, s):
             continue
-        if given(p, ca.Function("state", [x], [x[s] - v])):
+        if given(p, ca.Function(f"state_{s}", [x], [x[s] - v]), v):
             rows.omit_defects.add((last_block, s, 0))
     return out
