@@ -16,7 +16,9 @@ the first point of the phase that starts the sequence (``Mode.entry``), except r
 fixed by ``initial``. Every transition establishes them for the next phase by construction: an
 impact's guard puts the impacting contact on the ground and its map gives J q̇⁺ = 0 for the
 whole new set; contacts that persist were held through the phase before; a release keeps a
-subset. Nothing is imposed twice, so the KKT matrix of the NLP keeps full rank. The drift of
+subset. Nothing is imposed twice, so the KKT matrix of the NLP keeps full rank (a fixed final
+value the last phase's holds already imply is the transcription's to leave out:
+``transcription/algebraic.py``). The drift of
 the held points (|φ| and the tangent's motion) is measured in the residuals.
 
 Transitions: ``impact: [c..]`` has guard φ_c (the first impacting contact; the others' φ = 0 as
