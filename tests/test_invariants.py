@@ -200,3 +200,13 @@ def test_start_rows_kept_when_nothing_gives_them(invariants, tmp_path):
     solution = converged(problem.solve(verify=False))
     zf = solution.phases[0].states["zf"]
     assert np.max(np.abs(zf)) < 1e-8
+
+
+@pytest.mark.unit
+def test_radau_keeps_every_row(tmp_path):
+    """The algebraic rule is for the knot-to-knot schemes; with radau the NLP is the knots one."""
+    def edit(data):
+        data["transcription"] = {**data["transcription"], "scheme": "radau", "knots": 4}
+    trs = [hybridopt.load(_variant(CONFIGS_DIR / "hopper.yaml", tmp_path, rule, edit=edit),
+                          out="unused").transcribe() for rule in ("algebraic", "knots")]
+    assert trs[0].n_constraints == trs[1].n_constraints and trs[0].solver_defaults == {}
