@@ -93,7 +93,8 @@ def test_hopper_nlp_rows_by_rule(tmp_path):
     assert count(knots, "guard foot == 0") == 4 * 21  # 4 stances x 21 knots
     # algebraic: the knot rows stay but where a landing / initial gives them (4) and at the fixed end
     assert count(algebraic, "guard foot == 0") == 4 * 21 - 5
-    # ... the vzf defects go (4 x 20), and the first zf and vxf defects of the last stance
+    # ... the zf defects go (4 x 20: the knot rows fix zf), and the first vzf and vxf defects
+    # of the last stance (its fixed final vzf, vxf and the landing give them)
     assert count(knots, "defects") - count(algebraic, "defects") == 4 * 20 + 2
     assert np.sum(knots.lbw == knots.ubw) == np.sum(algebraic.lbw == algebraic.ubw)  # fixes kept
     # once: no per-knot foot rows at all (every start is given), the final zf, vxf, vzf left free
@@ -168,15 +169,23 @@ def test_the_default_hopper_nlp_has_the_dependent_rows(tmp_path):
 
 
 @pytest.mark.solve
-def test_the_left_out_rows_hold_at_the_solution(tmp_path):
-    """With the vzf defects of every stance left out, the solution still has the foot planted:
-    zf = 0 and vzf = vxf = 0 at every knot of every stance (the rows were implied, not lost)."""
-    solution = converged(hybridopt.load(CONFIGS_DIR / "hopper.yaml", out=str(tmp_path)).solve(verify=False))
+@pytest.mark.parametrize("scheme, knots", [("trapezoidal", 20), ("hermite-simpson", 6)])
+def test_the_left_out_rows_hold_at_the_solution(scheme, knots, tmp_path):
+    """With the zf defects of every stance left out, the solution still has the foot planted:
+    zf = 0 and vzf = vxf = 0 at every point of every stance, and the left-out rows hold (the
+    measured defects cover every state), so they were implied, not lost. (Leaving out the vzf
+    defects instead computes vzf from the knot rows through a division by h: at 6
+    Hermite–Simpson knots that put 8e-7 into the left-out rows.)"""
+    def edit(data):
+        data["transcription"] = {**data["transcription"], "scheme": scheme, "knots": knots}
+    path = _variant(CONFIGS_DIR / "hopper.yaml", tmp_path, edit=edit)
+    solution = converged(hybridopt.load(path, out=str(tmp_path / "out")).solve(verify=False))
     stances = [ph for ph in solution.phases if ph.mode == "stance"]
     assert len(stances) == 4
     for ph in stances:
         for name in ("zf", "vzf", "vxf"):
             assert np.max(np.abs(ph.states[name])) < 1e-8, (ph.index, name)
+    assert solution.summary["residuals"]["max_defect"] < 1e-9
 
 
 @pytest.mark.solve

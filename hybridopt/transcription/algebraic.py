@@ -1,21 +1,21 @@
 """``invariants: algebraic``: a held contact guard stays at every knot, the defects it implies go.
 
 For a linear contact guard φ = c·x + b that mode m keeps (:mod:`~hybridopt.transcription.invariants`)
-the rows φ(x_k) = 0 at the knots stay, and the coordinate they determine is algebraic in m:
+the rows φ(x_k) = 0 at the knots stay, and the coordinate they fix is algebraic in m: the defect
+row (in the scheme's last, knot-to-knot block) of a state i with c_i ≠ 0 is left out —
 
-- order 1 (∇φ·f ≡ 0): c·(defect) = φ_{k+1} − φ_k is implied by the knot rows, so the defect row
-  of a state i with c_i ≠ 0 is left out (in the scheme's last, knot-to-knot block);
-- order 2 (ψ = ∇φ·f = d·x + e, ∇ψ·f ≡ 0): with φ = 0 at the knots, the c-defects fix ψ up to
-  its start value, and the d-defect (ψ_{k+1} = ψ_k) is implied; the defect row of a state j
-  with d_j ≠ 0, c_j = 0 is left out, and ψ(x_0) = 0 is added unless the jump or ``initial`` gives it;
+- order 1 (∇φ·f ≡ 0): c·(defect) = φ_{k+1} − φ_k is implied by the knot rows;
+- order 2 (ψ = ∇φ·f = d·x + e, ∇ψ·f ≡ 0; i with d_i = 0): the d-defects keep ψ at its start
+  value, ψ(x_0) = 0 (given by the jump or ``initial``, else added), so φ's defects hold with
+  φ = 0 at the knots; φ's coordinate is never computed from ψ through a division by h;
 - where the phase starts, the knot row φ(x_0) = 0 is left out when the switch (φ∘g ≡ φ_guard)
   or the fixed ``initial`` values give it.
 
 A fixed ``final`` value the last phase already implies keeps its bound, and the row it makes
-dependent goes: the knot row at the end (φ pinned), the first c-defect (ψ pinned), or the first
-defect of a state the mode keeps constant at a value the start gives (for a guard the dynamics
-hold without a contact set, as a mechanical mode's contacts: the first defect of φ's and ψ's
-coordinate). Ipopt's least-squares estimate of the constraint multipliers fails on the
+dependent goes: the knot row at the end (φ pinned; for a guard the dynamics hold without a
+contact set, as a mechanical mode's contacts, the first defect of φ's coordinate), the first
+defect of ψ's coordinate (ψ pinned), or the first defect of a state the mode keeps constant at
+a value the start gives. Ipopt's least-squares estimate of the constraint multipliers fails on the
 redundant NLP (it starts from y = 0); the full-rank one keeps that start
 (:data:`SOLVER_DEFAULTS`), so the path does not change for the worse.
 """
@@ -101,11 +101,11 @@ def plan(model: HybridModel, modes: list[str], knots: list[int], blocks: int,
                 own = [i for i in np.flatnonzero(c) if d[i] == 0]
                 if not cand or not own:
                     continue  # no coordinate to make algebraic: the knot rows stay as they are
-                j = int(cand[0])
-                rows.omit_defects |= {(last_block, j, k) for k in range(N)}
+                i, j = int(own[0]), int(cand[0])
+                rows.omit_defects |= {(last_block, i, k) for k in range(N)}
                 if not given(p, h.rate):
                     rows.start_rows.append((f"{g} rate", h.rate))
-                coord[(p, g)] = (int(own[0]), j)
+                coord[(p, g)] = (i, j)
             if given(p, h.phi):
                 rows.omit_knots.setdefault(g, set()).add(0)
         out.append(rows)
@@ -133,7 +133,7 @@ def plan(model: HybridModel, modes: list[str], knots: list[int], blocks: int,
             if j is None:
                 continue
             handled.add(j)
-            rows.omit_defects.add((last_block, coord[(p, g)][0] if contact else j, 0))
+            rows.omit_defects.add((last_block, j, 0))
     for s, v in final.items():
         if s in handled or not inv.constant_state(mode, s):
             continue
