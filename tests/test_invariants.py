@@ -211,11 +211,14 @@ def test_start_rows_kept_when_nothing_gives_them(invariants, tmp_path):
     assert np.max(np.abs(zf)) < 1e-8
 
 
-@pytest.mark.unit
-def test_radau_keeps_every_row(tmp_path):
-    """The algebraic rule is for the knot-to-knot schemes; with radau the NLP is the knots one."""
+@pytest.mark.solve
+def test_radau_full_rank_and_the_left_out_rows_hold(tmp_path):
+    """Radau's last block (the end point's collocation row) is the one left out: full row rank,
+    and the solution keeps every defect (no shipped config with a held guard uses radau)."""
     def edit(data):
-        data["transcription"] = {**data["transcription"], "scheme": "radau", "knots": 4}
-    trs = [hybridopt.load(_variant(CONFIGS_DIR / "hopper.yaml", tmp_path, rule, edit=edit),
-                          out="unused").transcribe() for rule in ("algebraic", "knots")]
-    assert trs[0].n_constraints == trs[1].n_constraints and trs[0].solver_defaults == {}
+        data["transcription"] = {**data["transcription"], "scheme": "radau", "degree": 3, "knots": 6}
+    path = _variant(CONFIGS_DIR / "hopper.yaml", tmp_path, edit=edit)
+    rows, rank = _solved_rank(path, tmp_path, "algebraic")
+    assert rank == rows
+    solution = converged(hybridopt.load(path, out=str(tmp_path / "out")).solve(verify=False))
+    assert solution.summary["residuals"]["max_defect"] < 1e-9

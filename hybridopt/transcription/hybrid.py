@@ -52,8 +52,6 @@ from hybridopt.transcription.schemes import Scheme, point_blocks
 #: every knot and all defects: linearly dependent rows) or "once" (where the phase starts, and
 #: implied final values left free: :mod:`~hybridopt.transcription.invariants`)
 INVARIANTS = ("algebraic", "knots", "once")
-#: the schemes the algebraic rule applies to (each interval's last defect block ties knot to knot)
-ALGEBRAIC_SCHEMES = ("trapezoidal", "hermite-simpson")
 
 
 @dataclass
@@ -183,9 +181,7 @@ class HybridTranscription:
         #: the pipeline applies under the file's own (``solver:``)
         self.row_plan: list[PhaseRows] | None = None
         self.solver_defaults: dict[str, Any] = {}
-        # Radau's blocks are not knot-to-knot rows (on the hopper the rule leaves it 3 dependent
-        # rows and Ipopt fails), so there the rows stay as with "knots"
-        if invariants == "algebraic" and scheme.name in ALGEBRAIC_SCHEMES:
+        if invariants == "algebraic":
             self.row_plan = algebraic_plan(model, [ph.mode for ph in phases], [ph.knots for ph in phases],
                                            scheme.stride, self._fixed(initial), self._fixed(final),
                                            self.invariants)
