@@ -41,7 +41,7 @@ from hybridopt.transcription.algebraic import plan as algebraic_plan
 from hybridopt.transcription.base import NLP, PhaseArrays
 from hybridopt.transcription.base import boundary_value as _boundary_value
 from hybridopt.transcription.base import midpoint as _midpoint
-from hybridopt.transcription.invariants import HeldGuard, Invariants
+from hybridopt.transcription.invariants import HeldGuard, Invariants, final_given, start_given
 from hybridopt.transcription.mechanical import entry_rows, switch_outputs
 from hybridopt.transcription.periodic import Cycle, closing_map
 from hybridopt.transcription.residuals import measure_hybrid
@@ -424,37 +424,14 @@ class HybridTranscription:
         return {i: values[n][0] for i, n in enumerate(self.model.state_names)
                 if n in values and values[n][0] == values[n][1]}
 
-    def _fixed_initial(self) -> dict[int, float]:
-        return self._fixed(self.initial)
-
     def _start_given(self, p: int, fn: ca.Function) -> bool:
         """Return whether ``fn(x) = 0`` where phase ``p`` starts follows from other rows or bounds."""
-        if p > 0:
-            return self.invariants.given_by_switch(fn, self.phases[p - 1].mode, self.phases[p].mode)
-        return self.invariants.given_by_values(fn, self._fixed_initial())
+        return start_given(self.invariants, [ph.mode for ph in self.phases], p, fn, self._fixed(self.initial))
 
     def _final_given(self, i: int, bounds: tuple[float, float]) -> bool:
-        """Return whether the last phase already pins state ``i`` at its fixed final value: a
-        held contact guard, or the mode keeps the state constant at a value set where it starts."""
-        lo, hi = bounds
-        if lo != hi:
-            return False
-        inv, last = self.invariants, len(self.phases) - 1
-        mode = self.phases[last].mode
-        contact = self.model.modes[mode].contact
-        # contact guards, and guards the dynamics hold from a start that gives them (a mechanical
-        # mode's contacts, held at acceleration level)
-        held = [h for g in self.model.guards for h in [inv.held(mode, g)]
-                if g in contact or (h.order > 0 and self._start_given(last, h.phi)
-                                    and (h.rate is None or self._start_given(last, h.rate)))]
-        if any(inv.pins(h.phi, i, lo) for h in held):
-            return True
-        if not inv.constant_state(mode, i):
-            return False
-        if any(h.rate is not None and inv.pins(h.rate, i, lo) for h in held):
-            return True
-        state = ca.Function("state", [inv.x], [inv.x[i] - lo])
-        return self._start_given(last, state)
+        """Return whether the last phase already pins state ``i`` at its fixed final value."""
+        return final_given(self.invariants, [ph.mode for ph in self.phases], i, bounds,
+                           self._fixed(self.initial))
 
     def _cycle_constraints(self, add, w: ca.SX, lbw: np.ndarray, ubw: np.ndarray,
                            Xs: list[ca.SX]) -> list[ca.SX]:

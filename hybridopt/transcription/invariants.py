@@ -131,3 +131,38 @@ class Invariants:
         J = np.asarray(ca.evalf(ca.jacobian(e, self.x)), float).ravel()
         others = np.delete(J, i)
         return bool(J[i] != 0 and np.all(others == 0) and self.given_by_values(fn, {i: value}))
+
+
+def start_given(inv: Invariants, modes: list[str], p: int, fn: ca.Function,
+                initial: dict[int, float]) -> bool:
+    """Return whether ``fn(x) = 0`` where phase ``p`` (of the mode sequence ``modes``) starts
+    follows from the switch into it, or for the first phase from the fixed ``initial`` values."""
+    if p > 0:
+        return inv.given_by_switch(fn, modes[p - 1], modes[p])
+    return inv.given_by_values(fn, initial)
+
+
+def final_given(inv: Invariants, modes: list[str], i: int, bounds: tuple[float, float],
+                initial: dict[int, float]) -> bool:
+    """Return whether the last phase already pins state ``i`` at its fixed final value: a held
+    guard (a contact guard, or one the dynamics hold from a start that gives it — a mechanical
+    mode's contacts), or the mode keeps the state constant at a value set where it starts."""
+    lo, hi = bounds
+    if lo != hi:
+        return False
+    last = len(modes) - 1
+    mode = modes[last]
+    contact = inv.model.modes[mode].contact
+
+    def given(fn):
+        return start_given(inv, modes, last, fn, initial)
+
+    held = [h for g in inv.model.guards for h in [inv.held(mode, g)]
+            if g in contact or (h.order > 0 and given(h.phi) and (h.rate is None or given(h.rate)))]
+    if any(inv.pins(h.phi, i, lo) for h in held):
+        return True
+    if not inv.constant_state(mode, i):
+        return False
+    if any(h.rate is not None and inv.pins(h.rate, i, lo) for h in held):
+        return True
+    return given(ca.Function("state", [inv.x], [inv.x[i] - lo]))
