@@ -38,15 +38,29 @@ def _run(fn: Callable[[argparse.Namespace], int], args: argparse.Namespace) -> i
         print("interrupted", file=sys.stderr)
         return EXIT_SOLVER
     except BrokenPipeError:  # the reader has gone (`hybridopt check FILE | head`): stop quietly
-        # what is still buffered would fail again when the interpreter flushes stdout at exit
-        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
-        return EXIT_SOLVER
+        return _reader_gone()
     except Exception as exc:  # noqa: BLE001 - the last line of defence against a traceback
         if os.environ.get("HYBRIDOPT_DEBUG"):
             traceback.print_exc()
         print(f"error: internal failure: {type(exc).__name__}: {plain_text(str(exc))} "
               "(set HYBRIDOPT_DEBUG=1 for the traceback)", file=sys.stderr)
         return EXIT_SOLVER
+
+
+def _flushed(code: int) -> int:
+    """Return ``code`` once stdout is flushed; a reader that has gone makes it exit 1 quietly
+    (a pipe is block-buffered: most output reaches it only here, not in the command)."""
+    try:
+        sys.stdout.flush()
+    except BrokenPipeError:
+        return _reader_gone()
+    return code
+
+
+def _reader_gone() -> int:
+    # what is still buffered would fail again when the interpreter flushes stdout at exit
+    os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+    return EXIT_SOLVER
 
 
 def _overrides(args: argparse.Namespace) -> list:
@@ -564,7 +578,7 @@ def main(argv: list[str] | None = None) -> int:
         args = parser.parse_args(argv)
     except SystemExit as exc:  # argparse exits 2 on bad arguments, 0 on --help
         return int(exc.code or 0)
-    return _run(args.func, args)
+    return _flushed(_run(args.func, args))
 
 
 if __name__ == "__main__":

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -161,13 +162,15 @@ def test_a_closed_pipe_stops_quietly(tmp_path):
     """`hybridopt check FILE | head -1`: the reader goes; no traceback, no 'internal failure'."""
     path = tmp_path / "good.yaml"
     path.write_text(GOOD)
-    proc = subprocess.Popen([sys.executable, "-m", "hybridopt.cli", "check", str(path)],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)
-    first = proc.stdout.readline()
-    proc.stdout.close()  # the reader has gone
-    err = proc.stderr.read().decode()
-    assert proc.wait() == 1 and first.startswith(b"problem")
+    read_end, write_end = os.pipe()
+    os.close(read_end)  # the reader has gone before the first line: every write fails (EPIPE)
+    proc = subprocess.run([sys.executable, "-m", "hybridopt.cli", "check", str(path)],
+                          stdout=write_end, stderr=subprocess.PIPE)
+    os.close(write_end)
+    err = proc.stderr.decode()
+    assert proc.returncode == 1, err
     assert "Traceback" not in err and "internal failure" not in err and "Broken pipe" not in err
+    assert "BrokenPipeError" not in err and "Exception ignored" not in err
 
 
 def test_real_process_exit_code_and_no_traceback(tmp_path):
