@@ -360,22 +360,9 @@ class HybridTranscription:
         # switches between consecutive phases
         for p in range(len(self.phases) - 1):
             a, b = self.phases[p].mode, self.phases[p + 1].mode
-            tr = model.transitions[(a, b)]
-            xm = Xs[p][:, -1]
-            end = [self.phases[p].knots]  # the last knot of phase p
-            if tr.guard is not None:
-                add(f"switch {p}->{p + 1} guard {tr.guard}", model.guard_function(tr.guard)(xm), 0.0, 0.0,
-                    end)
-            add(f"switch {p}->{p + 1} jump", Xs[p + 1][:, 0] - model.jump_function(a, b)(xm), 0.0, 0.0,
-                end, list(model.state_names))
-            if tr.checks is not None:  # e.g. several impacting contacts' distances
-                chk = ca.Function("chk", [model.x], [tr.checks])
-                add(f"switch {p}->{p + 1} checks", chk(xm), np.array(tr.checks_lo), np.array(tr.checks_hi),
-                    end)
-            leaving = leaving_function(model, a, b)
-            if leaving is not None:  # a released contact must accelerate away under the new mode
-                add(f"switch {p}->{p + 1} release", leaving(Xs[p + 1][:, 0], Us[p + 1][:, 0]), 0.0, np.inf,
-                    [0], list(tr.leaving_labels))
+            xm, xp = Xs[p][:, -1], Xs[p + 1][:, 0]
+            self._switch_rows(add, f"switch {p}->{p + 1}", a, b, xm, xp, Us[p + 1][:, 0],
+                              [self.phases[p].knots], xp - model.jump_function(a, b)(xm))
 
         # a mechanical mode's contact holds (position, velocity) where the sequence starts,
         # unless the cycle closes through an impact (which establishes them, as every switch does)
@@ -437,6 +424,25 @@ class HybridTranscription:
         return final_given(self.invariants, [ph.mode for ph in self.phases], i, bounds,
                            self._fixed(self.initial))
 
+    def _switch_rows(self, add, label: str, a: str, b: str, xm: ca.SX, xp: ca.SX, up: ca.SX,
+                     end: list[int] | None = None, jump: ca.SX | None = None) -> None:
+        """Add what the switch ``a -> b`` asks of x⁻ (the last point before it) and of x⁺, u⁺ (the
+        first after): the guard φ(x⁻) = 0, the ``jump`` row x⁺ − g(x⁻) = 0 when given, the switch
+        checks at x⁻ (e.g. several impacting contacts' distances) and, for a release, the released
+        contacts' normal accelerations at (x⁺, u⁺) ≥ 0 (they must leave the ground)."""
+        model = self.model
+        tr = model.transitions[(a, b)]
+        if tr.guard is not None:
+            add(f"{label} guard {tr.guard}", model.guard_function(tr.guard)(xm), 0.0, 0.0, end)
+        if jump is not None:
+            add(f"{label} jump", jump, 0.0, 0.0, end, list(model.state_names))
+        if tr.checks is not None:
+            chk = ca.Function("chk", [model.x], [tr.checks])
+            add(f"{label} checks", chk(xm), np.array(tr.checks_lo), np.array(tr.checks_hi), end)
+        leaving = leaving_function(model, a, b)
+        if leaving is not None:
+            add(f"{label} release", leaving(xp, up), 0.0, np.inf, [0], list(tr.leaving_labels))
+
     def _cycle_constraints(self, add, w: ca.SX, lbw: np.ndarray, ubw: np.ndarray,
                            Xs: list[ca.SX], Us: list[ca.SX]) -> list[ca.SX]:
         """Add the long-form periodic rows (closing guard, ``g(x_T)[s] = x_0[s] + offset[s]``);
@@ -446,18 +452,8 @@ class HybridTranscription:
             return []
         first, last = self.phases[0].mode, self.phases[-1].mode
         xT = Xs[-1][:, -1]
-        if cycle.jump:
-            tr = self.model.transitions[(last, first)]
-            if tr.guard is not None:
-                add(f"cycle {last}->{first} guard {tr.guard}", self.model.guard_function(tr.guard)(xT),
-                    0.0, 0.0)
-            if tr.checks is not None:  # e.g. several impacting contacts' distances
-                chk = ca.Function("chk", [self.model.x], [tr.checks])
-                add(f"cycle {last}->{first} checks", chk(xT), np.array(tr.checks_lo),
-                    np.array(tr.checks_hi))
-            leaving = leaving_function(self.model, last, first)
-            if leaving is not None:
-                add(f"cycle {last}->{first} release", leaving(Xs[0][:, 0], Us[0][:, 0]), 0.0, np.inf)
+        if cycle.jump:  # its jump row is the periodic one below (g(x_T) against x_0 + offset)
+            self._switch_rows(add, f"cycle {last}->{first}", last, first, xT, Xs[0][:, 0], Us[0][:, 0])
         post = closing_map(self.model, cycle, first, last)(xT)
         values: dict[str, ca.SX] = {}
         rows = []
