@@ -28,10 +28,10 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from hybridopt.errors import GuessError
 from hybridopt.models import ContactModel, PathConstraint
 from hybridopt.output.files import TableCSV
 from hybridopt.transcription.base import NLP, PhaseArrays, boundary_value, label_runs, midpoint
+from hybridopt.transcription.table_guess import check_columns
 
 
 @dataclass
@@ -314,11 +314,7 @@ class ContactTranscription:
     def guess_from_table(self, table: TableCSV, path: Path) -> np.ndarray:
         """Return the start point interpolated (on normalized time) from a solution table."""
         m = self.model
-        missing = [n for n in ["t", *m.state_names, *m.input_names] if n not in table.columns]
-        if missing:
-            raise GuessError(f"{path}: guess CSV lacks column(s) {', '.join(missing)}")
-        if len(table) < 2:
-            raise GuessError(f"{path}: guess CSV needs at least two rows")
+        check_columns(table, path, ["t", *m.state_names, *m.input_names], min_rows=2)
         t = table.columns["t"]
         src = (t - t[0]) / (t[-1] - t[0])
         T = float(t[-1] - t[0])

@@ -32,7 +32,6 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from hybridopt.errors import GuessError
 from hybridopt.models import HybridModel, PathConstraint
 from hybridopt.output.files import TableCSV
 from hybridopt.transcription.algebraic import SOLVER_DEFAULTS as ALGEBRAIC_SOLVER_DEFAULTS
@@ -46,6 +45,7 @@ from hybridopt.transcription.mechanical import entry_rows, leaving_function, swi
 from hybridopt.transcription.periodic import Cycle, closing_map
 from hybridopt.transcription.residuals import measure_hybrid
 from hybridopt.transcription.schemes import Scheme, point_blocks
+from hybridopt.transcription.table_guess import phase_samples
 
 #: how a contact guard the mode's dynamics keep is imposed: "algebraic" (φ = 0 at every knot, the
 #: defects that implies left out: :mod:`~hybridopt.transcription.algebraic`), "knots" (φ = 0 at
@@ -540,53 +540,11 @@ class HybridTranscription:
         return out
 
     def guess_from_table(self, table: TableCSV, path: Path) -> np.ndarray:
-        """Return the NLP start point interpolated from a solution table.
-
-        With as many phases in the table as in the problem, each phase is interpolated on its
-        own normalized time (so a change of knot count or scheme keeps the switches aligned) and
-        its duration is taken over; otherwise the whole table is interpolated on time since the start.
-        """
-        model = self.model
-        needed = ["t", *model.state_names, *model.input_names]
-        missing = [n for n in needed if n not in table.columns]
-        if missing:
-            raise GuessError(f"{path}: guess CSV lacks column(s) {', '.join(missing)}")
-        if len(table) == 0:
-            raise GuessError(f"{path}: guess CSV has no rows")
-        t = table.columns["t"]
-        if "phase" in table.columns:
-            phase = table.columns["phase"].astype(int)
-        else:
-            # a `hybridopt simulate` CSV: a row before and one after every event share their time
-            phase = np.concatenate([[0], np.cumsum(np.diff(t) == 0)]).astype(int)
-        if not np.all(np.isfinite(t)) or np.any(np.diff(t) < 0):
-            raise GuessError(f"{path}: guess CSV column t is not finite and non-decreasing")
-        values = np.array([table.columns[n] for n in model.state_names + model.input_names])
-        ids = list(dict.fromkeys(phase.tolist()))
-        trajs = []
-        if len(ids) == len(self.phases):
-            for ph, pid in zip(self.phases, ids):
-                rows = phase == pid
-                tp = t[rows]
-                dur = float(tp[-1] - tp[0]) if len(tp) > 1 else ph.duration_guess()
-                lo, hi = ph.duration_bounds()
-                dur = min(max(dur, lo), hi)
-                frac_src = (tp - tp[0]) / (tp[-1] - tp[0]) if len(tp) > 1 else np.zeros(1)
-                V = np.array([np.interp(self.fractions(ph), frac_src, v[rows]) for v in values])
-                trajs.append(self._trajectory(ph, V, dur))
-        else:
-            total_src = float(t[-1] - t[0])
-            guesses = [ph.duration_guess() for ph in self.phases]
-            scale = total_src / sum(guesses) if sum(guesses) > 0 else 1.0
-            t0 = 0.0
-            for ph, g in zip(self.phases, guesses):
-                lo, hi = ph.duration_bounds()
-                dur = min(max(g * scale, lo), hi)
-                tp = t0 + dur * self.fractions(ph)
-                V = np.array([np.interp(tp, t - t[0], v) for v in values])
-                trajs.append(self._trajectory(ph, V, dur))
-                t0 += dur
-        return self.pack(trajs)
+        """Return the NLP start point interpolated from a solution table, phase by phase when
+        it has as many phases as the problem (:mod:`~hybridopt.transcription.table_guess`)."""
+        names = [*self.model.state_names, *self.model.input_names]
+        return self.pack([self._trajectory(ph, V, dur) for ph, (V, dur) in
+                          zip(self.phases, phase_samples(table, path, self.phases, self.fractions, names))])
 
     def _trajectory(self, ph: PhaseSpec, V: np.ndarray, duration: float) -> PhaseTrajectory:
         return PhaseTrajectory(ph.index, ph.mode, duration * self.fractions(ph), V[:self.nx],
