@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import io as _io
 from pathlib import Path
 
 import numpy as np
@@ -120,10 +119,7 @@ def write_plot(result: HybridTrackingResult, path: str | Path) -> Path:
     ax.legend(fontsize=7, ncol=max(1, len(result.input_names)))
     fig.suptitle(f"hybrid TVLQR tracking ({result.jump_update} at the switches)")
     fig.tight_layout()
-    buf = _io.BytesIO()
-    fig.savefig(buf, format="png", dpi=90)
-    plt.close(fig)
-    return files.write_bytes(path, buf.getvalue())
+    return files.write_figure(path, fig, dpi=90)
 
 
 def _fmt_time_errors(errs: list) -> str:

@@ -18,7 +18,6 @@ Multi-phase problems are tracked through their switches by :mod:`hybridopt.contr
 
 from __future__ import annotations
 
-import io as _io
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -318,10 +317,7 @@ def write_plot(result: TrackingResult, path: str | Path) -> Path:
             ax.axvline(result.reference_duration, color="0.4", lw=0.8)
     fig.suptitle(f"{result.controller.upper()} tracking ({result.spec.reference})")
     fig.tight_layout()
-    buf = _io.BytesIO()
-    fig.savefig(buf, format="png", dpi=100)
-    plt.close(fig)
-    return files.write_bytes(path, buf.getvalue())
+    return files.write_figure(path, fig, dpi=100)
 
 
 # -- the `hybridopt track` pipeline ------------------------------------------------------------

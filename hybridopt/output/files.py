@@ -120,6 +120,16 @@ def write_bytes(path: str | Path, data: bytes) -> Path:
     return path
 
 
+def write_figure(path: str | Path, fig: Any, dpi: float) -> Path:
+    """Write a matplotlib figure to ``path`` as PNG, atomically, and close it."""
+    import matplotlib.pyplot as plt  # loaded already: the figure was made with it
+
+    buf = _io.BytesIO()
+    fig.savefig(buf, format="png", dpi=dpi)
+    plt.close(fig)
+    return write_bytes(path, buf.getvalue())
+
+
 def write_text(path: str | Path, text: str) -> Path:
     return write_bytes(path, text.encode("utf-8"))
 

@@ -45,10 +45,7 @@ def _drawing(solution):
 
 
 def _save(fig, path: Path) -> Path:
-    buf = _io.BytesIO()
-    fig.savefig(buf, format="png", dpi=110)
-    plt.close(fig)
-    return files.write_bytes(path, buf.getvalue())
+    return files.write_figure(path, fig, dpi=110)
 
 
 def switch_times(solution) -> list[float]:

@@ -8,12 +8,11 @@ a path into the point's ``summary.json`` (``phases[2].duration``, ``verification
 
 from __future__ import annotations
 
-import io
 import math
 from pathlib import Path
 from typing import Any
 
-from hybridopt.output.files import write_bytes, write_csv, write_json
+from hybridopt.output.files import write_csv, write_figure, write_json
 from hybridopt.study.grid import Axis, Point
 from hybridopt.study.overrides import FieldPath
 
@@ -154,7 +153,4 @@ def plot_sweep(path: Path, rows: list[dict[str, Any]], axes: list[Axis], fields:
                 ax.legend()
         ax.set_title(name)
     fig.tight_layout()
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=110)
-    plt.close(fig)
-    return write_bytes(path, buf.getvalue())
+    return write_figure(path, fig, dpi=110)
