@@ -7,9 +7,9 @@ import math
 
 import numpy as np
 import pytest
-from test_simulation import H0, E, G, ball  # the bouncing ball the event simulator is tested on
+from test_simulation import H0, E, G, ball, brick  # the ball and the friction brick of the simulators' tests
 
-from hybridopt.models import ContactModel, HybridModel
+from hybridopt.models import HybridModel
 from hybridopt.simulation import events, time_stepping
 from hybridopt.simulation.events import SimOptions, simulate_hybrid
 from hybridopt.simulation.local_check import phase_replays
@@ -28,20 +28,6 @@ def oscillator() -> HybridModel:
     u = m.input("u")
     m.add_mode("free", {"x": v, "v": -x + u})
     return m
-
-
-def brick() -> ContactModel:
-    """A 2 kg brick on the ground with friction 0.5, pushed by fx (bound)."""
-    m = ContactModel("brick")
-    x, y = m.coordinate("x"), m.coordinate("y")
-    m.velocity("vx")
-    m.velocity("vy")
-    fx = m.input("fx")
-    mass, g = m.param("m", 2.0), m.param("g", G)
-    m.set_mass([[mass, 0], [0, mass]])
-    m.set_forces({"vx": fx, "vy": -mass * g})
-    m.add_contact("ground", y, tangent=x, friction=0.5)
-    return m.bind()
 
 
 def _plan(scheme: str, stride: int, t: np.ndarray, u: np.ndarray) -> Plan:
@@ -134,7 +120,7 @@ def test_segment_polynomials_are_the_interpolant(scheme, stride):
 def test_contact_step_from_a_guess_reaches_the_same_fixed_point():
     """The implicit QP step started at another iterate (a plan's next knot) converges to the
     same step as from its start (the brick landing with friction)."""
-    stepper = TimeStepper(brick(), QPOptions(h=0.01, implicit=True))
+    stepper = TimeStepper(brick().bind(), QPOptions(h=0.01, implicit=True))
     q, v, u = np.array([0.0, 0.004]), np.array([1.0, -0.5]), np.array([0.3])
     plain = stepper.step(q, v, u)
     warm = stepper.step(q, v, u, guess=(q + 0.01 * np.array([0.9, -0.4]), np.array([0.9, -0.4])))
@@ -164,7 +150,7 @@ def test_a_one_phase_plan_shares_its_replay_with_the_global_one():
 def test_contact_steps_at_once_are_the_steps_one_by_one():
     """``step_many`` (each stage of all steps in one mapped call) iterates every column as
     ``step`` does: the same states, impulses and friction rounds (landing, sliding, flying)."""
-    stepper = TimeStepper(brick(), QPOptions(h=0.01, implicit=True))
+    stepper = TimeStepper(brick().bind(), QPOptions(h=0.01, implicit=True))
     Q = np.array([[0.0, 0.1, 0.2, 0.3], [0.004, 0.0, 0.5, 0.0]])
     V = np.array([[1.0, 2.0, 0.0, 0.01], [-0.5, 0.0, 1.0, 0.0]])
     U = np.array([[0.3, -1.0, 0.0, 20.0]])
@@ -179,7 +165,7 @@ def test_contact_steps_at_once_are_the_steps_one_by_one():
 
 
 def _brick_stepper(implicit: bool) -> TimeStepper:
-    return TimeStepper(brick(), QPOptions(h=0.01, implicit=implicit))
+    return TimeStepper(brick().bind(), QPOptions(h=0.01, implicit=implicit))
 
 
 @pytest.mark.parametrize("rounds", [1, 3])
