@@ -218,11 +218,7 @@ def design(model: HybridModel, plan: Plan, layout: StateLayout, Q: Any, R: np.nd
         ph = plan.phases[p]
         f, base, N, h, Xs, Um = data[p]
         lin = Linearization.of(f, layout, h)
-        As, Bs = [], []
-        for n in range(N):
-            A, B = lin.reduced(Xs[n], Um[n], xnext=Xs[n + 1])
-            As.append(A)
-            Bs.append(B)
+        As, Bs = lin.along(Xs, Um[:N])
         K, P = tvlqr(As, Bs, Qm, Rm, P_next)
         last = p == len(plan.phases) - 1
         u_after = u_end if last else base.U[:, -1]

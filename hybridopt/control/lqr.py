@@ -407,6 +407,12 @@ class Linearization:
             xnext = np.array(self.step(x, u)).reshape(-1)
         return self.layout.reduce(A, B, x, xnext)
 
+    def along(self, X: np.ndarray, U: np.ndarray) -> tuple[list[np.ndarray], list[np.ndarray]]:
+        """Return the reduced (Ã_n, B̃_n) about each step (X[n], U[n]) -> X[n+1] of a trajectory
+        (rows are time steps; X has one more than U)."""
+        pairs = [self.reduced(X[n], U[n], xnext=X[n + 1]) for n in range(len(U))]
+        return [A for A, _ in pairs], [B for _, B in pairs]
+
 
 @dataclass
 class LQRController:
@@ -474,11 +480,7 @@ def tvlqr_about(lin: Linearization, xbar: np.ndarray, ubar: np.ndarray, Q, R, Qf
         Pend = dare(Aend, Bend, Qm, Rm, layout.reduced_names)
     else:
         Pend = layout.weights(Qf)
-    As, Bs = [], []
-    for n in range(N):
-        A, B = lin.reduced(xbar[n], ubar[n], xnext=xbar[n + 1])
-        As.append(A)
-        Bs.append(B)
+    As, Bs = lin.along(xbar, ubar)
     K, P = tvlqr(As, Bs, Qm, Rm, Pend)
     K.append(gain(Aend, Bend, Pend, Rm))
     return TVLQRController(layout, t0, lin.dt, xbar, np.vstack([ubar, uend]), K, P)
