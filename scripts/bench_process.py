@@ -58,9 +58,12 @@ def hopper_config(knots: int, plot: bool, directory: Path) -> Path:
 
 
 def timed_process(cmd: list[str]) -> float:
+    """Wall time of one process. PYTHONDONTWRITEBYTECODE is removed, not set to "0": Python
+    reads any non-empty value as set, and a source newer than its stale .pyc would then be
+    compiled again in every process, as it is not on a user's machine after the first run."""
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
     t0 = time.perf_counter()
-    subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                   env={**os.environ, "PYTHONDONTWRITEBYTECODE": "0"})
+    subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env)
     return time.perf_counter() - t0
 
 
