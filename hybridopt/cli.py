@@ -122,6 +122,19 @@ def cmd_check(args: argparse.Namespace) -> int:
 
 
 def cmd_solve(args: argparse.Namespace) -> int:
+    from hybridopt.output.plot_worker import PlotWorker
+
+    # started first, so that matplotlib loads in the worker while CasADi loads here; closed
+    # unused when the problem file turns the plot off
+    worker = PlotWorker.start()
+    try:
+        return _solve(args, worker)
+    finally:
+        if worker is not None:
+            worker.close()
+
+
+def _solve(args: argparse.Namespace, worker) -> int:
     from hybridopt.simulation.verify import format_block
     from hybridopt.solve.diagnose import format_diagnosis
     from hybridopt.solve.refine import format_rounds
@@ -131,7 +144,8 @@ def cmd_solve(args: argparse.Namespace) -> int:
     done = run(_load(args), force=args.force, animate=args.animate, report=args.report,
                verbose=not args.quiet, verify=not args.no_verify, tolerances=tolerances,
                show=None if args.quiet else print,
-               overrides=[o.origin for o in _overrides(args)] if args.set else None)
+               overrides=[o.origin for o in _overrides(args)] if args.set else None,
+               plot_worker=worker)
     solution = done.solution
     summary = solution.summary
     print()

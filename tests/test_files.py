@@ -62,12 +62,14 @@ from conftest import no_internal_failure, run_cli  # noqa: E402
 BALL = Path(__file__).parent.parent / "configs" / "ball.yaml"
 
 
-def _solve_killed(out: Path, at: str = "hybridopt.output.plots.plot_solution") -> int:
-    """Solve the ball into ``out`` in a child process that dies like ``kill -9`` when ``at`` is called."""
-    module, fn = at.rsplit(".", 1)
+def _solve_killed(out: Path) -> int:
+    """Solve the ball into ``out`` in a child process that dies like ``kill -9`` when solution.png
+    is to be written (drawn here, or taken from the plot worker)."""
     code = textwrap.dedent(f"""
-        import os, sys, {module} as m
-        setattr(m, {fn!r}, lambda *a, **k: os._exit(9))
+        import os, sys
+        import hybridopt.output.plots as plots, hybridopt.output.plot_worker as worker
+        plots.plot_solution = lambda *a, **k: os._exit(9)
+        worker.PlotWorker.result = lambda *a, **k: os._exit(9)
         from hybridopt.cli import main
         sys.exit(main(["solve", {str(BALL)!r}, "--out", {str(out)!r}, "--quiet"]))
     """)

@@ -203,7 +203,7 @@ def test_outputs_show_the_gait(solution, tmp_path):
     """solution.png and a real-time animation.gif (25 frames a second over the whole motion)."""
     from PIL import Image
 
-    from hybridopt.output.plots import contact_points
+    from hybridopt.output.figure_data import contact_points
 
     files = solution.write(tmp_path, csv=False, plot=True, animate=True)
     assert tmp_path / "solution.png" in files and tmp_path / "animation.gif" in files
@@ -221,7 +221,7 @@ def test_outputs_show_the_gait(solution, tmp_path):
 def test_ball_animates_with_its_impacts_marked(tmp_path):
     from PIL import Image
 
-    from hybridopt.output.plots import contact_points
+    from hybridopt.output.figure_data import contact_points
 
     ball = converged(hybridopt.load(CONFIG.parent / "ball.yaml").solve(verify=False))
     ball.write(tmp_path, csv=False, plot=False, animate=True)

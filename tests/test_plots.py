@@ -8,7 +8,7 @@ import pytest
 
 import hybridopt
 from hybridopt.cli import main
-from hybridopt.output import plots, templates
+from hybridopt.output import figure, templates
 from hybridopt.output.results import load_result
 
 pytestmark = pytest.mark.solve
@@ -29,18 +29,18 @@ def hop(tmp_path_factory):
 def figures(monkeypatch):
     """Capture the figures plot_solution saves: [(panel titles, lines per panel, dashed lines)]."""
     seen = []
-    save = plots._save
+    save = figure._png
 
-    def capture(fig, path):
+    def capture(fig):
         axes = fig.get_axes()
         seen.append({"titles": [a.get_title(loc="left") or a.get_title() for a in axes],
                      "lines": [[ln.get_label() for ln in a.get_lines() if ln.get_linestyle() == "-"]
                                for a in axes],
                      "switches": [sum(ln.get_linestyle() == "--" for ln in a.get_lines()) for a in axes],
                      "bands": [len(a.patches) for a in axes]})
-        return save(fig, path)
+        return save(fig)
 
-    monkeypatch.setattr(plots, "_save", capture)
+    monkeypatch.setattr(figure, "_png", capture)
     return seen
 
 

@@ -24,8 +24,8 @@ import numpy as np
 
 from hybridopt.errors import ResultError
 from hybridopt.output import files
+from hybridopt.output.figure_data import body_paths, contact_points, sample_frames, switch_times
 from hybridopt.output.groups import Panel, panels
-from hybridopt.output.plots import body_paths, contact_points, sample_frames, switch_times
 
 _BAND = ["rgba(31,119,180,0.13)", "rgba(255,127,14,0.15)", "rgba(44,160,44,0.15)",
          "rgba(148,103,189,0.15)", "rgba(188,189,34,0.15)", "rgba(127,127,127,0.15)"]

@@ -11,6 +11,7 @@ verification. ``run(path)`` adds loading and writing around it.
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
 from hybridopt.models import HybridModel
@@ -37,9 +38,13 @@ def verify_options(problem: Problem, tolerances: dict[str, float] | None = None)
 
 
 def solve(problem: Problem, verbose: bool = False, verify: bool = True,
-          tr: Transcription | None = None, tolerances: dict[str, float] | None = None) -> Solution:
+          tr: Transcription | None = None, tolerances: dict[str, float] | None = None,
+          solved: Callable[[Solution], None] | None = None) -> Solution:
     """Build the problem's NLP (or take ``tr``, built already), run its strategy, unpack,
-    measure (and replay, ``verify``, with the file's tolerances updated by ``tolerances``)."""
+    measure (and replay, ``verify``, with the file's tolerances updated by ``tolerances``).
+
+    ``solved`` gets the solution once it is unpacked, before the error estimate, the diagnosis
+    and the verification (the CLI hands it to the process drawing solution.png)."""
     start = time.perf_counter()
     tr = tr or problem.transcribe()
     w0 = initial_point(problem, tr)
@@ -59,6 +64,8 @@ def solve(problem: Problem, verbose: bool = False, verify: bool = True,
         summary["refinement"] = refinement
     solution = Solution(problem.name, list(problem.model.state_names), list(problem.model.input_names),
                         tr.phase_arrays(traj), summary, scheme=tr.scheme_name, problem=problem)
+    if solved is not None:
+        solved(solution)
     errors = None
     if isinstance(problem.model, HybridModel):
         errors = local_errors(problem.model, mesh.plan_of(tr, traj))  # the estimate and the check

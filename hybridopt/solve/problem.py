@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -85,10 +86,13 @@ class Problem:
         return self.complementarity
 
     def solve(self, verbose: bool = False, verify: bool = True,
-              tr: Transcription | None = None, tolerances: dict[str, float] | None = None) -> Solution:
+              tr: Transcription | None = None, tolerances: dict[str, float] | None = None,
+              solved: Callable[[Solution], None] | None = None) -> Solution:
         """Build the NLP, run Ipopt, unpack and measure the answer (and replay it, ``verify``,
-        with the file's ``verify:`` tolerances updated by ``tolerances``)."""
-        return pipeline.solve(self, verbose=verbose, verify=verify, tr=tr, tolerances=tolerances)
+        with the file's ``verify:`` tolerances updated by ``tolerances``); ``solved`` is called
+        with the solution as soon as it is unpacked, before the measurements."""
+        return pipeline.solve(self, verbose=verbose, verify=verify, tr=tr, tolerances=tolerances,
+                              solved=solved)
 
     # -- reporting ---------------------------------------------------------------------------
     def describe(self, tr: Transcription | None = None) -> str:

@@ -6,7 +6,9 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from hybridopt.output.figure_data import solution_figure
 from hybridopt.output.files import OutputDir
+from hybridopt.output.plot_worker import PlotWorker
 from hybridopt.solve.problem import Problem
 from hybridopt.solve.solution import Solution, output_files
 from hybridopt.spec.problem_file import load_problem
@@ -24,7 +26,7 @@ class Run:
 def run(path: str | Path | Problem, *, out: str | None = None, force: bool = False, animate: bool = False,
         report: bool = False, verbose: bool = False, verify: bool = True,
         tolerances: dict[str, float] | None = None, show: Callable[[str], None] | None = None,
-        overrides: list[str] | None = None) -> Run:
+        overrides: list[str] | None = None, plot_worker: PlotWorker | None = None) -> Run:
     """Solve the problem file ``path`` and write its outputs (``animate``, ``report``: also the
     animation and report.html, whatever the file's ``output`` says).
 
@@ -32,7 +34,8 @@ def run(path: str | Path | Problem, *, out: str | None = None, force: bool = Fal
     solve time is spent); the NLP is built once, for ``show`` (given the problem's description)
     and for the solve. ``tolerances`` (``atol``, ``rtol``) override the file's ``verify:`` section.
     ``path`` may be a problem loaded already (e.g. with ``--set`` overrides, which ``overrides``
-    records in the summary).
+    records in the summary). solution.png is drawn by ``plot_worker`` (one is started when none
+    is given), a second process that loads matplotlib while this one solves.
     """
     problem = path if isinstance(path, Problem) else load_problem(path, out_override=out)
     opts = problem.output
@@ -40,15 +43,25 @@ def run(path: str | Path | Problem, *, out: str | None = None, force: bool = Fal
     opts.report = opts.report or report
     guard = OutputDir(opts.dir, force=force)  # refused, unwritable or locked: before any solve time
     guard.check(output_files(csv=opts.csv, plot=opts.plot, animate=opts.animate, report=opts.report))
+    worker = plot_worker
+    if not opts.plot and worker is not None:
+        worker.close()
+        worker = None
+    elif opts.plot and worker is None:
+        worker = PlotWorker.start()
     try:
         tr = problem.transcribe()
         if show is not None:
             show(problem.describe(tr) + "\n")
-        solution = problem.solve(verbose=verbose, verify=verify, tr=tr, tolerances=tolerances)
+        solved = (lambda s: worker.submit(solution_figure(s))) if worker is not None else None
+        solution = problem.solve(verbose=verbose, verify=verify, tr=tr, tolerances=tolerances,
+                                 solved=solved)
         if overrides:
             solution.summary["overrides"] = list(overrides)
         files = solution.write(opts.dir, csv=opts.csv, plot=opts.plot, animate=opts.animate,
-                               force=force, report=opts.report)
+                               force=force, report=opts.report, figure=worker)
     finally:
+        if worker is not None:
+            worker.close()
         guard.release()
     return Run(problem, solution, files)

@@ -4,10 +4,13 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from hybridopt.output import files
 from hybridopt.transcription.base import PhaseArrays
+
+if TYPE_CHECKING:
+    from hybridopt.output.plot_worker import PlotWorker
 
 
 def output_files(*, csv: bool, plot: bool, animate: bool, report: bool = False) -> list[str]:
@@ -93,8 +96,10 @@ class Solution:
         return files.write_csv(path, header, rows)
 
     def write(self, out_dir: str | Path, *, csv: bool = True, plot: bool = True,
-              animate: bool = False, force: bool = False, report: bool = False) -> list[Path]:
-        """Write the outputs into ``out_dir``; return the files written."""
+              animate: bool = False, force: bool = False, report: bool = False,
+              figure: PlotWorker | None = None) -> list[Path]:
+        """Write the outputs into ``out_dir``; return the files written. ``figure``: a worker
+        drawing solution.png already (it is drawn here when the worker returns nothing)."""
         out = Path(out_dir)
         guard = files.OutputDir(out, force=force)
         # the journal first (output/files.py): what this run writes, before it writes it
@@ -107,10 +112,14 @@ class Solution:
                 if rows:
                     written.append(files.write_csv(out / "collocation.csv", header, rows))
             if plot:
-                # matplotlib loads only when a figure is written (it is most of the import time)
-                from hybridopt.output.plots import plot_solution
+                png = figure.result() if figure is not None else None
+                if png is not None:
+                    written.append(files.write_bytes(out / "solution.png", png))
+                else:
+                    # matplotlib loads only when a figure is drawn here (most of the import time)
+                    from hybridopt.output.plots import plot_solution
 
-                written.append(plot_solution(self, out / "solution.png"))
+                    written.append(plot_solution(self, out / "solution.png"))
             if animate:
                 from hybridopt.output.plots import animate_solution
 
