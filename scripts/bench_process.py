@@ -13,7 +13,7 @@ The ratio reported is the median over pairs of hybridopt's wall time / the scrip
 a load change on the shared machine hits both sides of a pair alike), with the medians of each
 side and Ipopt's iterations on both sides.
 
-    python scripts/bench_process.py [--knots 20,160] [--pairs 5] [--no-plot] [--no-verify]
+    python scripts/bench_process.py [--knots 20,160] [--pairs 5] [--no-plot] [--no-verify] [--inline-plot]
 """
 
 from __future__ import annotations
@@ -57,17 +57,18 @@ def hopper_config(knots: int, plot: bool, directory: Path) -> Path:
     return f
 
 
-def timed_process(cmd: list[str]) -> float:
+def timed_process(cmd: list[str], extra_env: dict[str, str] | None = None) -> float:
     """Wall time of one process. PYTHONDONTWRITEBYTECODE is removed, not set to "0": Python
     reads any non-empty value as set, and a source newer than its stale .pyc would then be
     compiled again in every process, as it is not on a user's machine after the first run."""
     env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+    env.update(extra_env or {})
     t0 = time.perf_counter()
     subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env)
     return time.perf_counter() - t0
 
 
-def pairs(knots: int, n: int, plot: bool, verify: bool, tmp: Path) -> dict:
+def pairs(knots: int, n: int, plot: bool, verify: bool, tmp: Path, inline_plot: bool = False) -> dict:
     """Run ``n`` interleaved pairs; return the medians, the paired ratio and the iterations."""
     cfg = hopper_config(knots, plot, tmp)
     exe = str(Path(sys.executable).with_name("hybridopt"))
@@ -75,16 +76,17 @@ def pairs(knots: int, n: int, plot: bool, verify: bool, tmp: Path) -> dict:
     if not verify:
         ours.append("--no-verify")
     theirs = [sys.executable, str(Path(__file__).resolve()), "--hand", str(knots), "--dir", str(tmp)]
-    timed_process(ours)  # warm the file cache and bytecode once
+    env = {"HYBRIDOPT_PLOT_WORKER": "0"} if inline_plot else None
+    timed_process(ours, env)  # warm the file cache and bytecode once
     timed_process(theirs)
     a, b = [], []
     for i in range(n):
         if i % 2 == 0:
-            a.append(timed_process(ours))
+            a.append(timed_process(ours, env))
             b.append(timed_process(theirs))
         else:
             b.append(timed_process(theirs))
-            a.append(timed_process(ours))
+            a.append(timed_process(ours, env))
     summary = json.loads((tmp / f"out{knots}" / "summary.json").read_text())
     hand = json.loads((tmp / "hand.json").read_text())
     return {"knots": knots, "hybridopt": statistics.median(a), "hand": statistics.median(b),
@@ -100,6 +102,8 @@ def main() -> None:
     ap.add_argument("--pairs", type=int, default=5)
     ap.add_argument("--no-plot", action="store_true", help="hybridopt writes no solution.png")
     ap.add_argument("--no-verify", action="store_true", help="hybridopt skips the verification")
+    ap.add_argument("--inline-plot", action="store_true",
+                    help="hybridopt draws solution.png in its own process (HYBRIDOPT_PLOT_WORKER=0)")
     ap.add_argument("--hand", type=int, default=None, help=argparse.SUPPRESS)
     ap.add_argument("--dir", type=Path, default=None, help=argparse.SUPPRESS)
     args = ap.parse_args()
@@ -108,11 +112,12 @@ def main() -> None:
         return
     load = os.getloadavg()[0]
     print(f"# load average {load:.1f}; {args.pairs} pairs; plot {'off' if args.no_plot else 'on'}; "
-          f"verification {'off' if args.no_verify else 'on'}")
+          f"verification {'off' if args.no_verify else 'on'}"
+          + ("; solution.png drawn inline" if args.inline_plot and not args.no_plot else ""))
     print("knots  hybridopt [s]  hand script [s]  paired ratio  iterations (hybridopt / hand)  objective")
     with tempfile.TemporaryDirectory(prefix="bench_process_") as d:
         for k in (int(s) for s in args.knots.split(",")):
-            r = pairs(k, args.pairs, not args.no_plot, not args.no_verify, Path(d))
+            r = pairs(k, args.pairs, not args.no_plot, not args.no_verify, Path(d), args.inline_plot)
             print(f"{k:5d}  {r['hybridopt']:13.3f}  {r['hand']:15.3f}  {r['ratio']:12.3f}  "
                   f"{r['iterations']:>12d} / {r['hand_iterations']:<14d}  {r['objective']:.7f} / "
                   f"{r['hand_objective']:.7f}  verification ok: {r['verification']}")

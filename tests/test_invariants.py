@@ -222,3 +222,16 @@ def test_radau_full_rank_and_the_left_out_rows_hold(tmp_path):
     assert rank == rows
     solution = converged(hybridopt.load(path, out=str(tmp_path / "out")).solve(verify=False))
     assert solution.summary["residuals"]["max_defect"] < 1e-9
+
+
+@pytest.mark.unit
+def test_sample_points_fill_the_box_in_every_coordinate():
+    from hybridopt.transcription.invariants import sample_points
+
+    x, u = sample_points([3, 2], 12)
+    assert x.shape == (3, 12) and u.shape == (2, 12)
+    both = np.vstack([x, u])
+    assert np.all(np.abs(both) <= 2.0) and len(np.unique(both.round(12))) == both.size
+    # each coordinate reaches both halves of [-2, 2] (a low-discrepancy sequence, not a grid line)
+    assert np.all((both > 0.5).any(axis=1)) and np.all((both < -0.5).any(axis=1))
+    assert np.array_equal(sample_points([3, 2], 12)[0], x)  # deterministic

@@ -120,14 +120,20 @@ def write_bytes(path: str | Path, data: bytes) -> Path:
     return path
 
 
-def write_figure(path: str | Path, fig: Any, dpi: float) -> Path:
-    """Write a matplotlib figure to ``path`` as PNG, atomically, and close it."""
+def figure_png(fig: Any, dpi: float) -> bytes:
+    """Return a matplotlib figure as PNG bytes, and close it."""
     import matplotlib.pyplot as plt  # loaded already: the figure was made with it
 
     buf = _io.BytesIO()
-    fig.savefig(buf, format="png", dpi=dpi)
+    # zlib level 1: a tenth larger than the default 6, its encoding a fraction of the time
+    fig.savefig(buf, format="png", dpi=dpi, pil_kwargs={"compress_level": 1})
     plt.close(fig)
-    return write_bytes(path, buf.getvalue())
+    return buf.getvalue()
+
+
+def write_figure(path: str | Path, fig: Any, dpi: float) -> Path:
+    """Write a matplotlib figure to ``path`` as PNG, atomically, and close it."""
+    return write_bytes(path, figure_png(fig, dpi))
 
 
 def write_text(path: str | Path, text: str) -> Path:

@@ -14,7 +14,7 @@ out when something else gives it: after a switch, the jump (φ∘g ≡ 0, or φ�
 switch, whose row ``φ_guard(x⁻) = 0`` is imposed), in the first phase the fixed ``initial`` values.
 
 "≡ 0" is decided structurally (the expression does not depend on the symbols) or else by
-evaluation at :data:`SAMPLES` random points, where every finite value must be within
+evaluation at :data:`SAMPLES` sample points, where every finite value must be within
 :data:`TOLERANCE` × (1 + the largest |argument|) of zero.
 """
 
@@ -27,7 +27,7 @@ import numpy as np
 
 from hybridopt.models import HybridModel
 
-#: random points at which an expression that is not structurally constant is evaluated
+#: sample points at which an expression that is not structurally constant is evaluated
 SAMPLES = 12
 #: an expression counts as identically zero when every finite sample is at most this (relative)
 TOLERANCE = 1e-10
@@ -35,24 +35,47 @@ TOLERANCE = 1e-10
 
 def identically_zero(expr: ca.SX, syms: list[ca.SX], seed: int = 0) -> bool:
     """Return whether ``expr`` vanishes for all values of ``syms`` (structurally, or at
-    :data:`SAMPLES` random points within :data:`TOLERANCE`)."""
+    :data:`SAMPLES` sample points within :data:`TOLERANCE`)."""
     expr = ca.simplify(ca.SX(expr))
     if all(not ca.depends_on(expr, s) for s in syms if s.numel()):
         value = np.asarray(ca.evalf(expr), float)
         return bool(np.all(np.abs(value) <= TOLERANCE))
-    fn = ca.Function("probe", syms, [expr])
-    rng = np.random.default_rng(seed)
-    finite = 0
-    for _ in range(SAMPLES):
-        args = [rng.uniform(-2.0, 2.0, s.shape) for s in syms]
-        value = np.asarray(fn(*args), float)
-        if not np.all(np.isfinite(value)):
-            continue
-        finite += 1
-        scale = 1.0 + max((float(np.max(np.abs(a))) for a in args if a.size), default=0.0)
-        if np.any(np.abs(value) > TOLERANCE * scale):
-            return False
-    return finite >= SAMPLES // 2
+    fn = ca.Function("probe", syms, [ca.vec(expr)])
+    points = sample_points([s.numel() for s in syms], SAMPLES, seed)
+    # the mapped probe takes sample k's value of a symbol as the k-th block of its columns
+    args = [np.hstack([p[:, k].reshape(s.shape, order="F") for k in range(SAMPLES)])
+            for p, s in zip(points, syms)]
+    values = np.asarray(fn.map(SAMPLES)(*args), float).reshape(-1, SAMPLES, order="F")
+    finite = np.all(np.isfinite(values), axis=0)
+    spread = np.vstack([p for p in points if p.size] or [np.zeros((1, SAMPLES))])
+    scale = 1.0 + np.max(np.abs(spread), axis=0)
+    if np.any(np.abs(values[:, finite]) > TOLERANCE * scale[finite]):
+        return False
+    return int(finite.sum()) >= SAMPLES // 2
+
+
+def sample_points(sizes: list[int], count: int, seed: int = 0) -> list[np.ndarray]:
+    """Return ``count`` points in [-2, 2] for symbols of ``sizes`` entries (one array of shape
+    (size, count) each): a Kronecker sequence, frac(k·√p) for the j-th prime p, shifted by ``seed``.
+
+    Deterministic and well spread in every coordinate, as random points would be, without
+    loading numpy's random module at start-up."""
+    n = sum(sizes)
+    primes = _primes(n)
+    k = np.arange(1, count + 1)[None, :] + seed * count
+    u = np.mod(k * np.sqrt(np.asarray(primes, float))[:, None], 1.0)
+    flat = 4.0 * u - 2.0
+    return np.split(flat, np.cumsum(sizes)[:-1], axis=0)
+
+
+def _primes(n: int) -> list[int]:
+    out: list[int] = []
+    c = 2
+    while len(out) < n:
+        if all(c % p for p in out if p * p <= c):
+            out.append(c)
+        c += 1
+    return out
 
 
 def is_linear(expr: ca.SX, x: ca.SX, others: list[ca.SX]) -> bool:
