@@ -109,4 +109,6 @@ def _summary(problem: Problem, tr: Transcription, traj: Any, outcome: Outcome,
                                       "residual": comp, "stages": [s.as_dict() for s in outcome.stages]}
     if schedule is not None:
         summary["contact_schedule"] = schedule
+    if outcome.coarse_start is not None:
+        summary["coarse_start"] = outcome.coarse_start
     return summary

@@ -12,6 +12,7 @@ import casadi as ca
 
 from hybridopt.models import ContactModel, HybridModel, PathConstraint
 from hybridopt.solve import pipeline
+from hybridopt.solve.coarse_start import CoarseStart, coarse_knots
 from hybridopt.solve.complementarity import CoarseToFine, horizon_levels
 from hybridopt.solve.guess import initial_point
 from hybridopt.solve.solution import Solution
@@ -70,6 +71,8 @@ class Problem:
     refine: Any = None
     #: ``transcription.invariants``: how a held contact guard is imposed ("algebraic", "knots", "once")
     invariants: str = "algebraic"
+    #: ``transcription.coarse``: knots of the coarse-grid start, False for none, None by the rule
+    coarse: int | bool | None = None
 
     def transcribe(self) -> Transcription:
         """Return the NLP of this problem (the transcription of its method)."""
@@ -78,6 +81,9 @@ class Problem:
     def strategy(self):
         """Return how the NLP is solved: the complementarity strategy, or one direct solve."""
         if self.complementarity is None:
+            knots = coarse_knots([ph.knots for ph in self.phases], self.coarse)
+            if knots is not None and self.guess == "linear":
+                return CoarseStart(tuple(knots))
             # a CSV guess is near a solution: Ipopt starts with a small barrier parameter
             return Direct(warm=self.guess not in ("linear", "simulate"))
         levels = horizon_levels(self.horizon["knots"], self.horizon.get("coarse"))
@@ -128,6 +134,9 @@ class Problem:
                 f"{a}->{b}" + (f" on {t.guard}" if t.guard else "") for (a, b), t in m.transitions.items())
                 if m.transitions else "transitions (none)")
             lines.append(f"scheme    {self.scheme.describe()}")
+            strategy = self.strategy()
+            if isinstance(strategy, CoarseStart):
+                lines.append(f"strategy  {strategy.describe()} (transcription.coarse)")
             if self.refine is not None:
                 lines.append(f"refine    to local error {self.refine.tol:g}, at most "
                              f"{self.refine.max_rounds} round(s)")

@@ -55,6 +55,7 @@ class Outcome:
     tol: float | None = None
     stages: list[Stage] = field(default_factory=list)
     lam_x: np.ndarray | None = None  # the bound multipliers of the last solve, when known
+    coarse_start: dict[str, Any] | None = None  # the coarse-grid solve that gave the start
 
 
 @dataclass(frozen=True)

@@ -438,6 +438,7 @@ def load_problem(path: str | Path, out_override: str | None = None,
     name, method = _name_and_method(report, data, path)
     scheme_name, default_knots, degree, refine = _transcription(report, data, method)
     invariants = _invariants(report, data)
+    coarse = _coarse(report, data, method)
     output = _output(report, data.get("output"), name, out_override)
     solver = _solver(report, data.get("solver"))
     guess, guess_spec = _guess(report, data, path)
@@ -481,7 +482,7 @@ def load_problem(path: str | Path, out_override: str | None = None,
         running=running, terminal=terminal, T_symbol=T_sym, time_weight=time_weight,
         guess=guess, solver=solver, output=output, horizon=horizon,
         complementarity=complementarity, sections=sections, refine=refine, invariants=invariants,
-        cycle=cycle, notes=notes, guess_spec=guess_spec,
+        cycle=cycle, notes=notes, guess_spec=guess_spec, coarse=coarse,
     )
 
 
@@ -506,7 +507,7 @@ def _transcription(report: Report, data: dict, method: str):
     tr = data.get("transcription", {}) or {}
     scheme_name, default_knots, degree, refine = "hermite-simpson", DEFAULT_KNOTS, 3, None
     if check_mapping(report, ("transcription",), tr, {"scheme", "knots", "degree", "refine",
-                                                          "invariants"}) is None:
+                                                          "invariants", "coarse"}) is None:
         return scheme_name, default_knots, degree, refine
     refine = check_refine(report, tr.get("refine"))
     scheme_name = tr.get("scheme", scheme_name)
@@ -530,6 +531,19 @@ def _invariants(report: Report, data: dict) -> str:
         report.expected(("transcription", "invariants"), f"one of {', '.join(INVARIANTS)}", value)
         return INVARIANTS[0]
     return value
+
+
+def _coarse(report: Report, data: dict, method: str) -> int | bool | None:
+    """Return ``transcription.coarse``: the coarse-grid start's knots, False, or None (the rule)."""
+    tr = data.get("transcription", {}) or {}
+    value = tr.get("coarse") if isinstance(tr, dict) else None
+    if value is None or value is False:
+        return value
+    if method != "hybrid":
+        report.error(("transcription", "coarse"), "a coarse-grid start is for method 'hybrid' (a "
+                     "contact-implicit problem sets horizon.coarse)")
+        return None
+    return check_int(report, ("transcription", "coarse"), value, 2, MAX_KNOTS)
 
 
 def _guess(report: Report, data: dict, path: Path) -> tuple[str | Path, Any]:

@@ -25,7 +25,7 @@ reduction and its inverse cannot disagree about the layout.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -545,6 +545,30 @@ class HybridTranscription:
         names = [*self.model.state_names, *self.model.input_names]
         return self.pack([self._trajectory(ph, V, dur) for ph, (V, dur) in
                           zip(self.phases, phase_samples(table, path, self.phases, self.fractions, names))])
+
+    def with_knots(self, knots: list[int]) -> HybridTranscription:
+        """Return the same problem on uniform meshes of ``knots`` intervals, phase by phase
+        (the coarse grid of a coarse-to-fine start)."""
+        phases = [replace(ph, knots=int(k), mesh=None) for ph, k in zip(self.phases, knots, strict=True)]
+        return HybridTranscription(
+            self.model, phases, self.scheme, initial=self.initial, final=self.final,
+            periodic=self.periodic, state_bounds=self.state_bounds, input_bounds=self.input_bounds,
+            constraints=self.constraints, running=self.running, terminal=self.terminal,
+            T_symbol=self.T_symbol, time_weight=self.time_weight, cycle=self.cycle,
+            invariants=self.invariant_rows)
+
+    def guess_from_trajectory(self, trajs: Phases) -> np.ndarray:
+        """Return the start point interpolated from another grid's solution of this problem:
+        each phase's states and inputs linearly in normalized time through all of its points,
+        its duration taken over (free offsets follow from the guess, as :meth:`pack` does)."""
+        out = []
+        for ph, src in zip(self.phases, trajs, strict=True):
+            frac = (src.t - src.t[0]) / src.duration if src.duration > 0 else np.linspace(0, 1, len(src.t))
+            V = np.vstack([src.X, src.U]) if self.nu else np.asarray(src.X)
+            fine = self.fractions(ph)
+            out.append(self._trajectory(ph, np.array([np.interp(fine, frac, v) for v in V]),
+                                        float(src.duration)))
+        return self.pack(out)
 
     def _trajectory(self, ph: PhaseSpec, V: np.ndarray, duration: float) -> PhaseTrajectory:
         return PhaseTrajectory(ph.index, ph.mode, duration * self.fractions(ph), V[:self.nx],
