@@ -23,7 +23,10 @@ CATALOGUE = [("tests/data/bryson_denham.yaml", 200), ("tests/data/brachistochron
              ("tests/data/hypersensitive.yaml", 200), ("tests/data/drop_bounce.yaml", 150),
              ("configs/hopper.yaml", 100), ("configs/hopper.yaml", 160),
              ("configs/cartpole.yaml", 120), ("configs/compass_gait.yaml", 120),
-             ("configs/acrobot.yaml", 100), ("configs/quadrotor.yaml", 120)]
+             ("configs/acrobot.yaml", 100), ("configs/quadrotor.yaml", 120),
+             ("configs/hopper_mech.yaml", 100), ("configs/slip_mech.yaml", 100),
+             ("configs/compass_gait_mech.yaml", 100), ("configs/biped5_mech.yaml", 100),
+             ("configs/slip_run.yaml", 100), ("configs/hopper_track.yaml", 100)]
 
 
 def solve(path: Path, knots: int, coarse: bool | None) -> tuple[float, dict]:
