@@ -9,14 +9,14 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
-import matplotlib
+# the figure and its Agg canvas directly: pyplot (its figure manager, the backend machinery)
+# is not needed for a PNG, and not loading it shortens the worker's start
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
+from matplotlib.patches import Patch
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-from matplotlib.lines import Line2D  # noqa: E402
-from matplotlib.patches import Patch  # noqa: E402
-
-from hybridopt.output import files  # noqa: E402
+from hybridopt.output import files
 
 if TYPE_CHECKING:
     from hybridopt.output.figure_data import SolutionFigure
@@ -26,7 +26,8 @@ def draw_solution(fig_data: SolutionFigure) -> bytes:
     """Return solution.png's bytes: one panel a row, phases shaded, switches dashed, legends
     right of the panels; the x–z paths in a second column when the figure has them."""
     rows, ncols = len(fig_data.panels), 2 if fig_data.paths is not None else 1
-    fig = plt.figure(figsize=(13 if ncols == 2 else 10, 2.4 * rows + 0.8))
+    fig = Figure(figsize=(13 if ncols == 2 else 10, 2.4 * rows + 0.8))
+    FigureCanvasAgg(fig)
     first = None
     for r, panel in enumerate(fig_data.panels):
         ax = fig.add_subplot(rows, ncols, r * ncols + 1, sharex=first)
@@ -37,9 +38,9 @@ def draw_solution(fig_data: SolutionFigure) -> bytes:
             ax.axvline(ts, color="0.35", lw=0.8, ls="--", zorder=1)
         for j, (n, t, v) in enumerate(panel.series):
             ax.plot(t, v, label=n, color=f"C{j % 10}", lw=1.4, zorder=2)
-        # y given: matplotlib skips placing the title above each axis' decorations by
-        # measuring them (an eighth of the drawing time); nothing is drawn above these axes
-        ax.set_title(panel.title, fontsize=9, loc="left", y=1.0)
+        # placed by matplotlib above the axis' decorations (measuring them costs an eighth of
+        # the drawing, but a fixed place collides with a scale label such as 1e-32)
+        ax.set_title(panel.title, fontsize=9, loc="left")
         ax.grid(alpha=0.3)
         if r == rows - 1:
             ax.set_xlabel("t [s]")

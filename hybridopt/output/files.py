@@ -21,6 +21,7 @@ import math
 import os
 import re
 import stat
+import sys
 import tempfile
 import time
 from collections.abc import Iterable, Sequence
@@ -122,12 +123,12 @@ def write_bytes(path: str | Path, data: bytes) -> Path:
 
 def figure_png(fig: Any, dpi: float) -> bytes:
     """Return a matplotlib figure as PNG bytes, and close it."""
-    import matplotlib.pyplot as plt  # loaded already: the figure was made with it
-
     buf = _io.BytesIO()
     # zlib level 1: a tenth larger than the default 6, its encoding a fraction of the time
     fig.savefig(buf, format="png", dpi=dpi, pil_kwargs={"compress_level": 1})
-    plt.close(fig)
+    plt = sys.modules.get("matplotlib.pyplot")
+    if plt is not None:  # a pyplot figure is released; one made without pyplot has no manager
+        plt.close(fig)
     return buf.getvalue()
 
 
