@@ -25,9 +25,13 @@ from hybridopt.errors import (
     plain_text,
 )
 
+_ran: Callable | None = None  # the subcommand main() ran last (for entry's exit)
+
 
 def _run(fn: Callable[[argparse.Namespace], int], args: argparse.Namespace) -> int:
     """Run a subcommand; every error hybridopt raises carries its own message and exit code."""
+    global _ran
+    _ran = fn
     try:
         return fn(args)
     except HybridoptError as exc:
@@ -595,5 +599,28 @@ def main(argv: list[str] | None = None) -> int:
     return _flushed(_run(args.func, args))
 
 
+#: commands after which the process may end without the interpreter's teardown
+_QUICK_EXIT = {cmd_solve}
+
+
+def entry() -> None:
+    """The ``hybridopt`` program: :func:`main`, then the exit.
+
+    After ``solve`` the process ends at once (``os._exit``) once stdout and stderr are flushed:
+    its files are written and closed, its lock released and its plot worker reaped by then,
+    and no ``atexit`` work is left, while the interpreter's teardown (freeing CasADi's graphs,
+    the Ipopt solver, every module) costs 0.05–0.1 s. Other commands (a sweep's Dask cluster,
+    for one) exit as usual."""
+    code = main()
+    if _ran in _QUICK_EXIT:
+        try:
+            sys.stdout.flush()
+            sys.stderr.flush()
+        except (BrokenPipeError, OSError, ValueError):
+            pass
+        os._exit(code)
+    sys.exit(code)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    entry()

@@ -182,3 +182,29 @@ def test_bad_arguments_are_exit_2_with_a_message(tmp_path, capsys, monkeypatch, 
     assert main(argv) == 2
     err = capsys.readouterr().err
     assert words in err and no_internal_failure(err)
+
+
+@pytest.mark.solve
+def test_the_program_ends_a_solve_without_teardown_and_loses_no_output(tmp_path):
+    """`hybridopt solve` leaves by os._exit once done: its output is flushed first, its files
+    and lock are in place, and the exit code is the command's (also for a bad file: 2)."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    ball = Path(__file__).parent.parent / "configs" / "ball.yaml"
+    out = tmp_path / "ball"
+    done = subprocess.run([sys.executable, "-m", "hybridopt.cli", "solve", str(ball), "--quiet",
+                           "--out", str(out)], capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    assert "ball: converged" in done.stdout and done.stdout.rstrip().splitlines()[-1].startswith("wrote ")
+    assert json.loads((out / "summary.json").read_text())["success"] is True
+    assert (out / "solution.png").stat().st_size > 10_000
+    again = subprocess.run([sys.executable, "-m", "hybridopt.cli", "solve", str(ball), "--quiet",
+                            "--out", str(out)], capture_output=True, text=True, timeout=300)
+    assert again.returncode == 0, again.stderr  # its lock and journal were left in order
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(ball.read_text().replace("\nname: ball\n", "\nname: ball\ncolour: red\n", 1))
+    done = subprocess.run([sys.executable, "-m", "hybridopt.cli", "solve", str(bad), "--out",
+                           str(tmp_path / "bad")], capture_output=True, text=True, timeout=300)
+    assert done.returncode == 2 and "unknown key 'colour'" in done.stderr

@@ -1,0 +1,90 @@
+"""Benchmark: where a fresh `hybridopt solve` process spends its wall time, stage by stage.
+
+Each of N fresh processes (after one that warms the caches) stamps the wall clock once Python
+is up, after the imports, and after each stage (load, transcription, nlpsol, Ipopt, local error
+estimate, diagnosis, verification, files); the parent stamps the process's exit. Printed: the
+median of each stage's increment and of its end since the launch. ``--quick`` ends the child
+with ``os._exit`` after its last stamp, as the ``hybridopt`` program does after a solve, to see
+what the interpreter's teardown costs.
+
+    python scripts/bench_timeline.py FILE [--runs 5] [--quick]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+
+CHILD = r'''
+import contextlib, io, json, os, sys, time
+T = {"start": float(os.environ["TL_T0"])}
+
+def stamp(key):
+    T[key] = time.time()
+
+stamp("python up")
+import hybridopt.cli as cli
+import hybridopt.solve.pipeline as P
+import hybridopt.solve.problem as PR
+import hybridopt.solve.solution as SO
+import hybridopt.solve.strategies as S
+stamp("imports")
+
+def after(mod, name, label):
+    f = getattr(mod, name)
+    def g(*a, **k):
+        r = f(*a, **k)
+        stamp(label)
+        return r
+    setattr(mod, name, g)
+
+for mod, name, label in [(cli, "_load", "load"), (PR.Problem, "transcribe", "transcribe"),
+                         (S, "build_solver", "nlpsol"), (S, "solve_nlp", "ipopt"),
+                         (P, "local_errors", "local errors"), (P, "diagnose", "diagnosis"),
+                         (P, "attach_verification", "verification"), (SO.Solution, "write", "files")]:
+    after(mod, name, label)
+with contextlib.redirect_stdout(io.StringIO()):
+    cli.main(["solve", sys.argv[1], "--quiet", "--force", "--out", os.environ["TL_OUT"]])
+stamp("end")
+sys.stderr.write("TL" + json.dumps(T) + "\n")
+sys.stderr.flush()
+if os.environ.get("TL_QUICK"):
+    os._exit(0)
+'''
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("file")
+    ap.add_argument("--runs", type=int, default=5)
+    ap.add_argument("--quick", action="store_true", help="the child ends with os._exit")
+    args = ap.parse_args()
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+    env["TL_OUT"] = tempfile.mkdtemp(prefix="bench_timeline_")
+    if args.quick:
+        env["TL_QUICK"] = "1"
+    runs = []
+    for i in range(args.runs + 1):
+        env["TL_T0"] = repr(time.time())
+        done = subprocess.run([sys.executable, "-c", CHILD, args.file], capture_output=True,
+                              text=True, env=env, check=True)
+        stamps = json.loads(next(ln for ln in done.stderr.splitlines() if ln.startswith("TL"))[2:])
+        stamps["exit"] = time.time()
+        if i:
+            runs.append(stamps)
+    print(f"# load average {os.getloadavg()[0]:.1f}; {args.runs} runs; {args.file}")
+    keys = list(runs[0])
+    for prev, key in zip(keys, keys[1:]):
+        step = statistics.median(r[key] - r[prev] for r in runs)
+        end = statistics.median(r[key] - r["start"] for r in runs)
+        print(f"{key:14s} +{step:.3f}  at {end:.3f}")
+
+
+if __name__ == "__main__":
+    main()
