@@ -43,6 +43,7 @@ import numpy as np
 from hybridopt.models import HybridModel
 from hybridopt.output.files import write_csv
 from hybridopt.simulation import step_chunks
+from hybridopt.simulation.buffered import Buffered
 from hybridopt.simulation.step_chunks import ModeIntegrator as _ModeIntegrator
 
 #: take RK45 steps many a CasADi call (:mod:`~hybridopt.simulation.step_chunks`); False: one a call
@@ -251,6 +252,18 @@ def simulate_hybrid(
                       options or SimOptions(), _integrators(model) if cache is None else cache).run()
 
 
+def unique_sorted(a: np.ndarray) -> np.ndarray:
+    """Return the distinct values of ``a`` ascending (``np.unique`` without its first-call
+    import of ``numpy.ma``, 15–20 ms in a fresh process)."""
+    a = np.sort(np.ravel(a))
+    if a.size < 2:
+        return a
+    keep = np.empty(a.size, dtype=bool)
+    keep[0] = True
+    np.not_equal(a[1:], a[:-1], out=keep[1:])
+    return a[keep]
+
+
 def _integrators(model: HybridModel) -> dict:
     """Return the bound model's own cache of mode integrators (built once per model, mode, method;
     a verification replays the plan and each phase, all in the same modes)."""
@@ -261,7 +274,7 @@ def _output_times(opt: SimOptions, t0: float, duration: float) -> np.ndarray:
     """Return the times a trajectory records (besides events), ending exactly at t0 + duration."""
     t_end = t0 + duration
     if opt.output_times is not None:
-        out_times = np.unique(np.asarray(opt.output_times, dtype=float))
+        out_times = unique_sorted(np.asarray(opt.output_times, dtype=float))
         out_times = out_times[(out_times > t0) & (out_times < t_end)]
     else:
         dt_out = opt.output_dt or duration / 200
@@ -291,7 +304,8 @@ class _HybridRun:
         self.t_end = t0 + duration
         out_times = _output_times(opt, t0, duration)
         bps = np.asarray(getattr(inputs, "breakpoints", np.zeros(0)), dtype=float)
-        self.stops = np.unique(np.concatenate([out_times, bps[(bps > t0) & (bps < self.t_end)]]))
+        #: the times no step crosses, ascending (a list: read one at a time by the loops)
+        self.stops = unique_sorted(np.concatenate([out_times, bps[(bps > t0) & (bps < self.t_end)]])).tolist()
         self.out_set = set(out_times.tolist())
         self.pending = list(schedule)
         self.integrators = integrators  # by (mode, method); may outlive this run
@@ -317,6 +331,14 @@ class _HybridRun:
         if key not in self.integrators:
             self.integrators[key] = _ModeIntegrator(self.model, m, self.opt.method)
         return self.integrators[key]
+
+    def jump(self, source: str, target: str) -> Callable[[np.ndarray], np.ndarray]:
+        """Return the jump map x⁺ = g(x⁻) of ``source → target`` (a buffered call)."""
+        key = ("jump", source, target)
+        fn = self.integrators.get(key)
+        if fn is None:
+            fn = self.integrators[key] = Buffered(self.model.jump_function(source, target)).first
+        return fn
 
     def u_at(self, tt: float) -> np.ndarray:
         return np.asarray(self.inputs(tt, self.phase, self.mode), dtype=float).ravel()
@@ -355,13 +377,13 @@ class _HybridRun:
     def do_step(self, it: _ModeIntegrator, tt: float, xx: np.ndarray,
                 h: float) -> tuple[np.ndarray, np.ndarray]:
         """One step of the mode's integrator, inputs sampled at its stages."""
-        xn, err = it.step(xx, self.stage_inputs(it, tt, h), h)
-        return np.array(xn).ravel(), np.array(err).ravel()
+        xn, err = it.call_step(xx, self.stage_inputs(it, tt, h), h)
+        return xn, err
 
     def do_step_phi(self, it: _ModeIntegrator, tt: float, xx: np.ndarray,
                     h: float) -> tuple[np.ndarray, ...]:
         """One step and the watched guards at its start and end: (x_new, err, φ(x), φ(x_new))."""
-        out = np.asarray(it.step_phi(xx, self.stage_inputs(it, tt, h), h), dtype=float).ravel()
+        out = it.call_step_phi.first(xx, self.stage_inputs(it, tt, h), h)
         nx, ng = self.model.nx, len(it.guard_names)
         return out[:nx], out[nx:2 * nx], out[2 * nx:2 * nx + ng], out[2 * nx + ng:]
 
@@ -369,7 +391,7 @@ class _HybridRun:
         """Record x⁻, jump to ``target`` (x⁺ = g(x⁻)), record x⁺; return x⁺."""
         source = self.mode
         self.record(tt, x_minus)
-        x_plus = np.array(self.model.jump_function(source, target)(x_minus)).ravel()
+        x_plus = self.jump(source, target)(x_minus)
         if target != source:
             self.held.clear()
         self.mode = target
@@ -437,9 +459,9 @@ class _HybridRun:
         if cached is not None and cached[0] is x and cached[1] is it:
             g_old = cached[2]  # the guards at the current state, computed as last step's g_new
         else:
-            g_old = np.array(it.phi(x)).ravel()
+            g_old = it.call_phi.first(x)
         if g_new is None:
-            g_new = np.array(it.phi(x_new)).ravel()
+            g_new = it.call_phi.first(x_new)
         self._phi_cache = (x_new, it, g_new)
         best: tuple[float, str] | None = None
         for k, g in enumerate(it.guard_names):
@@ -450,7 +472,7 @@ class _HybridRun:
                 continue
 
             def fun(tau: float, k: int = k) -> float:
-                return float(np.array(it.phi(self.do_step(it, t, x, tau)[0])).ravel()[k])
+                return float(it.call_phi.first(self.do_step(it, t, x, tau)[0])[k])
 
             if g_old[k] > 0:
                 tau = (self.fast_root(it, k, h, g_old[k], g_new[k], 0.0) if self.fast else
@@ -478,7 +500,7 @@ class _HybridRun:
         model = self.model
         if self.fast:  # the state at the crossing and its guards in one call
             x_e, _, _, g_e = self.do_step_phi(it, self.t, self.x, tau) if tau > 0 else \
-                (self.x, None, None, np.array(it.phi(self.x)).ravel())
+                (self.x, None, None, it.call_phi.first(self.x))
             phi_e = float(g_e[it.guard_names.index(g)])
         else:
             x_e, _ = self.do_step(it, self.t, self.x, tau) if tau > 0 else (self.x, None)
@@ -492,8 +514,7 @@ class _HybridRun:
             source = self.mode
             self.record(t_e, x_e)
             self.mode = target
-            self.x = _project(hold, np.array(model.jump_function(source, target)(x_e)).ravel(),
-                              self.u_at(t_e))
+            self.x = _project(hold, self.jump(source, target)(x_e), self.u_at(t_e))
             self.held[g] = hold
             self.events.append(Event(t_e, g, source, target, "settle"))
             if self.settled is None:
@@ -536,7 +557,7 @@ class _HybridRun:
                 i_stop += 1
             t_next_stop = self.stops[i_stop] if i_stop < len(self.stops) else self.t_end
             t_limit = min(t_next_stop, t_sched, self.t_end)
-            budget = step_chunks.SEGMENTS_PER_CALL * step_chunks.TRIALS_PER_SEGMENT
+            budget = step_chunks.TRIALS_PER_CALL + 8  # the call's trial columns, at most
             if (self.fast and not self.held and self.t >= self._python_until
                     and steps + budget < opt.max_steps):
                 h_try, trials, status = self.fast_steps(it, i_stop, t_sched, h_try)

@@ -35,6 +35,7 @@ from hybridopt.simulation.events import (
     Trajectory,
     ZeroInput,
     simulate_hybrid,
+    unique_sorted,
 )
 from hybridopt.simulation.time_stepping import QPOptions, TimeStepper, simulate_time_stepping
 from hybridopt.transcription.schemes import scheme_of_points
@@ -207,7 +208,8 @@ class PlanInput:
                                                             for ph in plan.phases]
         self.q = max((p.coef.shape[2] for p in self._phases), default=1)
         knots_all = [p.kt for p in self._phases]
-        self.breakpoints = np.unique(np.concatenate(knots_all)) if knots_all else np.zeros(0)
+        self._ends = np.array([ph.t1 for ph in plan.phases])  # each phase's end time
+        self.breakpoints = unique_sorted(np.concatenate(knots_all)) if knots_all else np.zeros(0)
 
     def alone(self, p: int) -> PlanInput:
         """Return phase ``p``'s inputs alone (a phase replay's), sharing this one's pieces."""
@@ -236,16 +238,23 @@ class PlanInput:
         k = min(max(int(np.searchsorted(kt, t, side="right")) - 1, 0), pp.n - 1)
         return _barycentric(pp, k, np.array([t]))[:, 0]
 
+    def _phases_of(self, times: np.ndarray, phase: int | None, mode: str | None) -> np.ndarray:
+        """Return ``_phase(t, phase, mode)`` for every time (an int array)."""
+        n = len(self.plan.phases)
+        if phase is not None and 0 <= phase < n and (mode is None or self.plan.phases[phase].mode == mode):
+            return np.full(times.size, phase)
+        ends = self._ends
+        return np.minimum(np.searchsorted(ends, times, side="right"), n - 1)  # first t < t1
+
     def at(self, times: np.ndarray, phase: int | None = None, mode: str | None = None) -> np.ndarray:
         """Return ``self(t, phase, mode)`` at every time of ``times`` as columns (nu × n)."""
         times = np.asarray(times, float)
         out = np.zeros((self.nu, times.size))
         if self.nu == 0 or times.size == 0:
             return out
-        which = np.array([self._phase(float(t), phase, mode) for t in times]) if (
-            self._phase(float(times[0]), phase, mode) != phase) else np.full(times.size, phase)
-        for p in np.unique(which):
-            cols = np.flatnonzero(which == p)
+        which = self._phases_of(times, phase, mode)
+        for p in unique_sorted(which).tolist():
+            cols = slice(None) if which[0] == which[-1] == p else np.flatnonzero(which == p)
             pp = self._phases[p]
             t = np.clip(times[cols], pp.kt[0], pp.kt[-1])
             k = np.clip(np.searchsorted(pp.kt, t, side="right") - 1, 0, pp.n - 1)
@@ -284,17 +293,24 @@ class PlanInput:
         n = starts.size
         D = np.empty((5 + self.nu * self.q, n))
         D[0] = ends
-        which = [self._phase(float(s), phase, mode) for s in starts] if n else []
-        for p in sorted(set(which)):
-            cols = np.flatnonzero(np.asarray(which) == p)
+        if not n:
+            return D
+        which = self._phases_of(starts, phase, mode)
+        for p in unique_sorted(which).tolist():
+            cols = slice(None) if which[0] == which[-1] == p else np.flatnonzero(which == p)
             pp = self._phases[p]
             t = np.clip(starts[cols], pp.kt[0], pp.kt[-1])
             k = np.clip(np.searchsorted(pp.kt, t, side="right") - 1, 0, pp.n - 1)
             D[1, cols], D[2, cols] = pp.tk[k], pp.ih[k]
             D[3, cols], D[4, cols] = pp.kt[0], pp.kt[-1]
-            coef = np.zeros((len(cols), self.nu, self.q))
-            coef[:, :, :pp.coef.shape[2]] = pp.coef[k]
-            D[5:, cols] = coef.transpose(0, 2, 1).reshape(len(cols), -1).T  # column-major (nu, q)
+            qp = pp.coef.shape[2]
+            coef = pp.coef[k].transpose(0, 2, 1).reshape(k.size, -1).T  # column-major (nu, q)
+            if qp == self.q:
+                D[5:, cols] = coef
+            else:  # a phase of lower degree: its higher powers are zero
+                block = np.zeros((self.nu * self.q, k.size))
+                block[: self.nu * qp] = coef
+                D[5:, cols] = block
         return D
 
 

@@ -29,6 +29,7 @@ import casadi as ca
 import numpy as np
 
 from hybridopt.models import HybridModel
+from hybridopt.simulation.buffered import Buffered
 
 # Dormand–Prince 5(4) tableau
 _DP_C = (0.0, 1 / 5, 3 / 10, 4 / 5, 8 / 9, 1.0)
@@ -94,11 +95,15 @@ class ModeIntegrator:
         #: the step with the watched guards at its start and end (one call instead of three)
         self.step_phi = ca.Function(f"{self.step.name()}_phi", [x, U, h],
                                     [ca.vertcat(xn, err, self.phi(x), self.phi(xn))])  # packed
+        #: the same Functions called from Python through bound buffers (:mod:`.buffered`)
+        self.call_step, self.call_step_phi = Buffered(self.step), Buffered(self.step_phi)
+        self.call_phi = Buffered(self.phi)
 
 
-#: trial steps per segment in one call, and segments per call
-TRIALS_PER_SEGMENT = 4
-SEGMENTS_PER_CALL = 32
+#: trial steps a call (at most), segments a call (at most), and the SX work of a trial group
+TRIALS_PER_CALL = 64
+SEGMENTS_PER_CALL = 48
+GROUP_INSTRUCTIONS = 1200
 
 RUNNING, DONE, FROZEN, UNFINISHED = 0.0, 1.0, 2.0, 3.0
 
@@ -121,10 +126,14 @@ def _stage_inputs(d: ca.SX, t: ca.SX, h: ca.SX, c: tuple[float, ...], nu: int, q
 
 def _trial(step: ca.Function, phi: ca.Function, c: tuple[float, ...], nx: int, nu: int, q: int,
            atol: float, rtol: float, max_step: float) -> ca.Function:
-    """Return one RK45 trial step z ↦ z' on a segment (SX)."""
-    z = ca.SX.sym("z", nx + 4)
+    """Return one RK45 trial step (z, d, n) ↦ z' in segment ``seg`` of data column d (SX).
+
+    z = [x; t; h_try; status; trials; seg]; an accepted step that reaches the segment's end
+    moves on to segment seg + 1, and status becomes DONE when that was the last of n."""
+    z = ca.SX.sym("z", nx + 5)
     d = ca.SX.sym("d", 5 + nu * q)
-    x, t, h_try, trials = z[:nx], z[nx], z[nx + 1], z[nx + 3]
+    n = ca.SX.sym("n")
+    x, t, h_try, trials, seg = z[:nx], z[nx], z[nx + 1], z[nx + 3], z[nx + 4]
     tb = d[0]
     h = ca.fmin(h_try, tb - t)
     xn, err = step(x, _stage_inputs(d, t, h, c, nu, q), h)
@@ -138,39 +147,65 @@ def _trial(step: ca.Function, phi: ca.Function, c: tuple[float, ...], nx: int, n
     on_guard = ca.mmin(g) <= 0 if g.numel() else ca.SX(0)
     freeze = ca.logic_or(ca.logic_not(finite), ca.if_else(reject, h_rej < 1e-14, on_guard))
     accept = ca.logic_and(ca.logic_not(freeze), ca.logic_not(reject))
-    done = ca.logic_not(t + h < tb - 1e-14)
+    done = ca.logic_and(accept, ca.logic_not(t + h < tb - 1e-14))
     t_acc = ca.if_else(done, tb, t + h)
     h_acc = ca.fmin(h * factor, max_step)
     x_out = ca.if_else(accept, xn, x)
     t_out = ca.if_else(accept, t_acc, t)
     h_out = ca.if_else(freeze, h_try, ca.if_else(reject, h_rej, h_acc))
-    status = ca.if_else(freeze, FROZEN, ca.if_else(ca.logic_and(accept, done), DONE, RUNNING))
-    z_out = ca.vertcat(x_out, t_out, h_out, status, trials + ca.if_else(freeze, 0, 1))
-    return ca.Function("rk45_trial", [z, d], [z_out])
+    seg_out = seg + ca.if_else(done, 1, 0)
+    status = ca.if_else(freeze, FROZEN, ca.if_else(seg_out >= n, DONE, RUNNING))
+    stepped = ca.vertcat(x_out, t_out, h_out, status, trials + ca.if_else(freeze, 0, 1), seg_out)
+    # a segment entered at its end (zero length) is done without a step
+    passed = ca.vertcat(x, t, h_try, ca.if_else(seg + 1 >= n, DONE, RUNNING), trials, seg + 1)
+    return ca.Function("rk45_trial", [z, d, n], [ca.if_else(t >= tb, passed, stepped)])
+
+
+def group_size(trial: ca.Function) -> int:
+    """Trials a group evaluates unconditionally (in SX): about ``GROUP_INSTRUCTIONS`` of work,
+    against the ~0.3 µs a skipped group (a Switch) costs; 1 for expensive dynamics."""
+    return int(min(8, max(1, GROUP_INSTRUCTIONS // max(1, trial.n_instructions()))))
 
 
 def chunk_function(step: ca.Function, phi: ca.Function, c: tuple[float, ...], nx: int, nu: int,
-                   q: int, atol: float, rtol: float, max_step: float,
-                   trials: int = TRIALS_PER_SEGMENT, segments: int = SEGMENTS_PER_CALL) -> ca.Function:
-    """Return F(z0, D) ↦ Z: ``segments`` segments (the columns of D) of at most ``trials``
-    RK45 trial steps each; column j of Z is the packed state after segment j."""
+                   q: int, atol: float, rtol: float, max_step: float, trials: int = TRIALS_PER_CALL,
+                   segments: int = SEGMENTS_PER_CALL) -> ca.Function:
+    """Return F(z0, D, n) ↦ Z: at most ``trials`` RK45 trial steps through the first n ≤
+    ``segments`` segments (the columns of D), stopping at a freeze; column k of Z is the packed
+    state ``[x; t; h_try; status; trials; seg]`` after trial k.
+
+    The trials run in groups of G (:func:`group_size`) evaluated unconditionally in SX (a trial
+    after a freeze or the last segment leaves the state as it is); a group is skipped (a
+    CasADi Switch) once the run froze or finished. A group reads the data columns of the G + 1
+    segments it may reach (seg … seg + G) from D by a parametric index."""
+    rows = 5 + nu * q
     trial = _trial(step, phi, c, nx, nu, q, atol, rtol, max_step)
-    zs, ds = ca.SX.sym("z", nx + 4), ca.SX.sym("d", 5 + nu * q)
-    skip = ca.Function("skip", [zs, ds], [zs])
-    maybe = ca.Function.if_else("maybe_trial", trial, skip)
-    z = ca.MX.sym("z", nx + 4)
-    d = ca.MX.sym("d", 5 + nu * q)
-    st, t = z[nx + 2], z[nx]
-    # entering a segment: after a finished one run again (a zero-length pad is done at once);
-    # after a frozen or unfinished one stay put
-    entry = ca.if_else(st == DONE, ca.if_else(t >= d[0], DONE, RUNNING), st)
-    zz = ca.vertcat(z[:nx + 2], entry, z[nx + 3])
-    for _ in range(trials):
-        zz = maybe(zz[nx + 2] == RUNNING, zz, d)
-    st = zz[nx + 2]
-    zz = ca.vertcat(zz[:nx + 2], ca.if_else(st == RUNNING, UNFINISHED, st), zz[nx + 3])
-    seg = ca.Function("rk45_segment", [z, d], [zz])
-    return seg.mapaccum("rk45_chunk", segments)
+    G = group_size(trial)
+    zs, Ws, ns = ca.SX.sym("z", nx + 5), ca.SX.sym("W", rows, G + 1), ca.SX.sym("n")
+    z, cols = zs, []
+    for _ in range(G):
+        local = z[nx + 4] - zs[nx + 4]  # the segment reached, counted from the window's first
+        d = Ws[:, G]
+        for i in range(G - 1, -1, -1):
+            d = ca.if_else(local == i, Ws[:, i], d)
+        z = ca.if_else(z[nx + 2] == RUNNING, trial(z, d, ns), z)
+        cols.append(z)
+    group = ca.Function("rk45_group", [zs, Ws, ns], [ca.horzcat(*cols)])
+    skip = ca.Function("rk45_rest", [zs, Ws, ns], [ca.repmat(zs, 1, G)])
+    maybe = ca.Function.if_else("maybe_rk45_group", group, skip)
+    z0 = ca.MX.sym("z", nx + 5)
+    D = ca.MX.sym("D", rows, segments)
+    n = ca.MX.sym("n")
+    offsets = ca.DM(np.repeat(np.arange(G + 1), rows))
+    within = ca.DM(np.tile(np.arange(rows), G + 1))
+    z, out = z0, []
+    for _ in range(-(-trials // G)):
+        first = ca.fmin(z[nx + 4] + offsets, segments - 1)  # the window's columns, clipped
+        W = ca.reshape(D[first * rows + within], rows, G + 1)
+        Zg = maybe(z[nx + 2] == RUNNING, z, W, n)
+        out.append(Zg)
+        z = Zg[:, G - 1]
+    return ca.Function("rk45_chunk", [z0, D, n], [ca.horzcat(*out)])
 
 
 #: Illinois iterations in one call of the root function, and the most in all (as ``_find_root``)
@@ -238,55 +273,64 @@ def segment_columns(run: Any, starts: np.ndarray, ends: np.ndarray) -> tuple[np.
 def run_segments(run: Any, it: Any, i_stop: int, t_sched: float,
                  h_try: float) -> tuple[float, int, float]:
     """Take the RK45 steps of up to ``SEGMENTS_PER_CALL`` segments of the event simulator's run
-    (``events._HybridRun``, in mode integrator ``it``) in one call of :func:`chunk_function`;
-    record the outputs passed; return (next trial step, trial steps taken, status of the
-    segment it stopped in). The segments start at ``run.t`` and end at the run's next stops
-    (skipping stops within 1e-14, as the Python loop does), at most at ``t_sched``."""
+    (``events._HybridRun``, in mode integrator ``it``), at most ``TRIALS_PER_CALL`` trials, in
+    one call of :func:`chunk_function`; record the outputs passed; return (next trial step,
+    trial steps taken, status: DONE, FROZEN or UNFINISHED). The segments start at ``run.t``
+    and end at the run's next stops (skipping stops within 1e-14, as the Python loop does), at
+    most at ``t_sched``."""
     opt, C = run.opt, SEGMENTS_PER_CALL
-    stops, t_end = run.stops, run.t_end
+    stops, t_end = run.stops, run.t_end  # stops: a list of floats
     last = min(t_sched, t_end)
     ends: list[float] = []
-    cur, j = run.t, i_stop
+    cur, j, n_stops = run.t, i_stop, len(stops)
     while len(ends) < C and cur < t_end - 1e-14 and (not ends or last > cur + 1e-14):
-        while j < len(stops) and stops[j] <= cur + 1e-14:
+        while j < n_stops and stops[j] <= cur + 1e-14:
             j += 1
-        cur = min(stops[j] if j < len(stops) else t_end, last)
+        cur = min(stops[j] if j < n_stops else t_end, last)
         ends.append(cur)
         if cur >= last:
             break
     n = len(ends)
-    starts = np.array([run.t, *ends[:-1]])
-    D, q = segment_columns(run, starts, np.array(ends))
+    ends_a = np.array(ends)
+    starts = np.empty(n)
+    starts[0] = run.t
+    starts[1:] = ends_a[:-1]
+    D, q = segment_columns(run, starts, ends_a)
     if n < C:
         D = np.hstack([D, np.repeat(D[:, -1:], C - n, axis=1)])
     nx = run.model.nx
     key = ("rk45 chunk", run.mode, q, opt.atol, opt.rtol, opt.max_step)
     F = run.integrators.get(key)
     if F is None:
-        F = run.integrators[key] = chunk_function(
-            it.step, it.phi, it.c, nx, run.model.nu, q, opt.atol, opt.rtol, opt.max_step)
-    z0 = np.concatenate([run.x, [run.t, h_try, DONE, 0.0]])
-    Z = np.asarray(F(z0, D), dtype=float)[:, :n]
-    status = Z[nx + 2]
-    for k in range(n):
-        if status[k] != DONE:
-            break
-        tk = ends[k]
-        if tk in run.out_set or abs(tk - t_end) < 1e-14:
-            run.record(tk, Z[:nx, k])
-    z = Z[:, n - 1]
+        F = run.integrators[key] = Buffered(chunk_function(
+            it.step, it.phi, it.c, nx, run.model.nu, q, opt.atol, opt.rtol, opt.max_step))
+    z0 = np.empty(nx + 5)
+    z0[:nx] = run.x
+    z0[nx:] = (run.t, h_try, RUNNING, 0.0, 0.0)
+    F.evaluate(z0, D, float(n))
+    Z = F.res[0].reshape(nx + 5, -1, order="F")
+    z = Z[:, -1]
+    done = int(z[nx + 4])  # segments finished
+    if done:
+        out_set = run.out_set
+        seg = Z[nx + 4]
+        for k in np.flatnonzero(np.diff(seg, prepend=0.0)).tolist():  # the trials that end one
+            tk = ends[int(seg[k]) - 1]
+            if tk in out_set or abs(tk - t_end) < 1e-14:
+                run.record(tk, Z[:nx, k])  # record copies the state
     trials = int(z[nx + 3])
+    h_next = float(z[nx + 1])
     if trials:
         run.x, run.t = z[:nx].copy(), float(z[nx])
         run._phi_cache = None
         for g in it.guard_names:  # every accepted step ended with the guards positive
             run.surface.pop(g, None)
-    bad = np.flatnonzero(status != DONE)
-    if not bad.size:
-        return float(z[nx + 1]), trials, DONE
-    if status[bad[0]] == FROZEN:  # its next step is the Python loop's
-        run._python_until = ends[bad[0]]
-    return float(z[nx + 1]), trials, float(status[bad[0]])
+    status = float(z[nx + 2])
+    if status == FROZEN:  # its next step is the Python loop's
+        run._python_until = ends[done]
+    elif status == RUNNING:
+        status = UNFINISHED
+    return h_next, trials, status
 
 
 def locate_crossing(run: Any, it: Any, k: int, h: float, fa: float, fb: float, level: float) -> float:
@@ -296,16 +340,16 @@ def locate_crossing(run: Any, it: Any, k: int, h: float, fa: float, fb: float, l
     key = ("illinois", run.mode, q, run.opt.event_tol)
     R = run.integrators.get(key)
     if R is None:
-        R = run.integrators[key] = root_function(
-            it.step, it.phi, it.c, run.model.nx, run.model.nu, q, run.opt.event_tol)
+        R = run.integrators[key] = Buffered(root_function(
+            it.step, it.phi, it.c, run.model.nx, run.model.nu, q, run.opt.event_tol))
     sel = np.zeros(len(it.guard_names))
     sel[k] = 1.0
     r = np.array([0.0, h, fa, fb, 0.0, 0.0, 0.0, 0.0, level])
     while r[6] == 0:
-        r = np.asarray(R(r, run.x, run.t, D[:, 0], sel), dtype=float).ravel()
+        r = R.first(r, run.x, run.t, D[:, 0], sel)
     return float(r[7])
 
 
-__all__ = ["DONE", "FROZEN", "ROOT_ITERATIONS", "RUNNING", "SEGMENTS_PER_CALL", "TRIALS_PER_SEGMENT",
+__all__ = ["DONE", "FROZEN", "ROOT_ITERATIONS", "RUNNING", "SEGMENTS_PER_CALL", "TRIALS_PER_CALL",
            "UNFINISHED", "ModeIntegrator", "chunk_function", "locate_crossing", "root_function",
            "run_segments", "segment_columns"]

@@ -37,7 +37,7 @@ from typing import Any
 import numpy as np
 
 from hybridopt.models import ContactModel, HybridModel
-from hybridopt.simulation.events import SimOptions, Trajectory, simulate_hybrid
+from hybridopt.simulation.events import SimOptions, Trajectory, simulate_hybrid, unique_sorted
 from hybridopt.simulation.local_check import (
     PhaseLocalError,
     growth_rate,
@@ -140,7 +140,7 @@ def _replay(model: HybridModel, plan: Plan, opt: VerifyOptions,
         raise PlanError("the plan's states do not match the model's: "
                         f"{', '.join(plan.state_names)} vs {', '.join(model.state_names)}")
     schedule = plan.schedule(model)
-    times = np.unique(np.concatenate([ph.points_t for ph in plan.phases]))
+    times = unique_sorted(np.concatenate([ph.points_t for ph in plan.phases]))
     sim_opt = SimOptions(**{**opt.sim.__dict__, "output_times": tuple(times)})
     traj = simulate_hybrid(model, plan.x0, plan.phases[0].mode, plan.t1 - plan.t0,
                            inputs=inputs or plan.inputs(), schedule=schedule, options=sim_opt, t0=plan.t0)
