@@ -34,6 +34,7 @@ import casadi as ca
 import numpy as np
 
 from hybridopt.models import HybridModel
+from hybridopt.simulation.buffered import Buffered
 from hybridopt.simulation.events import ScheduledSwitch, SimOptions, Trajectory, simulate_hybrid
 from hybridopt.simulation.plans import Plan, PlanInput, PlannedPhase
 from hybridopt.transcription.schemes import Scheme, scheme_of_points
@@ -275,10 +276,20 @@ def phase_replays(model: HybridModel, plan: Plan, sim: SimOptions,
     return {"ok": not bad, "message": message, "phases": results}
 
 
-def _jacobian(model: HybridModel, mode: str) -> ca.Function:
+def _jacobian(model: HybridModel, mode: str, n: int) -> Buffered:
+    """Return ∂f/∂x of ``mode`` at n points in one buffered call: (X, U) ↦ [A_1 … A_n] (dense)."""
     f = model.dynamics_function(mode)
     x, u = ca.SX.sym("x", model.nx), ca.SX.sym("u", model.nu)
-    return ca.Function("A", [x, u], [ca.jacobian(f(x, u), x)])
+    return Buffered(ca.Function("A", [x, u], [ca.densify(ca.jacobian(f(x, u), x))]).map(n))
+
+
+def _distinct(A: np.ndarray) -> np.ndarray:
+    """Return the distinct matrices of the stack ``A`` (n, r, c), in sorted order."""
+    flat = A.reshape(len(A), -1)
+    s = flat[np.lexsort(flat.T[::-1])]
+    keep = np.ones(len(s), dtype=bool)
+    keep[1:] = np.any(s[1:] != s[:-1], axis=1)
+    return s[keep].reshape(-1, *A.shape[1:])
 
 
 def linear_growth_rate(model: HybridModel, plan: Plan) -> float:
@@ -291,14 +302,15 @@ def linear_growth_rate(model: HybridModel, plan: Plan) -> float:
         U = ph.points_U if ph.points_U.size else np.zeros((model.nu, len(ph.points_t)))
         knots.setdefault(ph.mode, []).append((ph.points_X[:, ::s], U[:, ::s]))
     for mode, parts in knots.items():
-        fn = _cached(model, ("A", mode), lambda m=mode: _jacobian(model, m))
         X, U = np.hstack([p[0] for p in parts]), np.hstack([p[1] for p in parts])
         n = X.shape[1]
         if n == 0 or nx == 0:
             continue
-        # one call for every knot of the mode (the Function maps over the columns), one batched eig
-        A = np.asarray(fn(X, U), float).reshape(nx, n, nx).transpose(1, 0, 2)
-        best = max(best, float(np.max(np.linalg.eigvals(A).real)))
+        fn = _cached(model, ("A", mode, n), lambda m=mode, n=n: _jacobian(model, m, n))
+        # one call for every knot of the mode (mapped over the columns), one batched eig of
+        # the distinct matrices (a free flight's is the same at every knot)
+        A = fn.first(X, U).reshape(nx, n, nx).transpose(1, 0, 2)
+        best = max(best, float(np.max(np.linalg.eigvals(_distinct(A)).real)))
     return best if np.isfinite(best) else 0.0
 
 
@@ -319,7 +331,9 @@ def growth_rate(t: np.ndarray, dev: np.ndarray, floor: float = 1e-6) -> float:
     for start in t[0] + T * np.linspace(0.5, 0.75, 5):
         win = (t >= start - 1e-12 * T) & (t <= start + 0.25 * T + 1e-12 * T) & (dev > floor)
         if np.count_nonzero(win) >= 3 and np.ptp(t[win]) > 0:
-            best = max(best, float(np.polyfit(t[win], np.log(dev[win]), 1)[0]))
+            tw, yw = t[win], np.log(dev[win])
+            tw = tw - tw.mean()  # the least-squares slope (np.polyfit's, in closed form)
+            best = max(best, float(np.dot(tw, yw - yw.mean()) / np.dot(tw, tw)))
     return best if np.isfinite(best) else 0.0
 
 

@@ -30,6 +30,7 @@ import casadi as ca
 import numpy as np
 
 from hybridopt.models import ContactModel
+from hybridopt.simulation.buffered import Buffered
 from hybridopt.simulation.events import Event, InputSignal, Trajectory, ZeroInput
 
 #: staggered-projection rounds fused with a step's first stage into one call
@@ -159,7 +160,7 @@ class TimeStepper:
         p0 = ca.mtimes(M, v) + h * F
         v_new, lam = self._normal_mx(M, p0, phi, Jn)
         data = ca.vertcat(ca.vec(M), p0, phi, ca.vec(Jn), ca.vec(Jt))
-        self._warm: set[str] = set()
+        self._buffered: dict[str, Buffered] = {}
         self._maps: dict[tuple[str, int], ca.Function] = {}
         self._first = ca.Function("first_step", [ca.vertcat(q, v, ql, vl, u)], [ca.vertcat(v_new, lam, data)])
         self._friction = None
@@ -270,7 +271,7 @@ class TimeStepper:
         beta_out, it_out = np.zeros((nf, N)), np.zeros(N, dtype=int)
         todo = np.ones(N, dtype=bool)
         for _ in range(opt.implicit_iters if opt.implicit else 1):
-            out = np.asarray(self._call(first, np.vstack([Q, V, QL, VL, U])), dtype=float)
+            out = self._call(first, np.vstack([Q, V, QL, VL, U]))
             v_new, lam, data = out[:nq], out[nq:nq + nc], out[nq + nc:]
             beta = np.zeros((nf, N))
             iters = np.zeros(N, dtype=int)
@@ -278,7 +279,7 @@ class TimeStepper:
             for k in range(1, opt.friction_iters + 1):
                 if not rounds.any():
                     break
-                r = np.asarray(self._call(friction, np.vstack([data, lam])), dtype=float)
+                r = self._call(friction, np.vstack([data, lam]))
                 beta_new, v_r, lam_new = r[:nf], r[nf:nf + nq], r[nf + nq:]
                 change = (np.max(np.abs(beta_new - beta), axis=0, initial=0.0)
                           + np.max(np.abs(lam_new - lam), axis=0, initial=0.0))
@@ -310,30 +311,31 @@ class TimeStepper:
             self._maps[key] = fn.map(n)
         return self._maps[key]
 
-    def _call(self, fn: ca.Function, arg: np.ndarray) -> ca.DM:
-        """Call a fused Function; its first call (which creates its QP instances) silenced."""
-        if fn.name() in self._warm:
-            return fn(arg)
-        with _quiet_stdout():
-            out = fn(arg)
-        self._warm.add(fn.name())
-        return out
+    def _call(self, fn: ca.Function, arg: np.ndarray) -> np.ndarray:
+        """Call a fused Function through bound buffers (:class:`~.buffered.Buffered`, its own QP
+        instances); its first call, which creates them (qpOASES prints a banner), silenced."""
+        b = self._buffered.get(fn.name())
+        if b is None:
+            b = self._buffered[fn.name()] = Buffered(fn)
+            with _quiet_stdout():
+                return b.first(arg)
+        return b.first(arg)
 
     def _solve_fused(self, args: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
         """:meth:`_solve` by the fused Functions: the normal QP, then friction rounds until the
         impulses settle (the same iteration and test)."""
         nq, nc, nf = self.nq, self.nc, self.nf
         if not nf:
-            out = np.asarray(self._call(self._first, args), dtype=float).ravel()
+            out = self._call(self._first, args).ravel()
             return out[:nq], out[nq:nq + nc], np.zeros(0), 0
-        out = np.asarray(self._call(self._outer, args), dtype=float).ravel()
+        out = self._call(self._outer, args).ravel()
         i = nq + nc + nf
         v_new, lam, beta, iters, done, data = (out[:nq], out[nq:nq + nc], out[nq + nc:i], int(out[i]),
                                                out[i + 1], out[i + 2:])
         if not done:  # more rounds, one a call
             first_round = iters + 1
             for iters in range(first_round, self.opt.friction_iters + 1):  # noqa: B007 (reported below)
-                r = np.asarray(self._call(self._friction, np.concatenate([data, lam])), dtype=float).ravel()
+                r = self._call(self._friction, np.concatenate([data, lam])).ravel()
                 beta_new, v_new, lam_new = r[:nf], r[nf:nf + nq], r[nf + nq:]
                 change = np.max(np.abs(beta_new - beta), initial=0.0) + np.max(np.abs(lam_new - lam),
                                                                                  initial=0.0)

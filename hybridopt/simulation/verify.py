@@ -69,9 +69,14 @@ def _stretch_states(traj: Trajectory, stretch: int, times: np.ndarray) -> np.nda
     # duplicate times (event rows) inside a stretch: keep the last row at each time
     keep = np.r_[np.diff(tt) > 0, True]
     tt, X = tt[keep], X[keep]
-    out = np.empty((len(times), X.shape[1]))
-    for j in range(X.shape[1]):
-        out[:, j] = np.interp(times, tt, X[:, j])
+    # the rows recorded at the times themselves (output times), else interpolated (np.interp,
+    # which gives those rows exactly too)
+    k = np.minimum(np.searchsorted(tt, times), len(tt) - 1)
+    out = X[k]
+    miss = tt[k] != times
+    if miss.any():
+        for j in range(X.shape[1]):
+            out[miss, j] = np.interp(times[miss], tt, X[:, j])
     return out
 
 
@@ -169,29 +174,27 @@ def _replay(model: HybridModel, plan: Plan, opt: VerifyOptions,
     matches = found_seq[: len(planned_seq)] == planned_seq and len(extra) == len(terminal)
 
     # state deviation phase against phase, at every collocation point
-    worst, worst_t, worst_state = 0.0, plan.t0, model.state_names[0]
-    per_state = dict.fromkeys(model.state_names, 0.0)
+    names = model.state_names
     scale = np.max(np.abs(np.hstack([ph.points_X for ph in plan.phases])), axis=1)
     tol = opt.atol + opt.rtol * scale
+    devs = [np.abs(_stretch_states(traj, p, ph.points_t) - ph.points_X.T)  # (P, nx) each
+            for p, ph in enumerate(plan.phases)]
+    all_dev = np.vstack(devs)
+    all_t = np.concatenate([ph.points_t for ph in plan.phases])
+    per_state = dict(zip(names, np.max(all_dev, axis=0).tolist())) if all_dev.size else \
+        dict.fromkeys(names, 0.0)
+    worst, worst_t, worst_state = 0.0, plan.t0, names[0]
+    if all_dev.size:  # the first largest, phase by phase (as np.argmax over each, then the phases)
+        k, j = np.unravel_index(int(np.argmax(all_dev)), all_dev.shape)
+        if all_dev[k, j] > 0.0:
+            worst, worst_t, worst_state = float(all_dev[k, j]), float(all_t[k]), names[j]
+    bad = np.argwhere(all_dev > tol[None, :])
     first_exceeded: tuple[float, str, float] | None = None
-    final_dev = {}
-    drift_t, drift = [], []
-    for p, ph in enumerate(plan.phases):
-        sim_x = _stretch_states(traj, p, ph.points_t)
-        dev = np.abs(sim_x - ph.points_X.T)  # (P, nx)
-        drift_t.append(ph.points_t)
-        drift.append(np.max(dev / tol[None, :], axis=1))
-        for j, n in enumerate(model.state_names):
-            per_state[n] = max(per_state[n], float(np.max(dev[:, j])))
-        k, j = np.unravel_index(int(np.argmax(dev)), dev.shape)
-        if dev[k, j] > worst:
-            worst, worst_t, worst_state = float(dev[k, j]), float(ph.points_t[k]), model.state_names[j]
-        bad = np.argwhere(dev > tol[None, :])
-        if bad.size and first_exceeded is None:
-            k, j = bad[0]
-            first_exceeded = (float(ph.points_t[k]), model.state_names[j], float(dev[k, j]))
-        if p == len(plan.phases) - 1:
-            final_dev = {n: float(dev[-1, j]) for j, n in enumerate(model.state_names)}
+    if bad.size:
+        k, j = bad[0]
+        first_exceeded = (float(all_t[k]), names[j], float(all_dev[k, j]))
+    final_dev = dict(zip(names, devs[-1][-1].tolist()))
+    drift = np.max(all_dev / tol[None, :], axis=1)
     switches_ok = all(s["within_tolerance"] for s in switches)
     ok = bool(matches and switches_ok and first_exceeded is None and traj.stopped is None)
     if ok:
@@ -239,7 +242,7 @@ def _replay(model: HybridModel, plan: Plan, opt: VerifyOptions,
         "settled": traj.settled,
         "stopped": traj.stopped,
         "events": [e.to_dict() for e in traj.events],
-        "growth_rate": growth_rate(np.concatenate(drift_t), np.concatenate(drift)),
+        "growth_rate": growth_rate(all_t, drift),
     }, traj
 
 
