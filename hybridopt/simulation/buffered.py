@@ -53,6 +53,10 @@ class Buffered:
             if matrix:
                 a = np.ravel(a, order="F")
             dst[:] = a
+        self.run()
+
+    def run(self) -> None:
+        """Evaluate on the values now in ``self.args`` (written in place by the caller)."""
         self._eval()
         if self._buf.ret():
             raise RuntimeError(f"evaluation of CasADi Function {self.name!r} failed "

@@ -119,6 +119,7 @@ class SimOptions:
     output_times: Sequence[float] | None = None  # explicit sample times instead of a grid
     max_events: int = 10_000
     max_steps: int = 200_000  # integrator steps (accepted or not) before the run stops
+    record_inputs: bool = True  # False: the rows' inputs are not evaluated (Trajectory.u all NaN)
 
 
 @dataclass
@@ -323,7 +324,8 @@ class _HybridRun:
             model.nu == 0 or isinstance(inputs, (ZeroInput, ConstantInput))
             or hasattr(inputs, "segment_data"))
         self._python_until = -math.inf  # the Python loop alone up to this time (after a freeze)
-        self._rows_u_later = model.nu > 0 and hasattr(inputs, "at")
+        self._column: tuple | None = None  # the fast path's input column of the last step start
+        self._rows_u_later = model.nu > 0 and (hasattr(inputs, "at") or not opt.record_inputs)
 
     # -- pieces ------------------------------------------------------------------------------
     def integ(self, m: str) -> _ModeIntegrator:
@@ -349,12 +351,28 @@ class _HybridRun:
         for col, v in zip(self.rows, (tt, self.phase, self.mode, xx.copy(), u)):
             col.append(v)
 
+    def record_many(self, ts: list[float], X: np.ndarray) -> None:
+        """Record rows at times ``ts`` with the states ``X`` (nx × len(ts)), as ``record`` each."""
+        if self.model.nu and not self._rows_u_later:
+            for tt, xx in zip(ts, X.T):
+                self.record(tt, xx)
+            return
+        m = len(ts)
+        rows_t, rows_p, rows_m, rows_x, rows_u = self.rows
+        rows_t.extend(ts)
+        rows_p.extend([self.phase] * m)
+        rows_m.extend([self.mode] * m)
+        rows_x.extend(X.T.copy())
+        rows_u.extend([None] * m)
+
     def rows_u(self) -> np.ndarray:
         """Return the recorded rows' inputs (rows × nu)."""
         rows_t, rows_p, rows_m, _, rows_u = self.rows
         nu = self.model.nu
         if not nu:
             return np.zeros((len(rows_t), 0))
+        if not self.opt.record_inputs:
+            return np.full((len(rows_t), nu), np.nan)
         if not self._rows_u_later:
             return np.array(rows_u).reshape(len(rows_t), nu)
         U = np.zeros((len(rows_t), nu))
@@ -382,8 +400,9 @@ class _HybridRun:
 
     def do_step_phi(self, it: _ModeIntegrator, tt: float, xx: np.ndarray,
                     h: float) -> tuple[np.ndarray, ...]:
-        """One step and the watched guards at its start and end: (x_new, err, φ(x), φ(x_new))."""
-        out = it.call_step_phi.first(xx, self.stage_inputs(it, tt, h), h)
+        """One step and the watched guards at its start and end: (x_new, err, φ(x), φ(x_new));
+        on the fast path (where it is called), its stage inputs those of the fast path's trials."""
+        out = step_chunks.step_with_guards(self, it, tt, xx, h)
         nx, ng = self.model.nx, len(it.guard_names)
         return out[:nx], out[nx:2 * nx], out[2 * nx:2 * nx + ng], out[2 * nx + ng:]
 

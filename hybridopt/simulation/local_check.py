@@ -231,7 +231,7 @@ def phase_replays(model: HybridModel, plan: Plan, sim: SimOptions,
             continue
         schedule = [ScheduledSwitch(ph.t1, ph.mode, nxt.mode)] if nxt is not None and not guarded else []
         span = duration + (spacing if guarded else 0.0)
-        opts = SimOptions(**{**sim.__dict__, "output_times": (ph.t0 + span,)})
+        opts = SimOptions(**{**sim.__dict__, "output_times": (ph.t0 + span,), "record_inputs": False})
         if single is not None and len(plan.phases) == 1:
             traj = single
         else:

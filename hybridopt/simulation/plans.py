@@ -256,8 +256,8 @@ class PlanInput:
         for p in unique_sorted(which).tolist():
             cols = slice(None) if which[0] == which[-1] == p else np.flatnonzero(which == p)
             pp = self._phases[p]
-            t = np.clip(times[cols], pp.kt[0], pp.kt[-1])
-            k = np.clip(np.searchsorted(pp.kt, t, side="right") - 1, 0, pp.n - 1)
+            t = np.minimum(np.maximum(times[cols], pp.kt[0]), pp.kt[-1])  # np.clip, without its overhead
+            k = np.minimum(np.maximum(np.searchsorted(pp.kt, t, side="right") - 1, 0), pp.n - 1)
             tt, UU, w = pp.tt[k], pp.UU[k], pp.w[k]  # (n, q), (n, nu, q), (n, q)
             if tt.shape[1] == 1:
                 out[:, cols] = UU[:, :, 0].T
@@ -280,7 +280,7 @@ class PlanInput:
             return np.zeros((0, times.size))
         pp = self._phases[self._phase(float(times[0]), phase, mode)]
         kt = pp.kt
-        t = np.clip(times, kt[0], kt[-1])
+        t = np.minimum(np.maximum(times, kt[0]), kt[-1])
         k = min(max(int(np.searchsorted(kt, t[0], side="right")) - 1, 0), pp.n - 1)
         return _barycentric(pp, k, t)
 
@@ -295,22 +295,17 @@ class PlanInput:
         D[0] = ends
         if not n:
             return D
-        which = self._phases_of(starts, phase, mode)
-        for p in unique_sorted(which).tolist():
-            cols = slice(None) if which[0] == which[-1] == p else np.flatnonzero(which == p)
+        phases = self.plan.phases
+        if phase is not None and 0 <= phase < len(phases) and (mode is None or phases[phase].mode == mode):
+            parts: Any = ((phase, slice(None)),)  # all in the run's own phase
+        else:
+            which = self._phases_of(starts, phase, mode)
+            parts = ((p, np.flatnonzero(which == p)) for p in unique_sorted(which).tolist())
+        for p, cols in parts:
             pp = self._phases[p]
-            t = np.clip(starts[cols], pp.kt[0], pp.kt[-1])
-            k = np.clip(np.searchsorted(pp.kt, t, side="right") - 1, 0, pp.n - 1)
-            D[1, cols], D[2, cols] = pp.tk[k], pp.ih[k]
-            D[3, cols], D[4, cols] = pp.kt[0], pp.kt[-1]
-            qp = pp.coef.shape[2]
-            coef = pp.coef[k].transpose(0, 2, 1).reshape(k.size, -1).T  # column-major (nu, q)
-            if qp == self.q:
-                D[5:, cols] = coef
-            else:  # a phase of lower degree: its higher powers are zero
-                block = np.zeros((self.nu * self.q, k.size))
-                block[: self.nu * qp] = coef
-                D[5:, cols] = block
+            k = np.searchsorted(pp.kt, starts[cols], side="right") - 1  # clipping t to the knots
+            np.minimum(np.maximum(k, 0, out=k), pp.n - 1, out=k)  # and k to the intervals: the same k
+            D[1:, cols] = pp.columns(self.nu, self.q)[:, k]
         return D
 
 
@@ -325,10 +320,23 @@ class _PhasePieces:
     tk: np.ndarray  # (n,) interval starts
     ih: np.ndarray  # (n,) 1 / interval lengths
     coef: np.ndarray  # (n, nu, q) monomial coefficients in s = (t - t_k) * ih
+    _columns: dict = field(default_factory=dict)  # by q: the segment columns' rows 1.. per interval
 
     @property
     def n(self) -> int:
         return len(self.tk)
+
+    def columns(self, nu: int, q: int) -> np.ndarray:
+        """Return rows 1.. of every interval's segment column, ``[t_k; 1/h_k; lo; hi; C]`` with C
+        column-major (nu, q), higher powers than the phase's own zero ((4 + nu·q) × n)."""
+        out = self._columns.get(q)
+        if out is None:
+            n, qp = self.n, self.coef.shape[2]
+            out = np.zeros((4 + nu * q, n))
+            out[0], out[1], out[2], out[3] = self.tk, self.ih, self.kt[0], self.kt[-1]
+            out[4:4 + nu * qp] = self.coef.transpose(0, 2, 1).reshape(n, -1).T
+            self._columns[q] = out
+        return out
 
 
 def _phase_pieces(scheme_name: str, ph: PlannedPhase) -> _PhasePieces:

@@ -91,12 +91,8 @@ class ModeIntegrator:
         self.guard_names = list(self.watched)
         phis = [model.guards[g] for g in self.guard_names]
         self.phi = ca.Function(f"phi_{mode}", [model.x], [ca.vertcat(*phis) if phis else ca.DM.zeros(0)])
-        xn, err = self.step(x, U, h)
-        #: the step with the watched guards at its start and end (one call instead of three)
-        self.step_phi = ca.Function(f"{self.step.name()}_phi", [x, U, h],
-                                    [ca.vertcat(xn, err, self.phi(x), self.phi(xn))])  # packed
         #: the same Functions called from Python through bound buffers (:mod:`.buffered`)
-        self.call_step, self.call_step_phi = Buffered(self.step), Buffered(self.step_phi)
+        self.call_step = Buffered(self.step)
         self.call_phi = Buffered(self.phi)
 
 
@@ -296,28 +292,37 @@ def run_segments(run: Any, it: Any, i_stop: int, t_sched: float,
     starts[0] = run.t
     starts[1:] = ends_a[:-1]
     D, q = segment_columns(run, starts, ends_a)
-    if n < C:
-        D = np.hstack([D, np.repeat(D[:, -1:], C - n, axis=1)])
     nx = run.model.nx
     key = ("rk45 chunk", run.mode, q, opt.atol, opt.rtol, opt.max_step)
     F = run.integrators.get(key)
     if F is None:
         F = run.integrators[key] = Buffered(chunk_function(
             it.step, it.phi, it.c, nx, run.model.nu, q, opt.atol, opt.rtol, opt.max_step))
-    z0 = np.empty(nx + 5)
+    z0, Dbuf = F.args[0], F.args[1].reshape(D.shape[0], C, order="F")  # views of the bound buffers
     z0[:nx] = run.x
     z0[nx:] = (run.t, h_try, RUNNING, 0.0, 0.0)
-    F.evaluate(z0, D, float(n))
+    Dbuf[:, :n] = D
+    Dbuf[:, n:] = D[:, -1:]  # padding, never reached
+    F.args[2][0] = n
+    F.run()
     Z = F.res[0].reshape(nx + 5, -1, order="F")
     z = Z[:, -1]
     done = int(z[nx + 4])  # segments finished
     if done:
-        out_set = run.out_set
         seg = Z[nx + 4]
-        for k in np.flatnonzero(np.diff(seg, prepend=0.0)).tolist():  # the trials that end one
-            tk = ends[int(seg[k]) - 1]
+        ended = np.empty(seg.size, dtype=bool)  # the trials that finish a segment
+        ended[0] = seg[0] != 0.0
+        np.not_equal(seg[1:], seg[:-1], out=ended[1:])
+        cols = np.flatnonzero(ended)
+        out_set = run.out_set
+        ts, keep = [], []
+        for k, s_k in zip(cols.tolist(), seg[cols].tolist()):
+            tk = ends[int(s_k) - 1]
             if tk in out_set or abs(tk - t_end) < 1e-14:
-                run.record(tk, Z[:nx, k])  # record copies the state
+                ts.append(tk)
+                keep.append(k)
+        if ts:
+            run.record_many(ts, Z[:nx, keep])
     trials = int(z[nx + 3])
     h_next = float(z[nx + 1])
     if trials:
@@ -333,10 +338,43 @@ def run_segments(run: Any, it: Any, i_stop: int, t_sched: float,
     return h_next, trials, status
 
 
+def step_phi_function(step: ca.Function, phi: ca.Function, c: tuple[float, ...], nx: int, nu: int,
+                      q: int) -> ca.Function:
+    """Return (x, t, h, d) ↦ [x_new; err; φ(x); φ(x_new)]: one step from (t, x) of length h,
+    its stage inputs from the segment column d (as the fast path's trials), the watched guards
+    at both ends."""
+    x, t, h, d = ca.SX.sym("x", nx), ca.SX.sym("t"), ca.SX.sym("h"), ca.SX.sym("d", 5 + nu * q)
+    xn, err = step(x, _stage_inputs(d, t, h, c, nu, q), h)
+    return ca.Function("rk45_step_phi", [x, t, h, d], [ca.vertcat(xn, err, phi(x), phi(xn))])
+
+
+def segment_column(run: Any, t: float) -> tuple[np.ndarray, int]:
+    """Return the segment column of the inputs' polynomial at a step from ``t`` (its interval's,
+    in the run's phase and mode) and its q; kept for the steps and root finding from one start."""
+    key = (t, run.phase, run.mode)
+    cached = run._column
+    if cached is None or cached[0] != key:
+        D, q = segment_columns(run, np.array([t]), np.array([t]))
+        cached = run._column = (key, D[:, 0].copy(), q)
+    return cached[1], cached[2]
+
+
+def step_with_guards(run: Any, it: Any, t: float, x: np.ndarray, h: float) -> np.ndarray:
+    """Return [x_new; err; φ(x); φ(x_new)] of the run's step from (t, x) of length h (one
+    buffered call of :func:`step_phi_function`)."""
+    d, q = segment_column(run, t)
+    key = ("rk45 step phi", run.mode, q)
+    fn = run.integrators.get(key)
+    if fn is None:
+        fn = run.integrators[key] = Buffered(step_phi_function(
+            it.step, it.phi, it.c, run.model.nx, run.model.nu, q))
+    return fn.first(x, t, h, d)
+
+
 def locate_crossing(run: Any, it: Any, k: int, h: float, fa: float, fb: float, level: float) -> float:
     """``events._find_root`` of φ_k(step(x, τ)) − level on [0, h] for a run's step from
     (run.t, run.x), its iterations in calls of :func:`root_function`."""
-    D, q = segment_columns(run, np.array([run.t]), np.array([run.t + h]))
+    d, q = segment_column(run, run.t)
     key = ("illinois", run.mode, q, run.opt.event_tol)
     R = run.integrators.get(key)
     if R is None:
@@ -346,10 +384,10 @@ def locate_crossing(run: Any, it: Any, k: int, h: float, fa: float, fb: float, l
     sel[k] = 1.0
     r = np.array([0.0, h, fa, fb, 0.0, 0.0, 0.0, 0.0, level])
     while r[6] == 0:
-        r = R.first(r, run.x, run.t, D[:, 0], sel)
+        r = R.first(r, run.x, run.t, d, sel)
     return float(r[7])
 
 
 __all__ = ["DONE", "FROZEN", "ROOT_ITERATIONS", "RUNNING", "SEGMENTS_PER_CALL", "TRIALS_PER_CALL",
            "UNFINISHED", "ModeIntegrator", "chunk_function", "locate_crossing", "root_function",
-           "run_segments", "segment_columns"]
+           "run_segments", "segment_column", "segment_columns", "step_phi_function", "step_with_guards"]

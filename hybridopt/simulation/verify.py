@@ -146,7 +146,7 @@ def _replay(model: HybridModel, plan: Plan, opt: VerifyOptions,
                         f"{', '.join(plan.state_names)} vs {', '.join(model.state_names)}")
     schedule = plan.schedule(model)
     times = unique_sorted(np.concatenate([ph.points_t for ph in plan.phases]))
-    sim_opt = SimOptions(**{**opt.sim.__dict__, "output_times": tuple(times)})
+    sim_opt = SimOptions(**{**opt.sim.__dict__, "output_times": tuple(times), "record_inputs": False})
     traj = simulate_hybrid(model, plan.x0, plan.phases[0].mode, plan.t1 - plan.t0,
                            inputs=inputs or plan.inputs(), schedule=schedule, options=sim_opt, t0=plan.t0)
 
