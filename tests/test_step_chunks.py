@@ -12,7 +12,7 @@ from test_simulation import H0, E, G, ball, brick  # the ball and the friction b
 from hybridopt.models import HybridModel
 from hybridopt.simulation import events, time_stepping
 from hybridopt.simulation.events import SimOptions, simulate_hybrid
-from hybridopt.simulation.local_check import phase_replays
+from hybridopt.simulation.local_check import linear_growth_rate, phase_replays
 from hybridopt.simulation.plans import Plan, PlanInput, PlannedPhase
 from hybridopt.simulation.time_stepping import QPOptions, TimeStepper
 from hybridopt.simulation.verify import VerifyOptions, _replay
@@ -196,3 +196,93 @@ def test_fused_step_is_the_numpy_step(monkeypatch, rounds, implicit):
         assert res.iterations == it_ref
         iterations.append(it_ref)
     assert max(iterations) > 1  # with one fused round, the later rounds ran one a call
+
+
+def test_a_small_trial_budget_takes_the_same_steps(monkeypatch):
+    """Calls of 3 trials through at most 2 segments (every call ends unfinished or after two
+    segments) find the bounces of the default budget, at t1 + Σ 2eʲv1/g to 1e-10."""
+    from hybridopt.simulation import step_chunks
+
+    opts = SimOptions(rtol=1e-11, atol=1e-13, output_times=tuple(np.linspace(0.0, 3.0, 31)))
+    wide = simulate_hybrid(ball().bind(), [H0, 0.0], "flight", 3.0, options=opts)
+    monkeypatch.setattr(step_chunks, "TRIALS_PER_CALL", 3)
+    monkeypatch.setattr(step_chunks, "SEGMENTS_PER_CALL", 2)
+    calls = _counted(monkeypatch)
+    small = simulate_hybrid(ball().bind(), [H0, 0.0], "flight", 3.0, options=opts)
+    t1, v1 = math.sqrt(2 * H0 / G), math.sqrt(2 * G * H0)
+    exact = [t1 + sum(2 * E**j * v1 / G for j in range(1, k)) for k in range(1, 6)]
+    found = [ev.t for ev in small.events if ev.kind == "guard"][:5]
+    assert calls[0] >= 15  # at most two of the 30 output segments a call
+    assert np.max(np.abs(np.array(found) - exact)) < 1e-10
+    assert np.array_equal(small.t, wide.t)
+    assert np.max(np.abs(small.x - wide.x)) < 1e-12
+
+
+def _oscillator_with_guard() -> HybridModel:
+    """x' = v, v' = −x + u in mode free; x crossing 0 switches to mode after (same dynamics)."""
+    m = HybridModel("osc_guard")
+    x, v = m.state("x"), m.state("v")
+    u = m.input("u")
+    m.add_guard("cross", x)
+    m.add_mode("free", {"x": v, "v": -x + u})
+    m.add_mode("after", {"x": v, "v": -x + u})
+    m.add_transition("free", "after", guard="cross")
+    return m
+
+
+def test_a_crossing_under_a_plan_input_is_the_closed_form_root(monkeypatch):
+    """u = a + b t (a trapezoidal plan, exact): the first zero of x = a + b t + (x0 − a) cos t
+    + (v0 − b) sin t, found by the fast path's frozen step, column inputs and root finder."""
+    a, b, x0, v0 = 0.3, -0.7, 1.0, 0.5
+    t = np.linspace(0.0, 3.0, 31)
+    plan = Plan(["x", "v"], ["u"], "trapezoidal",
+                [PlannedPhase(0, "free", t, np.zeros((2, t.size)), (a + b * t)[None, :], 1)])
+    calls = _counted(monkeypatch)
+    tr = simulate_hybrid(_oscillator_with_guard().bind(), [x0, v0], "free", 3.0, inputs=PlanInput(plan),
+                         options=SimOptions(rtol=1e-11, atol=1e-13, output_times=tuple(t)))
+
+    def x_of(s: float) -> float:
+        return a + b * s + (x0 - a) * math.cos(s) + (v0 - b) * math.sin(s)
+
+    lo, hi = 0.0, 3.0  # x(0) > 0 > x(3): bisect to the root
+    assert x_of(lo) > 0 > x_of(hi)
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if x_of(mid) > 0 else (lo, mid)
+    assert calls[0] >= 1 and [e.kind for e in tr.events] == ["guard"]
+    assert abs(tr.events[0].t - lo) < 1e-9
+    monkeypatch.setattr(events, "FAST_PATH", False)  # the Python loop alone, barycentric inputs
+    slow = simulate_hybrid(_oscillator_with_guard().bind(), [x0, v0], "free", 3.0, inputs=PlanInput(plan),
+                           options=SimOptions(rtol=1e-11, atol=1e-13, output_times=tuple(t)))
+    assert abs(slow.events[0].t - tr.events[0].t) < 1e-12
+
+
+def test_rows_without_inputs_have_the_same_states():
+    """``record_inputs=False`` (the verification's replays) leaves the states as they were and
+    the inputs unevaluated (NaN)."""
+    t = np.linspace(0.0, 2.0, 11)
+    plan = _plan("hermite-simpson", 2, np.linspace(0.0, 2.0, 21), np.cos(np.linspace(0.0, 2.0, 21)))
+    runs = [simulate_hybrid(oscillator().bind(), [0.2, -0.1], "free", 2.0, inputs=PlanInput(plan),
+                            options=SimOptions(output_times=tuple(t), record_inputs=flag))
+            for flag in (True, False)]
+    assert np.array_equal(runs[0].t, runs[1].t) and np.array_equal(runs[0].x, runs[1].x)
+    assert np.all(np.isfinite(runs[0].u)) and np.all(np.isnan(runs[1].u))
+
+
+def test_linear_growth_rate_is_the_largest_eigenvalue_over_the_knots():
+    """x' = v, v' = k x (saddle, eig ±√k at every knot: one distinct Jacobian) in one mode and
+    x' = v, v' = x² (eig ±√(2x)) in another: the rate is √(2 max x) over the second's knots."""
+    m = HybridModel("saddles")
+    x, v = m.state("x"), m.state("v")
+    m.add_mode("linear", {"x": v, "v": 3.0 * x})
+    m.add_mode("square", {"x": v, "v": x**2})
+    m.add_transition("linear", "square")
+    m.add_transition("square", "linear")
+    t = np.linspace(0.0, 1.0, 6)
+    phases = [PlannedPhase(0, "linear", t, np.vstack([t, t]), np.zeros((0, 6))),
+              PlannedPhase(1, "square", 1 + t, np.vstack([0.5 + t, t]), np.zeros((0, 6))),
+              PlannedPhase(2, "linear", 2 + t, np.vstack([-t, t]), np.zeros((0, 6)))]
+    plan = Plan(["x", "v"], [], "trapezoidal", phases)
+    assert linear_growth_rate(m.bind(), plan) == pytest.approx(math.sqrt(2 * 1.5), rel=1e-12)
+    only_linear = Plan(["x", "v"], [], "trapezoidal", [phases[0], phases[2]])
+    assert linear_growth_rate(m.bind(), only_linear) == pytest.approx(math.sqrt(3.0), rel=1e-12)

@@ -293,11 +293,12 @@ def run_segments(run: Any, it: Any, i_stop: int, t_sched: float,
     starts[1:] = ends_a[:-1]
     D, q = segment_columns(run, starts, ends_a)
     nx = run.model.nx
-    key = ("rk45 chunk", run.mode, q, opt.atol, opt.rtol, opt.max_step)
+    key = ("rk45 chunk", run.mode, q, opt.atol, opt.rtol, opt.max_step, TRIALS_PER_CALL, C)
     F = run.integrators.get(key)
     if F is None:
         F = run.integrators[key] = Buffered(chunk_function(
-            it.step, it.phi, it.c, nx, run.model.nu, q, opt.atol, opt.rtol, opt.max_step))
+            it.step, it.phi, it.c, nx, run.model.nu, q, opt.atol, opt.rtol, opt.max_step,
+            TRIALS_PER_CALL, C))
     z0, Dbuf = F.args[0], F.args[1].reshape(D.shape[0], C, order="F")  # views of the bound buffers
     z0[:nx] = run.x
     z0[nx:] = (run.t, h_try, RUNNING, 0.0, 0.0)
