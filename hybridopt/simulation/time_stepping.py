@@ -35,6 +35,8 @@ from hybridopt.simulation.events import Event, InputSignal, Trajectory, ZeroInpu
 
 #: staggered-projection rounds fused with a step's first stage into one call
 FUSED_ROUNDS = 3
+#: re-linearizations of an implicit step in one call
+IMPLICIT_BLOCK = 8
 
 
 @dataclass
@@ -184,23 +186,56 @@ class TimeStepper:
             self._friction = ca.Function("friction_round", [ca.vertcat(d, lam_in)],
                                          [ca.vertcat(beta, v_new, lam)])
             # the first stage and the first rounds in one call (a step mostly needs two rounds);
-            # a round after the impulses settled leaves them as they were
+            # a round after the impulses settled is skipped (a Switch) and leaves them as they were
+            st = ca.MX.sym("state", nq + nc + nf + 2)  # [v; lam; beta; iters; done]
+            d_in, k_in = ca.MX.sym("data", data.numel()), ca.MX.sym("k")
+            lam_s, beta_s = st[nq:nq + nc], st[nq + nc:nq + nc + nf]
+            r = self._friction(ca.vertcat(d_in, lam_s))
+            beta_new, v_r, lam_new = r[:nf], r[nf:nf + nq], r[nf + nq:]
+            change = ca.mmax(ca.fabs(beta_new - beta_s)) + ca.mmax(ca.fabs(lam_new - lam_s))
+            settled = change <= self.opt.friction_tol * ca.fmax(1.0, ca.mmax(ca.fabs(lam_new)))
+            one = ca.Function("friction_round_step", [st, d_in, k_in],
+                              [ca.vertcat(v_r, lam_new, beta_new, k_in, settled)])
+            rest = ca.Function("friction_settled", [st, d_in, k_in], [st])
+            maybe = ca.Function.if_else("maybe_friction_round", one, rest)
             a = ca.MX.sym("a", self._first.size1_in(0))
             out = self._first(a)
-            v, lam, data = out[:nq], out[nq:nq + nc], out[nq + nc:]
-            beta, iters, done = ca.MX.zeros(nf), ca.MX(0), ca.MX(0)
+            data = out[nq + nc:]
+            state = ca.vertcat(out[:nq + nc], ca.MX.zeros(nf), 0, 0)
             for k in range(1, min(FUSED_ROUNDS, self.opt.friction_iters) + 1):
-                r = self._friction(ca.vertcat(data, lam))
-                beta_new, v_r, lam_new = r[:nf], r[nf:nf + nq], r[nf + nq:]
-                change = ca.mmax(ca.fabs(beta_new - beta)) + ca.mmax(ca.fabs(lam_new - lam))
-                beta = ca.if_else(done, beta, beta_new)
-                v = ca.if_else(done, v, v_r)
-                lam_next = ca.if_else(done, lam, lam_new)
-                iters = ca.if_else(done, iters, k)
-                settled = change <= self.opt.friction_tol * ca.fmax(1.0, ca.mmax(ca.fabs(lam_next)))
-                done = ca.logic_or(done, settled)
-                lam = lam_next
-            self._outer = ca.Function("step_rounds", [a], [ca.vertcat(v, lam, beta, iters, done, data)])
+                state = maybe(state[-1] == 0, state, data, k)
+            self._outer = ca.Function("step_rounds", [a], [ca.vertcat(state, data)])
+            if self.opt.implicit:
+                self._build_implicit()
+
+    def _build_implicit(self) -> None:
+        """``IMPLICIT_BLOCK`` re-linearizations of the implicit step in one call: each is a
+        ``step_rounds`` call and the convergence test of :meth:`step`; the rest of the block is
+        skipped (a Switch) once v⁺ converged, the budget ``left`` is spent, or the friction
+        rounds did not settle (that iteration is then :meth:`step`'s own, more rounds a call).
+
+        State ``[q_lin; v_lin; v; lam; beta; iters; converged; unsettled; count]``."""
+        nq, nc, nf, h, tol = self.nq, self.nc, self.nf, self.opt.h, self.opt.implicit_tol
+        n_s = 3 * nq + nc + nf + 4
+        s, q, v = ca.MX.sym("s", n_s), ca.MX.sym("q", nq), ca.MX.sym("v", nq)
+        u, left = ca.MX.sym("u", self.model.nu), ca.MX.sym("left")
+        q_lin, v_lin, count = s[:nq], s[nq:2 * nq], s[-1]
+        out = self._outer(ca.vertcat(q, v, q_lin, v_lin, u))
+        v_new, lam = out[:nq], out[nq:nq + nc]
+        beta, iters, done = out[nq + nc:nq + nc + nf], out[nq + nc + nf], out[nq + nc + nf + 1]
+        change = ca.mmax(ca.fabs(v_new - v_lin))
+        conv = change <= tol * ca.fmax(1.0, ca.mmax(ca.fabs(v_new)))
+        stepped = ca.vertcat(q + h * v_new, v_new, v_new, lam, beta, iters, conv, 0, count + 1)
+        unsettled = ca.vertcat(s[:-3], 0, 1, count)
+        one = ca.Function("implicit_iteration", [s, q, v, u, left],
+                          [ca.if_else(done, stepped, unsettled)])
+        rest = ca.Function("implicit_rest", [s, q, v, u, left], [s])
+        maybe = ca.Function.if_else("maybe_implicit_iteration", one, rest)
+        state = s
+        for _ in range(IMPLICIT_BLOCK):
+            go = ca.logic_and(ca.logic_and(state[-3] == 0, state[-2] == 0), state[-1] < left)
+            state = maybe(go, state, q, v, u, left)
+        self._implicit = ca.Function("implicit_block", [s, q, v, u, left], [state])
 
     def _normal_mx(self, M: ca.MX, b: ca.MX, phi: ca.MX, Jn: ca.MX) -> tuple[ca.MX, ca.MX]:
         """The normal QP of :meth:`_normal` in a CasADi graph."""
@@ -244,6 +279,8 @@ class TimeStepper:
         q_lin, v_lin = (q, v) if guess is None or not self.opt.implicit else guess
         outer = self.opt.implicit_iters if self.opt.implicit else 1
         u = np.asarray(u, dtype=float).ravel()
+        if self.opt.implicit and self.nf and getattr(self, "_implicit", None) is not None:
+            return self._step_blocks(q, v, u, q_lin, v_lin, outer)
         for _ in range(outer):
             v_new, lam, beta, iters = self._solve_fused(np.concatenate([q, v, q_lin, v_lin, u]))
             change = float(np.max(np.abs(v_new - v_lin), initial=0.0))
@@ -254,6 +291,45 @@ class TimeStepper:
         for k, n in enumerate(self.friction_names):
             tangent[self.contact_names.index(n)] = beta[k]
         return StepResult(q + h * v_new, v_new, lam, tangent, iters)
+
+    def _step_blocks(self, q: np.ndarray, v: np.ndarray, u: np.ndarray, q_lin: np.ndarray,
+                     v_lin: np.ndarray, outer: int) -> StepResult:
+        """:meth:`step`'s implicit iterations, ``IMPLICIT_BLOCK`` a call (:meth:`_build_implicit`);
+        an iteration whose friction rounds did not settle in the fused ones runs as in :meth:`step`."""
+        nq, nc, nf, h = self.nq, self.nc, self.nf, self.opt.h
+        s = np.zeros(3 * nq + nc + nf + 4)
+        s[:nq], s[nq:2 * nq] = q_lin, v_lin
+        done = 0
+        while True:
+            b = self._buffered.get("implicit_block")
+            if b is None:
+                b = self._buffered["implicit_block"] = Buffered(self._implicit)
+                with _quiet_stdout():
+                    b.evaluate(s, q, v, u, float(outer - done))
+            else:
+                b.evaluate(s, q, v, u, float(outer - done))
+            s = b.res[0].copy()
+            done += int(s[-1])
+            s[-1] = 0.0
+            if s[-3] or done >= outer:  # converged, or the iterations spent
+                break
+            if s[-2]:  # an iteration whose friction needs more rounds: as step() takes it
+                q_lin, v_lin = s[:nq], s[nq:2 * nq]
+                v_new, lam, beta, iters = self._solve_fused(np.concatenate([q, v, q_lin, v_lin, u]))
+                change = float(np.max(np.abs(v_new - v_lin), initial=0.0))
+                done += 1
+                s[:nq], s[nq:2 * nq], s[2 * nq:3 * nq] = q + h * v_new, v_new, v_new
+                s[3 * nq:3 * nq + nc], s[3 * nq + nc:3 * nq + nc + nf], s[-4] = lam, beta, iters
+                s[-2] = 0.0
+                if change <= self.opt.implicit_tol * max(1.0, float(np.max(np.abs(v_new), initial=0.0))) \
+                        or done >= outer:
+                    break
+        v_new, lam = s[2 * nq:3 * nq], s[3 * nq:3 * nq + nc]
+        beta, iters = s[3 * nq + nc:3 * nq + nc + nf], int(s[-4])
+        tangent = np.zeros(self.nc)
+        for k, n in enumerate(self.friction_names):
+            tangent[self.contact_names.index(n)] = beta[k]
+        return StepResult(q + h * v_new, v_new.copy(), lam.copy(), tangent, iters)
 
     def step_many(self, Q: np.ndarray, V: np.ndarray, U: np.ndarray,
                   guess: tuple[np.ndarray, np.ndarray] | None = None) -> list[StepResult]:
