@@ -189,18 +189,18 @@ def chunk_function(step: ca.Function, phi: ca.Function, c: tuple[float, ...], nx
     group = ca.Function("rk45_group", [zs, Ws, ns], [ca.horzcat(*cols)])
     skip = ca.Function("rk45_rest", [zs, Ws, ns], [ca.repmat(zs, 1, G)])
     maybe = ca.Function.if_else("maybe_rk45_group", group, skip)
-    z0 = ca.MX.sym("z", nx + 5)
-    D = ca.MX.sym("D", rows, segments)
-    n = ca.MX.sym("n")
-    offsets = ca.DM(np.repeat(np.arange(G + 1), rows))
-    within = ca.DM(np.tile(np.arange(rows), G + 1))
-    z, out = z0, []
+    # one group's step as a Function of its own (the window read, the Switch), so that the
+    # chunk is one call node a group (its graph is built from Python: a node costs ~30 µs)
+    z, D, n = ca.MX.sym("z", nx + 5), ca.MX.sym("D", rows, segments), ca.MX.sym("n")
+    first = ca.fmin(z[nx + 4] + ca.DM(np.repeat(np.arange(G + 1), rows)), segments - 1)
+    W = ca.reshape(D[first * rows + ca.DM(np.tile(np.arange(rows), G + 1))], rows, G + 1)
+    Zg = maybe(z[nx + 2] == RUNNING, z, W, n)  # the window's columns, clipped, read by index
+    step_group = ca.Function("rk45_group_step", [z, D, n], [Zg[:, G - 1], Zg])
+    z0 = ca.MX.sym("z0", nx + 5)
+    zk, out = z0, []
     for _ in range(-(-trials // G)):
-        first = ca.fmin(z[nx + 4] + offsets, segments - 1)  # the window's columns, clipped
-        W = ca.reshape(D[first * rows + within], rows, G + 1)
-        Zg = maybe(z[nx + 2] == RUNNING, z, W, n)
+        zk, Zg = step_group(zk, D, n)
         out.append(Zg)
-        z = Zg[:, G - 1]
     return ca.Function("rk45_chunk", [z0, D, n], [ca.horzcat(*out)])
 
 
