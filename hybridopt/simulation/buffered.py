@@ -9,8 +9,11 @@ conversions. Inputs are dense (checked); outputs that are not are densified by a
 
 from __future__ import annotations
 
+import functools
+
 import casadi as ca
 import numpy as np
+from casadi import _casadi
 
 
 def _dense_outputs(fn: ca.Function) -> ca.Function:
@@ -27,7 +30,7 @@ class Buffered:
     """``fn`` evaluated on bound buffers: ``b(*args)`` → its outputs as numpy arrays (copies;
     vectors 1-D, matrices 2-D), the arguments' values in column-major order of each input."""
 
-    __slots__ = ("__dict__", "_buf", "_eval", "_matrix_in", "_shapes", "args", "fn", "name", "res")
+    __slots__ = ("__dict__", "_buf", "_eval", "_matrix_in", "_ret", "_shapes", "args", "fn", "name", "res")
 
     def __init__(self, fn: ca.Function):
         for i in range(fn.n_in()):
@@ -42,6 +45,7 @@ class Buffered:
         self._shapes = [None if f.size2_out(i) == 1 else (f.size1_out(i), f.size2_out(i))
                         for i in range(f.n_out())]
         self._buf, self._eval = f.buffer()
+        self._ret = functools.partial(_casadi.FunctionBuffer_ret, self._buf)  # FunctionBuffer.ret, unwrapped
         for i, a in enumerate(self.args):
             self._buf.set_arg(i, memoryview(a))
         for i, r in enumerate(self.res):
@@ -58,9 +62,9 @@ class Buffered:
     def run(self) -> None:
         """Evaluate on the values now in ``self.args`` (written in place by the caller)."""
         self._eval()
-        if self._buf.ret():
-            raise RuntimeError(f"evaluation of CasADi Function {self.name!r} failed "
-                               f"(return code {self._buf.ret()})")
+        code = self._ret()
+        if code:
+            raise RuntimeError(f"evaluation of CasADi Function {self.name!r} failed (return code {code})")
 
     def __call__(self, *args) -> list[np.ndarray]:
         self.evaluate(*args)
