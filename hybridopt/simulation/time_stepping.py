@@ -341,13 +341,13 @@ class TimeStepper:
         U = np.asarray(U, float).reshape(self.model.nu, N)
         QL, VL = (Q, V) if guess is None or not opt.implicit else guess
         QL, VL = np.array(QL, float), np.array(VL, float)
-        first = self._mapped(self._first, N)
-        friction = self._mapped(self._friction, N) if nf else None
+        first = self._mapped(self._skippable(self._first), N)  # a column not iterating is skipped
+        friction = self._mapped(self._skippable(self._friction), N) if nf else None
         v_out, lam_out = np.zeros((nq, N)), np.zeros((nc, N))
         beta_out, it_out = np.zeros((nf, N)), np.zeros(N, dtype=int)
         todo = np.ones(N, dtype=bool)
         for _ in range(opt.implicit_iters if opt.implicit else 1):
-            out = self._call(first, np.vstack([Q, V, QL, VL, U]))
+            out = self._call(first, todo.astype(float), np.vstack([Q, V, QL, VL, U]))
             v_new, lam, data = out[:nq], out[nq:nq + nc], out[nq + nc:]
             beta = np.zeros((nf, N))
             iters = np.zeros(N, dtype=int)
@@ -355,7 +355,7 @@ class TimeStepper:
             for k in range(1, opt.friction_iters + 1):
                 if not rounds.any():
                     break
-                r = self._call(friction, np.vstack([data, lam]))
+                r = self._call(friction, rounds.astype(float), np.vstack([data, lam]))
                 beta_new, v_r, lam_new = r[:nf], r[nf:nf + nq], r[nf + nq:]
                 change = (np.max(np.abs(beta_new - beta), axis=0, initial=0.0)
                           + np.max(np.abs(lam_new - lam), axis=0, initial=0.0))
@@ -387,15 +387,26 @@ class TimeStepper:
             self._maps[key] = fn.map(n)
         return self._maps[key]
 
-    def _call(self, fn: ca.Function, arg: np.ndarray) -> np.ndarray:
+    def _skippable(self, fn: ca.Function) -> ca.Function:
+        """Return (c, a) ↦ fn(a) if c else 0 (a Switch: a column of a mapped call that is not
+        iterating any more costs no QP)."""
+        key = ("skippable", fn.name())
+        if key not in self._maps:
+            a = ca.MX.sym("a", fn.size1_in(0))
+            run = ca.Function(f"{fn.name()}_run", [a], [ca.densify(fn(a))])
+            skip = ca.Function(f"{fn.name()}_skip", [a], [ca.densify(ca.MX.zeros(fn.size1_out(0), 1))])
+            self._maps[key] = ca.Function.if_else(f"maybe_{fn.name()}", run, skip)
+        return self._maps[key]
+
+    def _call(self, fn: ca.Function, *args: np.ndarray) -> np.ndarray:
         """Call a fused Function through bound buffers (:class:`~.buffered.Buffered`, its own QP
         instances); its first call, which creates them (qpOASES prints a banner), silenced."""
         b = self._buffered.get(fn.name())
         if b is None:
             b = self._buffered[fn.name()] = Buffered(fn)
             with _quiet_stdout():
-                return b.first(arg)
-        return b.first(arg)
+                return b.first(*args)
+        return b.first(*args)
 
     def _solve_fused(self, args: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
         """:meth:`_solve` by the fused Functions: the normal QP, then friction rounds until the
