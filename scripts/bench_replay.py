@@ -6,9 +6,10 @@ hybrid plan the global replay, the local check on the local errors the solve com
 the CLI, and the phase replays; for a contact-implicit one the QP-step replay), each the
 median of ``--repeat`` runs in one process (the first run builds the CasADi Functions);
 the share is verify / (solve + verify). A cProfile of the verification of one config
-(``--profile NAME``) shows where it goes.
+(``--profile NAME``: a warm one, after a first that builds the Functions; ``--cold``: that
+first) shows where it goes.
 
-    python scripts/bench_replay.py [--repeat 3] [--only hopper,ball] [--profile hopper]
+    python scripts/bench_replay.py [--repeat 3] [--only hopper,ball] [--profile hopper [--cold]]
 """
 
 from __future__ import annotations
@@ -51,6 +52,7 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--only", default="", help="comma-separated config names")
     ap.add_argument("--profile", default="", help="profile the verification of this config")
+    ap.add_argument("--cold", action="store_true", help="profile the first verification (builds)")
     args = ap.parse_args()
     configs = sorted((ROOT / "configs").glob("*.yaml"))
     if args.only:
@@ -59,6 +61,8 @@ def main() -> None:
         path = ROOT / "configs" / f"{args.profile}.yaml"
         problem = hybridopt.load(path, out=tempfile.mkdtemp())
         solution = solve(problem, verbose=False, verify=False)
+        if not args.cold:
+            attach_verification(solution, verify_options(problem))  # builds the Functions
         prof = cProfile.Profile()
         prof.enable()
         attach_verification(solution, verify_options(problem))
