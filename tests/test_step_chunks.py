@@ -286,3 +286,35 @@ def test_linear_growth_rate_is_the_largest_eigenvalue_over_the_knots():
     assert linear_growth_rate(m.bind(), plan) == pytest.approx(math.sqrt(2 * 1.5), rel=1e-12)
     only_linear = Plan(["x", "v"], [], "trapezoidal", [phases[0], phases[2]])
     assert linear_growth_rate(m.bind(), only_linear) == pytest.approx(math.sqrt(3.0), rel=1e-12)
+
+
+@pytest.mark.parametrize("block", [8, 1])
+def test_steps_in_sequence_are_the_steps_one_by_one(monkeypatch, block):
+    """``run_steps`` (implicit steps 25 a call; with a block of one re-linearization, steps
+    that need more fall back to ``step``) takes the steps of ``step`` one after the other, and a
+    brick sliding on the ground (fx = 0) stops after the closed-form distance h Σ (v0 − k μ g h)."""
+    monkeypatch.setattr(time_stepping, "IMPLICIT_BLOCK", block)
+    stepper = TimeStepper(brick().bind(), QPOptions(h=0.01, implicit=True))
+    n, v0 = 60, 1.0
+    U = np.zeros((1, n))
+    fallbacks = [0]
+    one_step = stepper.step
+
+    def counted(*args, **kwargs):
+        fallbacks[0] += 1
+        return one_step(*args, **kwargs)
+
+    monkeypatch.setattr(stepper, "step", counted)
+    X, imp = stepper.run_steps(np.array([0.0, 0.0]), np.array([v0, 0.0]), U)
+    assert (fallbacks[0] == 0) if block == 8 else (fallbacks[0] > 0)
+    monkeypatch.setattr(stepper, "step", one_step)
+    q, v = np.array([0.0, 0.0]), np.array([v0, 0.0])
+    for k in range(n):  # the reference: step after step
+        res = stepper.step(q, v, U[:, k])
+        q, v = res.q, res.v
+        assert np.max(np.abs(X[:, k + 1] - np.concatenate([q, v]))) < 1e-13
+        assert abs(imp[0, k] - res.impulse_normal[0]) < 1e-13
+    a = 0.5 * G * 0.01
+    steps = math.floor(v0 / a)
+    assert X[0, -1] == pytest.approx(0.01 * (steps * v0 - a * steps * (steps + 1) / 2), abs=1e-9)
+    assert imp[0, 0] == pytest.approx(2.0 * G * 0.01, abs=1e-9)  # m g h: the weight's impulse

@@ -35,8 +35,9 @@ from hybridopt.simulation.events import Event, InputSignal, Trajectory, ZeroInpu
 
 #: staggered-projection rounds fused with a step's first stage into one call
 FUSED_ROUNDS = 3
-#: re-linearizations of an implicit step in one call
+#: re-linearizations of an implicit step in one call; sequential implicit steps in one call
 IMPLICIT_BLOCK = 8
+STEPS_PER_CALL = 25
 
 
 @dataclass
@@ -236,6 +237,20 @@ class TimeStepper:
             go = ca.logic_and(ca.logic_and(state[-3] == 0, state[-2] == 0), state[-1] < left)
             state = maybe(go, state, q, v, u, left)
         self._implicit = ca.Function("implicit_block", [s, q, v, u, left], [state])
+        # a sequence of steps, each the first implicit block from (qₙ, vₙ), in one call; a step
+        # that did not converge in it is left to step() (x = [q; v; stopped])
+        x, us, valid = ca.MX.sym("x", 2 * nq + 1), ca.MX.sym("u", self.model.nu), ca.MX.sym("valid")
+        qx, vx = x[:nq], x[nq:2 * nq]
+        sb = self._implicit(ca.vertcat(qx, vx, ca.MX.zeros(n_s - 2 * nq)), qx, vx, us,
+                            float(self.opt.implicit_iters))
+        conv, v_new, lam = sb[-3], sb[2 * nq:3 * nq], sb[3 * nq:3 * nq + nc]
+        run = ca.Function("qp_step_run", [x, us], [
+            ca.if_else(conv, ca.vertcat(qx + h * v_new, v_new, 0), ca.vertcat(qx, vx, 1)),
+            ca.vertcat(lam, conv)])
+        skip = ca.Function("qp_step_skip", [x, us], [x, ca.MX.zeros(nc + 1)])
+        maybe = ca.Function.if_else("maybe_qp_step", run, skip)
+        xo, oo = maybe(ca.logic_and(x[-1] == 0, valid > 0), x, us)
+        self._sequence = ca.Function("qp_step", [x, us, valid], [xo, oo]).mapaccum("qp_steps", STEPS_PER_CALL)
 
     def _normal_mx(self, M: ca.MX, b: ca.MX, phi: ca.MX, Jn: ca.MX) -> tuple[ca.MX, ca.MX]:
         """The normal QP of :meth:`_normal` in a CasADi graph."""
@@ -330,6 +345,43 @@ class TimeStepper:
         for k, n in enumerate(self.friction_names):
             tangent[self.contact_names.index(n)] = beta[k]
         return StepResult(q + h * v_new, v_new.copy(), lam.copy(), tangent, iters)
+
+    def run_steps(self, q0: np.ndarray, v0: np.ndarray, U: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Take :meth:`step` from (q0, v0) with the inputs U[:, n] one after the other: return the
+        states after each step (2nq × (N + 1), the first column the start) and the normal
+        impulses (nc × N). Implicit steps run ``STEPS_PER_CALL`` a call (each the first implicit
+        block of :meth:`step`); a step that needs more is :meth:`step`'s own."""
+        nq, nc, nu = self.nq, self.nc, self.model.nu
+        N = U.shape[1]
+        X = np.empty((2 * nq, N + 1))
+        X[:nq, 0], X[nq:, 0] = q0, v0
+        imp = np.empty((nc, N))
+        n = 0
+        seq = getattr(self, "_sequence", None)
+        while n < N:
+            if seq is not None:
+                k = min(STEPS_PER_CALL, N - n)
+                Uc = np.zeros((nu, STEPS_PER_CALL))
+                Uc[:, :k] = U[:, n:n + k]
+                valid = np.zeros(STEPS_PER_CALL)
+                valid[:k] = 1.0
+                b = self._buffered.get("qp_steps")
+                if b is None:
+                    b = self._buffered["qp_steps"] = Buffered(seq)
+                    with _quiet_stdout():
+                        Xc, Oc = b(np.r_[X[:, n], 0.0], Uc, valid)
+                else:
+                    Xc, Oc = b(np.r_[X[:, n], 0.0], Uc, valid)
+                ok = Oc[nc, :k] > 0
+                m = k if ok.all() else int(np.argmin(ok))  # steps taken before the first left over
+                X[:, n + 1:n + 1 + m], imp[:, n:n + m] = Xc[:2 * nq, :m], Oc[:nc, :m]
+                n += m
+                if n >= N or m == k:
+                    continue
+            res = self.step(X[:nq, n], X[nq:, n], U[:, n])
+            X[:nq, n + 1], X[nq:, n + 1], imp[:, n] = res.q, res.v, res.impulse_normal
+            n += 1
+        return X, imp
 
     def step_many(self, Q: np.ndarray, V: np.ndarray, U: np.ndarray,
                   guess: tuple[np.ndarray, np.ndarray] | None = None) -> list[StepResult]:

@@ -281,15 +281,9 @@ def verify_contact(model: ContactModel, t: np.ndarray, X: np.ndarray, U: np.ndar
         raise PlanError("the contact-implicit plan's knots are not evenly spaced")
     stepper = _stepper(model, h)
     nq = model.nq
-    Xs = np.empty_like(X, dtype=float)
-    Xs[:, 0] = X[:, 0]
-    imp = np.zeros((stepper.nc, N))
-    for n in range(N):
-        # the replay's own state starts the step's iteration, not the plan's next knot: where a
-        # step has several fixed points, an independent replay must not be steered to the plan's
-        res = stepper.step(Xs[:nq, n], Xs[nq:, n], U[:, n] if U.size else np.zeros(0))
-        Xs[:nq, n + 1], Xs[nq:, n + 1] = res.q, res.v
-        imp[:, n] = res.impulse_normal
+    # step after step; the replay's own state starts each step's iteration, not the plan's next
+    # knot: where a step has several fixed points, an independent replay must not be steered
+    Xs, imp = stepper.run_steps(X[:nq, 0], X[nq:, 0], U[:, :N] if U.size else np.zeros((0, N)))
     dev = np.abs(Xs - X)  # (nx, N+1)
     scale = np.max(np.abs(X), axis=1)
     tol = opt.atol + opt.rtol * scale
