@@ -353,18 +353,19 @@ def _phase_pieces(scheme_name: str, ph: PlannedPhase) -> _PhasePieces:
     tt = ph.points_t[idx]  # (N, q)
     UU = U[:, idx].transpose(1, 0, 2)  # (N, nu, q)
     q = tt.shape[1]
+    tk, h = kt[:-1], np.diff(kt)
+    ih = 1.0 / np.where(h > 0, h, 1.0)
+    if not UU.shape[1]:  # no inputs: only the intervals are used
+        return _PhasePieces(kt, tt, UU, np.ones((N, q)), tk, ih, np.zeros((N, 0, q)))
     if q > 1:
         diff = tt[:, :, None] - tt[:, None, :]
         diff[:, np.arange(q), np.arange(q)] = 1.0
         w = 1.0 / np.prod(diff, axis=2)
     else:
         w = np.ones((N, 1))
-    tk, h = kt[:-1], np.diff(kt)
-    ih = 1.0 / np.where(h > 0, h, 1.0)
     sn = (tt - tk[:, None]) * ih[:, None]  # the points in the interval's own time
     V = sn[:, :, None] ** np.arange(q)[None, None, :]  # (N, q, q)
-    coef = np.linalg.solve(V, UU.transpose(0, 2, 1)).transpose(0, 2, 1) if UU.shape[1] else \
-        np.zeros((N, 0, q))
+    coef = np.linalg.solve(V, UU.transpose(0, 2, 1)).transpose(0, 2, 1)
     return _PhasePieces(kt, tt, UU, w, tk, ih, coef)
 
 
