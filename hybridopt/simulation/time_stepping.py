@@ -163,7 +163,7 @@ class TimeStepper:
         p0 = ca.mtimes(M, v) + h * F
         v_new, lam = self._normal_mx(M, p0, phi, Jn)
         data = ca.vertcat(ca.vec(M), p0, phi, ca.vec(Jn), ca.vec(Jt))
-        self._buffered: dict[str, Buffered] = {}
+        self._buffered: dict = {}  # by Function name (or key): the buffered calls
         self._maps: dict[tuple[str, int], ca.Function] = {}
         self._first = ca.Function("first_step", [ca.vertcat(q, v, ql, vl, u)], [ca.vertcat(v_new, lam, data)])
         self._friction = None
@@ -438,6 +438,15 @@ class TimeStepper:
         if key not in self._maps:
             self._maps[key] = fn.map(n)
         return self._maps[key]
+
+    def phi_at(self, Q: np.ndarray) -> np.ndarray:
+        """Return the contact distances at every column of Q (nc × n), one buffered mapped call."""
+        n = Q.shape[1]
+        key = ("phi map", n)
+        b = self._buffered.get(key)
+        if b is None:
+            b = self._buffered[key] = Buffered(self.phi.map(n))
+        return b.first(Q).reshape(self.nc, n)
 
     def _skippable(self, fn: ca.Function) -> ca.Function:
         """Return (c, a) ↦ fn(a) if c else 0 (a Switch: a column of a mapped call that is not

@@ -292,7 +292,7 @@ def verify_contact(model: ContactModel, t: np.ndarray, X: np.ndarray, U: np.ndar
     bad = np.argwhere(dev.T > tol[None, :])
     first = None if not bad.size else {"t": float(t[bad[0][0]]), "state": model.state_names[bad[0][1]],
                                        "deviation": float(dev[bad[0][1], bad[0][0]])}
-    phi = np.asarray(stepper.phi(Xs[:nq, :]), float).reshape(stepper.nc, N + 1)  # all knots, one call
+    phi = stepper.phi_at(Xs[:nq, :])  # all knots, one call
     found_labels = model.contact_labels(phi)
     mismatched = [float(t[n]) for n in range(N + 1) if labels is not None and labels[n] != found_labels[n]]
     force_dev = {}
