@@ -306,7 +306,7 @@ def run_segments(run: Any, it: Any, i_stop: int, t_sched: float,
     Dbuf[:, n:] = D[:, -1:]  # padding, never reached
     F.args[2][0] = n
     F.run()
-    Z = F.res[0].reshape(nx + 5, -1, order="F")
+    Z = F.res[0].reshape(nx + 5, -1, order="F").copy()  # not a view: the buffer is the chunk's
     z = Z[:, -1]
     done = int(z[nx + 4])  # segments finished
     if done:
