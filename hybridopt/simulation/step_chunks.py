@@ -187,14 +187,15 @@ def chunk_function(step: ca.Function, phi: ca.Function, c: tuple[float, ...], nx
         z = ca.if_else(z[nx + 2] == RUNNING, trial(z, d, ns), z)
         cols.append(z)
     group = ca.Function("rk45_group", [zs, Ws, ns], [ca.horzcat(*cols)])
-    skip = ca.Function("rk45_rest", [zs, Ws, ns], [ca.repmat(zs, 1, G)])
-    maybe = ca.Function.if_else("maybe_rk45_group", group, skip)
-    # one group's step as a Function of its own (the window read, the Switch), so that the
-    # chunk is one call node a group (its graph is built from Python: a node costs ~30 µs)
+    # a group with its window read (the G + 1 columns it may reach, clipped, by a parametric
+    # index), skipped with the read (a Switch) once the run froze or finished; a Function of
+    # its own so that the chunk is one call node a group (built from Python: ~30 µs a node)
     z, D, n = ca.MX.sym("z", nx + 5), ca.MX.sym("D", rows, segments), ca.MX.sym("n")
     first = ca.fmin(z[nx + 4] + ca.DM(np.repeat(np.arange(G + 1), rows)), segments - 1)
     W = ca.reshape(D[first * rows + ca.DM(np.tile(np.arange(rows), G + 1))], rows, G + 1)
-    Zg = maybe(z[nx + 2] == RUNNING, z, W, n)  # the window's columns, clipped, read by index
+    read = ca.Function("rk45_group_read", [z, D, n], [group(z, W, n)])
+    rest = ca.Function("rk45_rest", [z, D, n], [ca.repmat(z, 1, G)])
+    Zg = ca.Function.if_else("maybe_rk45_group", read, rest)(z[nx + 2] == RUNNING, z, D, n)
     step_group = ca.Function("rk45_group_step", [z, D, n], [Zg[:, G - 1], Zg])
     z0 = ca.MX.sym("z0", nx + 5)
     zk, out = z0, []
