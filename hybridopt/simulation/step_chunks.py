@@ -99,7 +99,7 @@ class ModeIntegrator:
 #: trial steps a call (at most), segments a call (at most), and the SX work of a trial group
 TRIALS_PER_CALL = 64
 SEGMENTS_PER_CALL = 48
-GROUP_INSTRUCTIONS = 1200
+GROUP_INSTRUCTIONS = 2400
 
 RUNNING, DONE, FROZEN, UNFINISHED = 0.0, 1.0, 2.0, 3.0
 
