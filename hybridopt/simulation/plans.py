@@ -35,6 +35,7 @@ from hybridopt.simulation.events import (
     Trajectory,
     ZeroInput,
     simulate_hybrid,
+    unique_sorted,
 )
 from hybridopt.simulation.time_stepping import QPOptions, TimeStepper, simulate_time_stepping
 from hybridopt.transcription.schemes import scheme_of_points
@@ -207,7 +208,8 @@ class PlanInput:
                                                             for ph in plan.phases]
         self.q = max((p.coef.shape[2] for p in self._phases), default=1)
         knots_all = [p.kt for p in self._phases]
-        self.breakpoints = np.unique(np.concatenate(knots_all)) if knots_all else np.zeros(0)
+        self._ends = np.array([ph.t1 for ph in plan.phases])  # each phase's end time
+        self.breakpoints = unique_sorted(np.concatenate(knots_all)) if knots_all else np.zeros(0)
 
     def alone(self, p: int) -> PlanInput:
         """Return phase ``p``'s inputs alone (a phase replay's), sharing this one's pieces."""
@@ -236,19 +238,26 @@ class PlanInput:
         k = min(max(int(np.searchsorted(kt, t, side="right")) - 1, 0), pp.n - 1)
         return _barycentric(pp, k, np.array([t]))[:, 0]
 
+    def _phases_of(self, times: np.ndarray, phase: int | None, mode: str | None) -> np.ndarray:
+        """Return ``_phase(t, phase, mode)`` for every time (an int array)."""
+        n = len(self.plan.phases)
+        if phase is not None and 0 <= phase < n and (mode is None or self.plan.phases[phase].mode == mode):
+            return np.full(times.size, phase)
+        ends = self._ends
+        return np.minimum(np.searchsorted(ends, times, side="right"), n - 1)  # first t < t1
+
     def at(self, times: np.ndarray, phase: int | None = None, mode: str | None = None) -> np.ndarray:
         """Return ``self(t, phase, mode)`` at every time of ``times`` as columns (nu × n)."""
         times = np.asarray(times, float)
         out = np.zeros((self.nu, times.size))
         if self.nu == 0 or times.size == 0:
             return out
-        which = np.array([self._phase(float(t), phase, mode) for t in times]) if (
-            self._phase(float(times[0]), phase, mode) != phase) else np.full(times.size, phase)
-        for p in np.unique(which):
-            cols = np.flatnonzero(which == p)
+        which = self._phases_of(times, phase, mode)
+        for p in unique_sorted(which).tolist():
+            cols = slice(None) if which[0] == which[-1] == p else np.flatnonzero(which == p)
             pp = self._phases[p]
-            t = np.clip(times[cols], pp.kt[0], pp.kt[-1])
-            k = np.clip(np.searchsorted(pp.kt, t, side="right") - 1, 0, pp.n - 1)
+            t = np.minimum(np.maximum(times[cols], pp.kt[0]), pp.kt[-1])  # np.clip, without its overhead
+            k = np.minimum(np.maximum(np.searchsorted(pp.kt, t, side="right") - 1, 0), pp.n - 1)
             tt, UU, w = pp.tt[k], pp.UU[k], pp.w[k]  # (n, q), (n, nu, q), (n, q)
             if tt.shape[1] == 1:
                 out[:, cols] = UU[:, :, 0].T
@@ -271,7 +280,7 @@ class PlanInput:
             return np.zeros((0, times.size))
         pp = self._phases[self._phase(float(times[0]), phase, mode)]
         kt = pp.kt
-        t = np.clip(times, kt[0], kt[-1])
+        t = np.minimum(np.maximum(times, kt[0]), kt[-1])
         k = min(max(int(np.searchsorted(kt, t[0], side="right")) - 1, 0), pp.n - 1)
         return _barycentric(pp, k, t)
 
@@ -284,17 +293,19 @@ class PlanInput:
         n = starts.size
         D = np.empty((5 + self.nu * self.q, n))
         D[0] = ends
-        which = [self._phase(float(s), phase, mode) for s in starts] if n else []
-        for p in sorted(set(which)):
-            cols = np.flatnonzero(np.asarray(which) == p)
+        if not n:
+            return D
+        phases = self.plan.phases
+        if phase is not None and 0 <= phase < len(phases) and (mode is None or phases[phase].mode == mode):
+            parts: Any = ((phase, slice(None)),)  # all in the run's own phase
+        else:
+            which = self._phases_of(starts, phase, mode)
+            parts = ((p, np.flatnonzero(which == p)) for p in unique_sorted(which).tolist())
+        for p, cols in parts:
             pp = self._phases[p]
-            t = np.clip(starts[cols], pp.kt[0], pp.kt[-1])
-            k = np.clip(np.searchsorted(pp.kt, t, side="right") - 1, 0, pp.n - 1)
-            D[1, cols], D[2, cols] = pp.tk[k], pp.ih[k]
-            D[3, cols], D[4, cols] = pp.kt[0], pp.kt[-1]
-            coef = np.zeros((len(cols), self.nu, self.q))
-            coef[:, :, :pp.coef.shape[2]] = pp.coef[k]
-            D[5:, cols] = coef.transpose(0, 2, 1).reshape(len(cols), -1).T  # column-major (nu, q)
+            k = np.searchsorted(pp.kt, starts[cols], side="right") - 1  # clipping t to the knots
+            np.minimum(np.maximum(k, 0, out=k), pp.n - 1, out=k)  # and k to the intervals: the same k
+            D[1:, cols] = pp.columns(self.nu, self.q)[:, k]
         return D
 
 
@@ -309,10 +320,23 @@ class _PhasePieces:
     tk: np.ndarray  # (n,) interval starts
     ih: np.ndarray  # (n,) 1 / interval lengths
     coef: np.ndarray  # (n, nu, q) monomial coefficients in s = (t - t_k) * ih
+    _columns: dict = field(default_factory=dict)  # by q: the segment columns' rows 1.. per interval
 
     @property
     def n(self) -> int:
         return len(self.tk)
+
+    def columns(self, nu: int, q: int) -> np.ndarray:
+        """Return rows 1.. of every interval's segment column, ``[t_k; 1/h_k; lo; hi; C]`` with C
+        column-major (nu, q), higher powers than the phase's own zero ((4 + nu·q) × n)."""
+        out = self._columns.get(q)
+        if out is None:
+            n, qp = self.n, self.coef.shape[2]
+            out = np.zeros((4 + nu * q, n))
+            out[0], out[1], out[2], out[3] = self.tk, self.ih, self.kt[0], self.kt[-1]
+            out[4:4 + nu * qp] = self.coef.transpose(0, 2, 1).reshape(n, -1).T
+            self._columns[q] = out
+        return out
 
 
 def _phase_pieces(scheme_name: str, ph: PlannedPhase) -> _PhasePieces:
@@ -329,18 +353,19 @@ def _phase_pieces(scheme_name: str, ph: PlannedPhase) -> _PhasePieces:
     tt = ph.points_t[idx]  # (N, q)
     UU = U[:, idx].transpose(1, 0, 2)  # (N, nu, q)
     q = tt.shape[1]
+    tk, h = kt[:-1], np.diff(kt)
+    ih = 1.0 / np.where(h > 0, h, 1.0)
+    if not UU.shape[1]:  # no inputs: only the intervals are used
+        return _PhasePieces(kt, tt, UU, np.ones((N, q)), tk, ih, np.zeros((N, 0, q)))
     if q > 1:
         diff = tt[:, :, None] - tt[:, None, :]
         diff[:, np.arange(q), np.arange(q)] = 1.0
         w = 1.0 / np.prod(diff, axis=2)
     else:
         w = np.ones((N, 1))
-    tk, h = kt[:-1], np.diff(kt)
-    ih = 1.0 / np.where(h > 0, h, 1.0)
     sn = (tt - tk[:, None]) * ih[:, None]  # the points in the interval's own time
     V = sn[:, :, None] ** np.arange(q)[None, None, :]  # (N, q, q)
-    coef = np.linalg.solve(V, UU.transpose(0, 2, 1)).transpose(0, 2, 1) if UU.shape[1] else \
-        np.zeros((N, 0, q))
+    coef = np.linalg.solve(V, UU.transpose(0, 2, 1)).transpose(0, 2, 1)
     return _PhasePieces(kt, tt, UU, w, tk, ih, coef)
 
 

@@ -30,10 +30,14 @@ import casadi as ca
 import numpy as np
 
 from hybridopt.models import ContactModel
+from hybridopt.simulation.buffered import Buffered
 from hybridopt.simulation.events import Event, InputSignal, Trajectory, ZeroInput
 
 #: staggered-projection rounds fused with a step's first stage into one call
 FUSED_ROUNDS = 3
+#: re-linearizations of an implicit step in one call; sequential implicit steps in one call
+IMPLICIT_BLOCK = 8
+STEPS_PER_CALL = 25
 
 
 @dataclass
@@ -159,7 +163,7 @@ class TimeStepper:
         p0 = ca.mtimes(M, v) + h * F
         v_new, lam = self._normal_mx(M, p0, phi, Jn)
         data = ca.vertcat(ca.vec(M), p0, phi, ca.vec(Jn), ca.vec(Jt))
-        self._warm: set[str] = set()
+        self._buffered: dict = {}  # by Function name (or key): the buffered calls
         self._maps: dict[tuple[str, int], ca.Function] = {}
         self._first = ca.Function("first_step", [ca.vertcat(q, v, ql, vl, u)], [ca.vertcat(v_new, lam, data)])
         self._friction = None
@@ -183,23 +187,70 @@ class TimeStepper:
             self._friction = ca.Function("friction_round", [ca.vertcat(d, lam_in)],
                                          [ca.vertcat(beta, v_new, lam)])
             # the first stage and the first rounds in one call (a step mostly needs two rounds);
-            # a round after the impulses settled leaves them as they were
+            # a round after the impulses settled is skipped (a Switch) and leaves them as they were
+            st = ca.MX.sym("state", nq + nc + nf + 2)  # [v; lam; beta; iters; done]
+            d_in, k_in = ca.MX.sym("data", data.numel()), ca.MX.sym("k")
+            lam_s, beta_s = st[nq:nq + nc], st[nq + nc:nq + nc + nf]
+            r = self._friction(ca.vertcat(d_in, lam_s))
+            beta_new, v_r, lam_new = r[:nf], r[nf:nf + nq], r[nf + nq:]
+            change = ca.mmax(ca.fabs(beta_new - beta_s)) + ca.mmax(ca.fabs(lam_new - lam_s))
+            settled = change <= self.opt.friction_tol * ca.fmax(1.0, ca.mmax(ca.fabs(lam_new)))
+            one = ca.Function("friction_round_step", [st, d_in, k_in],
+                              [ca.vertcat(v_r, lam_new, beta_new, k_in, settled)])
+            rest = ca.Function("friction_settled", [st, d_in, k_in], [st])
+            maybe = ca.Function.if_else("maybe_friction_round", one, rest)
             a = ca.MX.sym("a", self._first.size1_in(0))
             out = self._first(a)
-            v, lam, data = out[:nq], out[nq:nq + nc], out[nq + nc:]
-            beta, iters, done = ca.MX.zeros(nf), ca.MX(0), ca.MX(0)
+            data = out[nq + nc:]
+            state = ca.vertcat(out[:nq + nc], ca.MX.zeros(nf), 0, 0)
             for k in range(1, min(FUSED_ROUNDS, self.opt.friction_iters) + 1):
-                r = self._friction(ca.vertcat(data, lam))
-                beta_new, v_r, lam_new = r[:nf], r[nf:nf + nq], r[nf + nq:]
-                change = ca.mmax(ca.fabs(beta_new - beta)) + ca.mmax(ca.fabs(lam_new - lam))
-                beta = ca.if_else(done, beta, beta_new)
-                v = ca.if_else(done, v, v_r)
-                lam_next = ca.if_else(done, lam, lam_new)
-                iters = ca.if_else(done, iters, k)
-                settled = change <= self.opt.friction_tol * ca.fmax(1.0, ca.mmax(ca.fabs(lam_next)))
-                done = ca.logic_or(done, settled)
-                lam = lam_next
-            self._outer = ca.Function("step_rounds", [a], [ca.vertcat(v, lam, beta, iters, done, data)])
+                state = maybe(state[-1] == 0, state, data, k)
+            self._outer = ca.Function("step_rounds", [a], [ca.vertcat(state, data)])
+            if self.opt.implicit:
+                self._build_implicit()
+
+    def _build_implicit(self) -> None:
+        """``IMPLICIT_BLOCK`` re-linearizations of the implicit step in one call: each is a
+        ``step_rounds`` call and the convergence test of :meth:`step`; the rest of the block is
+        skipped (a Switch) once v⁺ converged, the budget ``left`` is spent, or the friction
+        rounds did not settle (that iteration is then :meth:`step`'s own, more rounds a call).
+
+        State ``[q_lin; v_lin; v; lam; beta; iters; converged; unsettled; count]``."""
+        nq, nc, nf, h, tol = self.nq, self.nc, self.nf, self.opt.h, self.opt.implicit_tol
+        n_s = 3 * nq + nc + nf + 4
+        s, q, v = ca.MX.sym("s", n_s), ca.MX.sym("q", nq), ca.MX.sym("v", nq)
+        u, left = ca.MX.sym("u", self.model.nu), ca.MX.sym("left")
+        q_lin, v_lin, count = s[:nq], s[nq:2 * nq], s[-1]
+        out = self._outer(ca.vertcat(q, v, q_lin, v_lin, u))
+        v_new, lam = out[:nq], out[nq:nq + nc]
+        beta, iters, done = out[nq + nc:nq + nc + nf], out[nq + nc + nf], out[nq + nc + nf + 1]
+        change = ca.mmax(ca.fabs(v_new - v_lin))
+        conv = change <= tol * ca.fmax(1.0, ca.mmax(ca.fabs(v_new)))
+        stepped = ca.vertcat(q + h * v_new, v_new, v_new, lam, beta, iters, conv, 0, count + 1)
+        unsettled = ca.vertcat(s[:-3], 0, 1, count)
+        one = ca.Function("implicit_iteration", [s, q, v, u, left],
+                          [ca.if_else(done, stepped, unsettled)])
+        rest = ca.Function("implicit_rest", [s, q, v, u, left], [s])
+        maybe = ca.Function.if_else("maybe_implicit_iteration", one, rest)
+        state = s
+        for _ in range(IMPLICIT_BLOCK):
+            go = ca.logic_and(ca.logic_and(state[-3] == 0, state[-2] == 0), state[-1] < left)
+            state = maybe(go, state, q, v, u, left)
+        self._implicit = ca.Function("implicit_block", [s, q, v, u, left], [state])
+        # a sequence of steps, each the first implicit block from (qₙ, vₙ), in one call; a step
+        # that did not converge in it is left to step() (x = [q; v; stopped])
+        x, us, valid = ca.MX.sym("x", 2 * nq + 1), ca.MX.sym("u", self.model.nu), ca.MX.sym("valid")
+        qx, vx = x[:nq], x[nq:2 * nq]
+        sb = self._implicit(ca.vertcat(qx, vx, ca.MX.zeros(n_s - 2 * nq)), qx, vx, us,
+                            float(self.opt.implicit_iters))
+        conv, v_new, lam = sb[-3], sb[2 * nq:3 * nq], sb[3 * nq:3 * nq + nc]
+        run = ca.Function("qp_step_run", [x, us], [
+            ca.if_else(conv, ca.vertcat(qx + h * v_new, v_new, 0), ca.vertcat(qx, vx, 1)),
+            ca.vertcat(lam, conv)])
+        skip = ca.Function("qp_step_skip", [x, us], [x, ca.MX.zeros(nc + 1)])
+        maybe = ca.Function.if_else("maybe_qp_step", run, skip)
+        xo, oo = maybe(ca.logic_and(x[-1] == 0, valid > 0), x, us)
+        self._sequence = ca.Function("qp_step", [x, us, valid], [xo, oo]).mapaccum("qp_steps", STEPS_PER_CALL)
 
     def _normal_mx(self, M: ca.MX, b: ca.MX, phi: ca.MX, Jn: ca.MX) -> tuple[ca.MX, ca.MX]:
         """The normal QP of :meth:`_normal` in a CasADi graph."""
@@ -243,6 +294,8 @@ class TimeStepper:
         q_lin, v_lin = (q, v) if guess is None or not self.opt.implicit else guess
         outer = self.opt.implicit_iters if self.opt.implicit else 1
         u = np.asarray(u, dtype=float).ravel()
+        if self.opt.implicit and self.nf and getattr(self, "_implicit", None) is not None:
+            return self._step_blocks(q, v, u, q_lin, v_lin, outer)
         for _ in range(outer):
             v_new, lam, beta, iters = self._solve_fused(np.concatenate([q, v, q_lin, v_lin, u]))
             change = float(np.max(np.abs(v_new - v_lin), initial=0.0))
@@ -254,6 +307,82 @@ class TimeStepper:
             tangent[self.contact_names.index(n)] = beta[k]
         return StepResult(q + h * v_new, v_new, lam, tangent, iters)
 
+    def _step_blocks(self, q: np.ndarray, v: np.ndarray, u: np.ndarray, q_lin: np.ndarray,
+                     v_lin: np.ndarray, outer: int) -> StepResult:
+        """:meth:`step`'s implicit iterations, ``IMPLICIT_BLOCK`` a call (:meth:`_build_implicit`);
+        an iteration whose friction rounds did not settle in the fused ones runs as in :meth:`step`."""
+        nq, nc, nf, h = self.nq, self.nc, self.nf, self.opt.h
+        s = np.zeros(3 * nq + nc + nf + 4)
+        s[:nq], s[nq:2 * nq] = q_lin, v_lin
+        done = 0
+        while True:
+            b = self._buffered.get("implicit_block")
+            if b is None:
+                b = self._buffered["implicit_block"] = Buffered(self._implicit)
+                with _quiet_stdout():
+                    b.evaluate(s, q, v, u, float(outer - done))
+            else:
+                b.evaluate(s, q, v, u, float(outer - done))
+            s = b.res[0].copy()
+            done += int(s[-1])
+            s[-1] = 0.0
+            if s[-3] or done >= outer:  # converged, or the iterations spent
+                break
+            if s[-2]:  # an iteration whose friction needs more rounds: as step() takes it
+                q_lin, v_lin = s[:nq], s[nq:2 * nq]
+                v_new, lam, beta, iters = self._solve_fused(np.concatenate([q, v, q_lin, v_lin, u]))
+                change = float(np.max(np.abs(v_new - v_lin), initial=0.0))
+                done += 1
+                s[:nq], s[nq:2 * nq], s[2 * nq:3 * nq] = q + h * v_new, v_new, v_new
+                s[3 * nq:3 * nq + nc], s[3 * nq + nc:3 * nq + nc + nf], s[-4] = lam, beta, iters
+                s[-2] = 0.0
+                if change <= self.opt.implicit_tol * max(1.0, float(np.max(np.abs(v_new), initial=0.0))) \
+                        or done >= outer:
+                    break
+        v_new, lam = s[2 * nq:3 * nq], s[3 * nq:3 * nq + nc]
+        beta, iters = s[3 * nq + nc:3 * nq + nc + nf], int(s[-4])
+        tangent = np.zeros(self.nc)
+        for k, n in enumerate(self.friction_names):
+            tangent[self.contact_names.index(n)] = beta[k]
+        return StepResult(q + h * v_new, v_new.copy(), lam.copy(), tangent, iters)
+
+    def run_steps(self, q0: np.ndarray, v0: np.ndarray, U: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Take :meth:`step` from (q0, v0) with the inputs U[:, n] one after the other: return the
+        states after each step (2nq × (N + 1), the first column the start) and the normal
+        impulses (nc × N). Implicit steps run ``STEPS_PER_CALL`` a call (each the first implicit
+        block of :meth:`step`); a step that needs more is :meth:`step`'s own."""
+        nq, nc, nu = self.nq, self.nc, self.model.nu
+        N = U.shape[1]
+        X = np.empty((2 * nq, N + 1))
+        X[:nq, 0], X[nq:, 0] = q0, v0
+        imp = np.empty((nc, N))
+        n = 0
+        seq = getattr(self, "_sequence", None)
+        while n < N:
+            if seq is not None:
+                k = min(STEPS_PER_CALL, N - n)
+                Uc = np.zeros((nu, STEPS_PER_CALL))
+                Uc[:, :k] = U[:, n:n + k]
+                valid = np.zeros(STEPS_PER_CALL)
+                valid[:k] = 1.0
+                b = self._buffered.get("qp_steps")
+                if b is None:
+                    b = self._buffered["qp_steps"] = Buffered(seq)
+                    with _quiet_stdout():
+                        Xc, Oc = b(np.r_[X[:, n], 0.0], Uc, valid)
+                else:
+                    Xc, Oc = b(np.r_[X[:, n], 0.0], Uc, valid)
+                ok = Oc[nc, :k] > 0
+                m = k if ok.all() else int(np.argmin(ok))  # steps taken before the first left over
+                X[:, n + 1:n + 1 + m], imp[:, n:n + m] = Xc[:2 * nq, :m], Oc[:nc, :m]
+                n += m
+                if n >= N or m == k:
+                    continue
+            res = self.step(X[:nq, n], X[nq:, n], U[:, n])
+            X[:nq, n + 1], X[nq:, n + 1], imp[:, n] = res.q, res.v, res.impulse_normal
+            n += 1
+        return X, imp
+
     def step_many(self, Q: np.ndarray, V: np.ndarray, U: np.ndarray,
                   guess: tuple[np.ndarray, np.ndarray] | None = None) -> list[StepResult]:
         """:meth:`step` from every column of (Q, V, U) at once (independent steps, e.g. each
@@ -264,13 +393,13 @@ class TimeStepper:
         U = np.asarray(U, float).reshape(self.model.nu, N)
         QL, VL = (Q, V) if guess is None or not opt.implicit else guess
         QL, VL = np.array(QL, float), np.array(VL, float)
-        first = self._mapped(self._first, N)
-        friction = self._mapped(self._friction, N) if nf else None
+        first = self._mapped(self._skippable(self._first), N)  # a column not iterating is skipped
+        friction = self._mapped(self._skippable(self._friction), N) if nf else None
         v_out, lam_out = np.zeros((nq, N)), np.zeros((nc, N))
         beta_out, it_out = np.zeros((nf, N)), np.zeros(N, dtype=int)
         todo = np.ones(N, dtype=bool)
         for _ in range(opt.implicit_iters if opt.implicit else 1):
-            out = np.asarray(self._call(first, np.vstack([Q, V, QL, VL, U])), dtype=float)
+            out = self._call(first, todo.astype(float), np.vstack([Q, V, QL, VL, U]))
             v_new, lam, data = out[:nq], out[nq:nq + nc], out[nq + nc:]
             beta = np.zeros((nf, N))
             iters = np.zeros(N, dtype=int)
@@ -278,7 +407,7 @@ class TimeStepper:
             for k in range(1, opt.friction_iters + 1):
                 if not rounds.any():
                     break
-                r = np.asarray(self._call(friction, np.vstack([data, lam])), dtype=float)
+                r = self._call(friction, rounds.astype(float), np.vstack([data, lam]))
                 beta_new, v_r, lam_new = r[:nf], r[nf:nf + nq], r[nf + nq:]
                 change = (np.max(np.abs(beta_new - beta), axis=0, initial=0.0)
                           + np.max(np.abs(lam_new - lam), axis=0, initial=0.0))
@@ -310,30 +439,51 @@ class TimeStepper:
             self._maps[key] = fn.map(n)
         return self._maps[key]
 
-    def _call(self, fn: ca.Function, arg: np.ndarray) -> ca.DM:
-        """Call a fused Function; its first call (which creates its QP instances) silenced."""
-        if fn.name() in self._warm:
-            return fn(arg)
-        with _quiet_stdout():
-            out = fn(arg)
-        self._warm.add(fn.name())
-        return out
+    def phi_at(self, Q: np.ndarray) -> np.ndarray:
+        """Return the contact distances at every column of Q (nc × n), one buffered mapped call."""
+        n = Q.shape[1]
+        key = ("phi map", n)
+        b = self._buffered.get(key)
+        if b is None:
+            b = self._buffered[key] = Buffered(self.phi.map(n))
+        return b.first(Q).reshape(self.nc, n)
+
+    def _skippable(self, fn: ca.Function) -> ca.Function:
+        """Return (c, a) ↦ fn(a) if c else 0 (a Switch: a column of a mapped call that is not
+        iterating any more costs no QP)."""
+        key = ("skippable", fn.name())
+        if key not in self._maps:
+            a = ca.MX.sym("a", fn.size1_in(0))
+            run = ca.Function(f"{fn.name()}_run", [a], [ca.densify(fn(a))])
+            skip = ca.Function(f"{fn.name()}_skip", [a], [ca.densify(ca.MX.zeros(fn.size1_out(0), 1))])
+            self._maps[key] = ca.Function.if_else(f"maybe_{fn.name()}", run, skip)
+        return self._maps[key]
+
+    def _call(self, fn: ca.Function, *args: np.ndarray) -> np.ndarray:
+        """Call a fused Function through bound buffers (:class:`~.buffered.Buffered`, its own QP
+        instances); its first call, which creates them (qpOASES prints a banner), silenced."""
+        b = self._buffered.get(fn.name())
+        if b is None:
+            b = self._buffered[fn.name()] = Buffered(fn)
+            with _quiet_stdout():
+                return b.first(*args)
+        return b.first(*args)
 
     def _solve_fused(self, args: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
         """:meth:`_solve` by the fused Functions: the normal QP, then friction rounds until the
         impulses settle (the same iteration and test)."""
         nq, nc, nf = self.nq, self.nc, self.nf
         if not nf:
-            out = np.asarray(self._call(self._first, args), dtype=float).ravel()
+            out = self._call(self._first, args).ravel()
             return out[:nq], out[nq:nq + nc], np.zeros(0), 0
-        out = np.asarray(self._call(self._outer, args), dtype=float).ravel()
+        out = self._call(self._outer, args).ravel()
         i = nq + nc + nf
         v_new, lam, beta, iters, done, data = (out[:nq], out[nq:nq + nc], out[nq + nc:i], int(out[i]),
                                                out[i + 1], out[i + 2:])
         if not done:  # more rounds, one a call
             first_round = iters + 1
             for iters in range(first_round, self.opt.friction_iters + 1):  # noqa: B007 (reported below)
-                r = np.asarray(self._call(self._friction, np.concatenate([data, lam])), dtype=float).ravel()
+                r = self._call(self._friction, np.concatenate([data, lam])).ravel()
                 beta_new, v_new, lam_new = r[:nf], r[nf:nf + nq], r[nf + nq:]
                 change = np.max(np.abs(beta_new - beta), initial=0.0) + np.max(np.abs(lam_new - lam),
                                                                                  initial=0.0)
