@@ -91,6 +91,12 @@ def _summary_table(summary: dict) -> str:
         ("status", summary.get("status")),
         ("objective", f"{summary.get('objective'):.8g}"),
         ("iterations", summary.get("iterations")),
+    ]
+    cs = summary.get("coarse_start")
+    if isinstance(cs, dict):  # the iterations above count the coarse solve too
+        rows.append(("  coarse start", f"{'/'.join(map(str, cs['knots']))} knots: {cs['iterations']} "
+                     f"iterations, {cs['status']}; the fine grid from {cs.get('fine_start')}"))
+    rows += [
         ("build / solve [s]",
          f"{summary.get('build_seconds', 0):.3f} / {summary.get('solve_seconds', 0):.3f}"),
         ("total duration [s]", f"{summary.get('total_duration', float('nan')):.6g}"),

@@ -102,3 +102,16 @@ def test_a_failed_coarse_solve_falls_back_to_the_cold_start(tmp_path, monkeypatc
     assert sol.success and abs(sol.summary["objective"] - 4.0) < 1e-5
     record = sol.summary["coarse_start"]
     assert record["fine_start"].startswith("the cold start (the coarse solve ended Maximum_Iterations")
+
+
+@pytest.mark.unit
+def test_the_terminal_summary_names_the_coarse_solve():
+    from hybridopt.cli import _summary_table
+
+    summary = {"status": "Solve_Succeeded", "objective": 4.0, "iterations": 36,
+               "coarse_start": {"knots": [20, 10], "iterations": 25, "status": "Solve_Succeeded",
+                                "fine_start": "the coarse answer"}}
+    table = _summary_table(summary)
+    assert "coarse start       20/10 knots: 25 iterations, Solve_Succeeded; the fine grid from the " \
+           "coarse answer" in table
+    assert "coarse start" not in _summary_table({**summary, "coarse_start": None})
