@@ -6,7 +6,8 @@ own knot, :mod:`hybridopt.simulation.local_check`) is measured as
 ``m = ⌈(e_k / tol)^{1/(p+1)}⌉`` equal pieces (2 ≤ m ≤ ``max_split``; p the scheme's order, so
 that the local error, O(h^{p+1}), falls to about ``tol``); the other intervals are kept, so the
 knots of a phase become non-uniform (``PhaseSpec.mesh``). The refined NLP is solved from the
-last solution interpolated onto the new points (a warm start: Ipopt's barrier starts low), and
+last solution interpolated onto the new points (``HybridTranscription.guess_from_trajectory``,
+as the coarse-grid start does; a warm start: Ipopt's barrier starts low), and
 so on until every interval is within ``tol`` or ``max_rounds`` re-solves are spent. Each round
 is recorded: knots, the estimate, Ipopt's iterations, the objective.
 """
@@ -78,19 +79,6 @@ def refined_phases(phases: list[PhaseSpec], estimates: list[np.ndarray], tol: fl
     return out if changed else None
 
 
-def warm_start(tr: HybridTranscription, trajs: list[PhaseTrajectory]) -> np.ndarray:
-    """Return the NLP vector of ``tr`` interpolated from the last round's trajectories."""
-    new = []
-    for ph, old in zip(tr.phases, trajs):
-        frac_old = (old.t - old.t[0]) / old.duration if old.duration > 0 else np.linspace(0, 1, len(old.t))
-        frac = tr.fractions(ph)
-        X = np.array([np.interp(frac, frac_old, row) for row in old.X]).reshape(tr.nx, len(frac))
-        U = np.array([np.interp(frac, frac_old, row) for row in old.U]).reshape(tr.nu, len(frac))
-        new.append(PhaseTrajectory(ph.index, ph.mode, old.t[0] + old.duration * frac, X, U,
-                                   old.duration, tr.scheme.stride))
-    return tr.pack(new)
-
-
 def refine(problem: Problem, tr: HybridTranscription, outcome: Outcome, options: RefineOptions,
            verbose: bool = False) -> tuple[HybridTranscription, Outcome, dict[str, Any]]:
     """Refine the mesh of a solved hybrid problem; return the last NLP, its outcome and the record."""
@@ -115,7 +103,7 @@ def refine(problem: Problem, tr: HybridTranscription, outcome: Outcome, options:
             stopped = f"a phase would get more than {MAX_KNOTS} intervals"
             break
         tr = replace(problem, phases=phases).transcribe()
-        outcome = Direct(warm=True).run(tr, warm_start(tr, trajs), problem.solver, verbose=verbose)
+        outcome = Direct(warm=True).run(tr, tr.guess_from_trajectory(trajs), problem.solver, verbose=verbose)
     record = {"tol": options.tol, "max_rounds": options.max_rounds, "estimator": ESTIMATOR,
               "measure": "max over states of |local error| / max(1, max|x|), per interval",
               "converged": converged, "stopped": stopped, "rounds": [x.as_dict() for x in rounds],
@@ -133,5 +121,4 @@ def format_rounds(record: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
-__all__ = ["Round", "format_rounds", "interval_estimates", "plan_of", "refine", "refined_phases",
-           "warm_start"]
+__all__ = ["Round", "format_rounds", "interval_estimates", "plan_of", "refine", "refined_phases"]
