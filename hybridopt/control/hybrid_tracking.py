@@ -49,8 +49,9 @@ from hybridopt.control.reference import (
 )
 from hybridopt.control.saltation import Switch, plan_switches
 from hybridopt.models import HybridModel
-from hybridopt.simulation.events import Event, ScheduledSwitch, SimOptions, simulate_hybrid
+from hybridopt.simulation.events import simulate_hybrid
 from hybridopt.simulation.plans import Plan, PlanInput, PlannedPhase
+from hybridopt.simulation.records import Event, ScheduledSwitch, SimOptions
 
 EXTENSION_POINTS = 200  # integration steps of each reference extension
 DISCOUNT = 0.99  # per control period, for the terminal cost of an end that is not stabilizable

@@ -51,6 +51,7 @@ from hybridopt.simulation.records import (
 )
 from hybridopt.simulation.step_chunks import ModeIntegrator as _ModeIntegrator
 
+# the records are re-exported: callers that simulate import them with simulate_hybrid
 __all__ = ["ConstantInput", "Event", "InputSignal", "ScheduledSwitch", "SimOptions", "Trajectory",
            "ZeroInput", "simulate_hybrid", "unique_sorted"]
 

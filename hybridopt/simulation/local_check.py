@@ -35,8 +35,9 @@ import numpy as np
 
 from hybridopt.models import HybridModel
 from hybridopt.simulation.buffered import Buffered
-from hybridopt.simulation.events import ScheduledSwitch, SimOptions, Trajectory, simulate_hybrid
+from hybridopt.simulation.events import simulate_hybrid
 from hybridopt.simulation.plans import Plan, PlanInput, PlannedPhase
+from hybridopt.simulation.records import ScheduledSwitch, SimOptions, Trajectory
 from hybridopt.transcription.schemes import Scheme, scheme_of_points
 
 #: the integrator of the local re-integration and its tolerances

@@ -26,7 +26,8 @@ import numpy as np
 from hybridopt.errors import InputError
 from hybridopt.models import ContactModel, HybridModel
 from hybridopt.output.files import read_csv, read_summary
-from hybridopt.simulation.events import (
+from hybridopt.simulation.events import simulate_hybrid, unique_sorted
+from hybridopt.simulation.records import (
     ConstantInput,
     Event,
     InputSignal,
@@ -34,8 +35,6 @@ from hybridopt.simulation.events import (
     SimOptions,
     Trajectory,
     ZeroInput,
-    simulate_hybrid,
-    unique_sorted,
 )
 from hybridopt.simulation.time_stepping import QPOptions, TimeStepper, simulate_time_stepping
 from hybridopt.transcription.schemes import scheme_of_points

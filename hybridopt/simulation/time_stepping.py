@@ -31,7 +31,7 @@ import numpy as np
 
 from hybridopt.models import ContactModel
 from hybridopt.simulation.buffered import Buffered
-from hybridopt.simulation.events import Event, InputSignal, Trajectory, ZeroInput
+from hybridopt.simulation.records import Event, InputSignal, Trajectory, ZeroInput
 
 #: staggered-projection rounds fused with a step's first stage into one call
 FUSED_ROUNDS = 3

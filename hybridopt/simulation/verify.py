@@ -37,7 +37,7 @@ from typing import Any
 import numpy as np
 
 from hybridopt.models import ContactModel, HybridModel
-from hybridopt.simulation.events import SimOptions, Trajectory, simulate_hybrid, unique_sorted
+from hybridopt.simulation.events import simulate_hybrid, unique_sorted
 from hybridopt.simulation.local_check import (
     PhaseLocalError,
     growth_rate,
@@ -47,6 +47,7 @@ from hybridopt.simulation.local_check import (
     phase_replays,
 )
 from hybridopt.simulation.plans import Plan, PlanError, PlanInput
+from hybridopt.simulation.records import SimOptions, Trajectory
 from hybridopt.simulation.time_stepping import QPOptions, TimeStepper
 from hybridopt.transcription.base import label_runs
 

@@ -11,7 +11,8 @@ import numpy as np
 
 from hybridopt.errors import GuessError
 from hybridopt.output.files import read_csv
-from hybridopt.simulation.events import ConstantInput, SimOptions, simulate_hybrid
+from hybridopt.simulation.events import simulate_hybrid
+from hybridopt.simulation.records import ConstantInput, SimOptions
 from hybridopt.transcription.base import Transcription
 from hybridopt.transcription.hybrid import HybridTranscription, PhaseTrajectory
 
