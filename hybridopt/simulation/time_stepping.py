@@ -485,10 +485,9 @@ class TimeStepper:
             for iters in range(first_round, self.opt.friction_iters + 1):  # noqa: B007 (reported below)
                 r = self._call(self._friction, np.concatenate([data, lam])).ravel()
                 beta_new, v_new, lam_new = r[:nf], r[nf:nf + nq], r[nf + nq:]
-                change = np.max(np.abs(beta_new - beta), initial=0.0) + np.max(np.abs(lam_new - lam),
-                                                                                 initial=0.0)
+                settled = self._settled(beta, beta_new, lam, lam_new)
                 beta, lam = beta_new, lam_new
-                if change <= self.opt.friction_tol * max(1.0, np.max(np.abs(lam), initial=0.0)):
+                if settled:
                     break
         return v_new, lam, beta, iters
 
@@ -504,12 +503,17 @@ class TimeStepper:
                 bound = self.mu * lam[[self.contact_names.index(n) for n in self.friction_names]]
                 beta_new = self._tangent(M, v_star, Jt, bound)
                 v_new, lam_new = self._normal(M, p0 + Jt.T @ beta_new, phi, Jn, h)
-                change = np.max(np.abs(beta_new - beta), initial=0.0) + np.max(np.abs(lam_new - lam),
-                                                                                 initial=0.0)
+                settled = self._settled(beta, beta_new, lam, lam_new)
                 beta, lam = beta_new, lam_new
-                if change <= self.opt.friction_tol * max(1.0, np.max(np.abs(lam), initial=0.0)):
+                if settled:
                     break
         return v_new, lam, beta, iters
+
+    def _settled(self, beta, beta_new, lam, lam_new) -> bool:
+        """Whether a friction round left the impulses in place: the change of both within
+        ``friction_tol`` relative to the new normal impulses (at least 1)."""
+        change = np.max(np.abs(beta_new - beta), initial=0.0) + np.max(np.abs(lam_new - lam), initial=0.0)
+        return bool(change <= self.opt.friction_tol * max(1.0, np.max(np.abs(lam_new), initial=0.0)))
 
 
 def simulate_time_stepping(
