@@ -82,6 +82,17 @@ def _is_zero(e: ca.SX) -> bool:
     return bool(e.is_zero()) if e.numel() == 1 else all(bool(e[i].is_zero()) for i in range(e.numel()))
 
 
+def _switch_rows(model, trn, x: ca.SX) -> list[tuple]:
+    """Rows of a switch at the pre-switch state ``x``: its guard at zero, its checks in bounds."""
+    rows = []
+    if trn.guard is not None:
+        rows.append((model.guard_function(trn.guard)(x), 0.0, 0.0))
+    if trn.checks is not None:
+        chk = ca.Function("chk", [model.x], [trn.checks])
+        rows.append((chk(x), np.array(trn.checks_lo), np.array(trn.checks_hi)))
+    return rows
+
+
 def _held_by_dynamics(model, guard: str, mode: str) -> ca.SX | None:
     """Return φ̇ = ∇φ·f when φ and φ̇ are linear in x and φ̈ ≡ 0 in ``mode`` (so every collocation
     scheme keeps φ at zero from φ = φ̇ = 0 at the start); None otherwise."""
@@ -210,12 +221,7 @@ class StageNLP:
                 elif p < P - 1:
                     nxt = tr.phases[p + 1]
                     a, b = ph.mode, nxt.mode
-                    trn = model.transitions[(a, b)]
-                    if trn.guard is not None:
-                        st.rows.append((model.guard_function(trn.guard)(xs), 0.0, 0.0))
-                    if trn.checks is not None:
-                        chk = ca.Function("chk", [model.x], [trn.checks])
-                        st.rows.append((chk(xs), np.array(trn.checks_lo), np.array(trn.checks_hi)))
+                    st.rows += _switch_rows(model, model.transitions[(a, b)], xs)
                     un = ca.SX.sym(f"u_{p + 1}_0", nu)
                     vparts = [un]
                     if nxt.free:
@@ -258,11 +264,7 @@ class StageNLP:
                 first.lbs[nT0 + len(tied) + j], first.ubs[nT0 + len(tied) + j] = cycle.offsets[n]
             if cycle.jump:
                 closing = model.transitions[(last_mode, first_mode)]
-                if closing.guard is not None:
-                    last.rows.append((model.guard_function(closing.guard)(xT), 0.0, 0.0))
-                if closing.checks is not None:
-                    chk = ca.Function("chk", [model.x], [closing.checks])
-                    last.rows.append((chk(xT), np.array(closing.checks_lo), np.array(closing.checks_hi)))
+                last.rows += _switch_rows(model, closing, xT)
             post = closing_map(model, cycle, first_mode, last_mode)(xT)
             values = {n: offsets_last[n] if n in offsets_last else ca.SX(float(cycle.offsets[n]))
                       for n in cycle.symbols}
