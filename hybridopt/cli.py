@@ -155,7 +155,7 @@ def _solve(args: argparse.Namespace, worker) -> int:
                verbose=not args.quiet, verify=not args.no_verify, tolerances=tolerances,
                show=None if args.quiet else print,
                overrides=[o.origin for o in _overrides(args)] if args.set else None,
-               plot_worker=worker)
+               plot_worker=worker, fork=True)
     solution = done.solution
     summary = solution.summary
     print()

@@ -1,8 +1,9 @@
 """Benchmark: where a fresh `hybridopt solve` process spends its wall time, stage by stage.
 
 Each of N fresh processes (after one that warms the caches) stamps the wall clock once Python
-is up, after the imports, and after each stage (load, transcription, nlpsol, Ipopt, local error
-estimate, diagnosis, verification, files); the parent stamps the process's exit. Printed: the
+is up, after the imports, and after each stage (load, transcription, nlpsol, Ipopt, the
+solution unpacked, diagnosis, the measurements: local errors and verification, answered by the
+forked copy or made inline, files); the parent stamps the process's exit. Printed: the
 median of each stage's increment and of its end since the launch. ``--quick`` ends the child
 with ``os._exit`` after its last stamp, as the ``hybridopt`` program does after a solve, to see
 what the interpreter's teardown costs.
@@ -30,6 +31,7 @@ def stamp(key):
 
 stamp("python up")
 import hybridopt.cli as cli
+import hybridopt.solve.measure_fork as MF
 import hybridopt.solve.pipeline as P
 import hybridopt.solve.problem as PR
 import hybridopt.solve.solution as SO
@@ -46,8 +48,9 @@ def after(mod, name, label):
 
 for mod, name, label in [(cli, "_load", "load"), (PR.Problem, "transcribe", "transcribe"),
                          (S, "build_solver", "nlpsol"), (S, "solve_nlp", "ipopt"),
-                         (P, "local_errors", "local errors"), (P, "diagnose", "diagnosis"),
-                         (P, "attach_verification", "verification"), (SO.Solution, "write", "files")]:
+                         (P, "solution_of", "solution"), (P, "diagnose", "diagnosis"),
+                         (MF.MeasureFork, "result", "measurements (copy)"),
+                         (P, "measure", "measurements"), (SO.Solution, "write", "files")]:
     after(mod, name, label)
 with contextlib.redirect_stdout(io.StringIO()):
     cli.main(["solve", sys.argv[1], "--quiet", "--force", "--out", os.environ["TL_OUT"]])

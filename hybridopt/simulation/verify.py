@@ -375,28 +375,40 @@ def _runs(labels: list[str]) -> list[str]:
 
 def attach_verification(solution: Any, options: VerifyOptions | None = None,
                         errors: list[PhaseLocalError] | None = None) -> dict[str, Any]:
-    """Put a ``verification`` block in ``solution.summary``; never raises (errors are reported).
+    """Put a ``verification`` block in ``solution.summary`` (and the problem file's ``source``);
+    never raises (errors are reported).
 
     ``errors``: the solution's local errors, when already computed (they are not computed twice;
     by default those the solve left on ``solution.local_errors``).
     """
+    record_source(solution)
+    block = verification_block(solution, options, errors)
+    solution.summary["verification"] = block
+    return block
+
+
+def record_source(solution: Any) -> None:
+    """Put the solution's problem file in its summary (``source``) unless one is there."""
+    problem = getattr(solution, "problem", None)
+    if problem is not None and getattr(problem, "source", None) is not None:
+        solution.summary.setdefault("source", str(Path(problem.source).resolve()))
+
+
+def verification_block(solution: Any, options: VerifyOptions | None = None,
+                       errors: list[PhaseLocalError] | None = None) -> dict[str, Any]:
+    """Return the ``verification`` block of ``solution`` (its summary is left as it is); never
+    raises: a check that fails to run is a block with ``ok: false`` and the error."""
     if errors is None:
         errors = getattr(solution, "local_errors", None)
     try:
-        problem = getattr(solution, "problem", None)
-        if problem is not None and getattr(problem, "source", None) is not None:
-            solution.summary.setdefault("source", str(Path(problem.source).resolve()))
-        model = getattr(problem, "model", None)
+        model = getattr(getattr(solution, "problem", None), "model", None)
         if not isinstance(model, (HybridModel, ContactModel)):
-            block: dict[str, Any] = {"skipped": "the solution does not carry its model"}
-        else:
-            block = verify_solution(solution, model, options, errors)
+            return {"skipped": "the solution does not carry its model"}
+        return verify_solution(solution, model, options, errors)
     except Exception as exc:  # noqa: BLE001 - a failing check must not lose the solve
-        block = {"ok": False, "error": f"{type(exc).__name__}: {exc}",
-                 "message": "the verification itself failed; the solution is unchecked",
-                 "traceback": traceback.format_exc(limit=4)}
-    solution.summary["verification"] = block
-    return block
+        return {"ok": False, "error": f"{type(exc).__name__}: {exc}",
+                "message": "the verification itself failed; the solution is unchecked",
+                "traceback": traceback.format_exc(limit=4)}
 
 
 def format_block(block: dict[str, Any]) -> str:

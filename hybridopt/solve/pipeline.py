@@ -10,18 +10,23 @@ verification. ``run(path)`` adds loading and writing around it.
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable
+from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
+
+import numpy as np
 
 from hybridopt.models import HybridModel
 from hybridopt.models.mechanical import check_start_point
-from hybridopt.simulation.local_check import estimate_block, local_errors
-from hybridopt.simulation.verify import VerifyOptions, attach_verification
+from hybridopt.simulation.local_check import PhaseLocalError, estimate_block, local_errors
+from hybridopt.simulation.verify import VerifyOptions, record_source, verification_block
 from hybridopt.solve import refine as mesh
 from hybridopt.solve.diagnose import diagnose
 from hybridopt.solve.guess import initial_point
 from hybridopt.solve.ipopt import SUCCESS_STATUSES
+from hybridopt.solve.measure_fork import MeasureFork
 from hybridopt.solve.solution import Solution
 from hybridopt.solve.strategies import Outcome
 from hybridopt.transcription.base import Transcription
@@ -39,24 +44,76 @@ def verify_options(problem: Problem, tolerances: dict[str, float] | None = None)
 
 def solve(problem: Problem, verbose: bool = False, verify: bool = True,
           tr: Transcription | None = None, tolerances: dict[str, float] | None = None,
-          solved: Callable[[Solution], None] | None = None) -> Solution:
+          solved: Callable[[Solution], None] | None = None, fork: bool = False) -> Solution:
     """Build the problem's NLP (or take ``tr``, built already), run its strategy, unpack,
     measure (and replay, ``verify``, with the file's tolerances updated by ``tolerances``).
 
     ``solved`` gets the solution once it is unpacked, before the error estimate, the diagnosis
-    and the verification (the CLI hands it to the process drawing solution.png)."""
+    and the verification (the CLI hands it to the process drawing solution.png). ``fork``: the
+    measurements are made in a forked copy of this process (:mod:`~hybridopt.solve.measure_fork`),
+    which builds their Functions while Ipopt runs here; same results, sooner."""
     start = time.perf_counter()
     tr = tr or problem.transcribe()
     w0 = initial_point(problem, tr)
     check_start_point(problem.model, tr.phase_arrays(tr.unpack(w0)), problem.source)
     build = time.perf_counter() - start
-    outcome = problem.strategy().run(tr, w0, problem.solver, verbose=verbose)
-    refinement = None
-    if problem.refine is not None and isinstance(tr, mesh.HybridTranscription):
-        first = tr
-        tr, outcome, refinement = mesh.refine(problem, tr, outcome, problem.refine, verbose=verbose)
-        if tr is not first:
-            w0 = None  # the last round started from the previous round's solution
+    options = verify_options(problem, tolerances) if verify else None
+    copy = _fork(problem, tr, w0, options) if fork and problem.refine is None else None
+    try:
+        outcome = problem.strategy().run(tr, w0, problem.solver, verbose=verbose)
+        if copy is not None and not copy.submit((outcome, build)):
+            copy = None
+        refinement = None
+        if problem.refine is not None and isinstance(tr, mesh.HybridTranscription):
+            first = tr
+            tr, outcome, refinement = mesh.refine(problem, tr, outcome, problem.refine, verbose=verbose)
+            if tr is not first:
+                w0 = None  # the last round started from the previous round's solution
+        traj, solution = solution_of(problem, tr, outcome, build, refinement)
+        if solved is not None:
+            solved(solution)
+        diagnosis = diagnose(tr, outcome.w, outcome.status, w0, outcome.lam_x)
+        measured = copy.result() if copy is not None else None
+    finally:
+        if copy is not None:
+            copy.close()
+    if measured is None:
+        measured = measure(problem, tr, traj, solution, options)
+    summary = solution.summary
+    if measured.estimate is not None:
+        summary["discretization_error"] = measured.estimate
+        solution.local_errors = measured.errors
+    summary["diagnosis"] = diagnosis
+    if measured.verification is not None:  # the replay never raises; its verdict goes in the summary
+        record_source(solution)
+        summary["verification"] = measured.verification
+    return solution
+
+
+@dataclass
+class Measured:
+    """What a solve measures on its solution after the residuals."""
+
+    errors: list[PhaseLocalError] | None  # the local errors of a hybrid plan
+    estimate: dict[str, Any] | None  # summary.json's discretization_error
+    verification: dict[str, Any] | None  # summary.json's verification (None: not verified)
+
+
+def measure(problem: Problem, tr: Transcription, traj: Any, solution: Solution,
+            options: VerifyOptions | None) -> Measured:
+    """Return the local errors and their estimate (a hybrid plan) and, with ``options``, the
+    verification block (the replays, and the local check on those errors)."""
+    errors = estimate = None
+    if isinstance(problem.model, HybridModel):
+        errors = local_errors(problem.model, mesh.plan_of(tr, traj))  # the estimate and the check
+        estimate = estimate_block(problem.model, errors)
+    block = verification_block(solution, options, errors) if options is not None else None
+    return Measured(errors, estimate, block)
+
+
+def solution_of(problem: Problem, tr: Transcription, outcome: Outcome, build: float,
+                refinement: list[dict[str, Any]] | None = None) -> tuple[Any, Solution]:
+    """Return the unpacked trajectory of ``outcome`` and its solution (summary with residuals)."""
     traj = tr.unpack(outcome.w)
     residuals = tr.residuals(traj)
     summary = _summary(problem, tr, traj, outcome, residuals, build)
@@ -64,17 +121,28 @@ def solve(problem: Problem, verbose: bool = False, verify: bool = True,
         summary["refinement"] = refinement
     solution = Solution(problem.name, list(problem.model.state_names), list(problem.model.input_names),
                         tr.phase_arrays(traj), summary, scheme=tr.scheme_name, problem=problem)
-    if solved is not None:
-        solved(solution)
-    errors = None
-    if isinstance(problem.model, HybridModel):
-        errors = local_errors(problem.model, mesh.plan_of(tr, traj))  # the estimate and the check
-        summary["discretization_error"] = estimate_block(problem.model, errors)
-        solution.local_errors = errors
-    summary["diagnosis"] = diagnose(tr, outcome.w, outcome.status, w0, outcome.lam_x)
-    if verify:  # the replay never raises; its verdict goes in the summary
-        attach_verification(solution, verify_options(problem, tolerances), errors)
-    return solution
+    return traj, solution
+
+
+def _fork(problem: Problem, tr: Transcription, w0: np.ndarray,
+          options: VerifyOptions | None) -> MeasureFork | None:
+    """Start the copy that measures the solution: it first measures the start point ``w0`` (to
+    build the Functions), then the outcome it is sent, with the code of the inline path."""
+    if not isinstance(problem.model, HybridModel):
+        # a contact-implicit solution has no local errors, and its QP replay hot-starts each
+        # QP from the last one: a warm-up there would change the replay's round-off
+        return None
+
+    def warm_up() -> None:
+        start = Outcome("start point", w0, math.nan, "start point", False, 0, 0.0, 0.0)
+        traj, solution = solution_of(problem, tr, start, 0.0)
+        measure(problem, tr, traj, solution, options)
+
+    def measured(sent: tuple[Outcome, float]) -> Measured:
+        traj, solution = solution_of(problem, tr, *sent)
+        return measure(problem, tr, traj, solution, options)
+
+    return MeasureFork.start(warm_up, measured)
 
 
 def _summary(problem: Problem, tr: Transcription, traj: Any, outcome: Outcome,

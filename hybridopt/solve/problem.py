@@ -93,12 +93,13 @@ class Problem:
 
     def solve(self, verbose: bool = False, verify: bool = True,
               tr: Transcription | None = None, tolerances: dict[str, float] | None = None,
-              solved: Callable[[Solution], None] | None = None) -> Solution:
+              solved: Callable[[Solution], None] | None = None, fork: bool = False) -> Solution:
         """Build the NLP, run Ipopt, unpack and measure the answer (and replay it, ``verify``,
         with the file's ``verify:`` tolerances updated by ``tolerances``); ``solved`` is called
-        with the solution as soon as it is unpacked, before the measurements."""
+        with the solution as soon as it is unpacked, before the measurements; ``fork``: they
+        are made in a forked copy of the process that prepares them while Ipopt runs."""
         return pipeline.solve(self, verbose=verbose, verify=verify, tr=tr, tolerances=tolerances,
-                              solved=solved)
+                              solved=solved, fork=fork)
 
     # -- reporting ---------------------------------------------------------------------------
     def describe(self, tr: Transcription | None = None) -> str:

@@ -26,7 +26,8 @@ class Run:
 def run(path: str | Path | Problem, *, out: str | None = None, force: bool = False, animate: bool = False,
         report: bool = False, verbose: bool = False, verify: bool = True,
         tolerances: dict[str, float] | None = None, show: Callable[[str], None] | None = None,
-        overrides: list[str] | None = None, plot_worker: PlotWorker | None = None) -> Run:
+        overrides: list[str] | None = None, plot_worker: PlotWorker | None = None,
+        fork: bool = False) -> Run:
     """Solve the problem file ``path`` and write its outputs (``animate``, ``report``: also the
     animation and report.html, whatever the file's ``output`` says).
 
@@ -35,7 +36,8 @@ def run(path: str | Path | Problem, *, out: str | None = None, force: bool = Fal
     and for the solve. ``tolerances`` (``atol``, ``rtol``) override the file's ``verify:`` section.
     ``path`` may be a problem loaded already (e.g. with ``--set`` overrides, which ``overrides``
     records in the summary). solution.png is drawn by ``plot_worker`` (one is started when none
-    is given), a second process that loads matplotlib while this one solves.
+    is given), a second process that loads matplotlib while this one solves; ``fork``: the
+    measurements are made in a forked copy of this process (see :func:`hybridopt.solve.pipeline.solve`).
     """
     problem = path if isinstance(path, Problem) else load_problem(path, out_override=out)
     opts = problem.output
@@ -55,7 +57,7 @@ def run(path: str | Path | Problem, *, out: str | None = None, force: bool = Fal
             show(problem.describe(tr) + "\n")
         solved = (lambda s: worker.submit(solution_figure(s))) if worker is not None else None
         solution = problem.solve(verbose=verbose, verify=verify, tr=tr, tolerances=tolerances,
-                                 solved=solved)
+                                 solved=solved, fork=fork)
         if overrides:
             solution.summary["overrides"] = list(overrides)
         files = solution.write(opts.dir, csv=opts.csv, plot=opts.plot, animate=opts.animate,

@@ -1,0 +1,137 @@
+"""The forked copy that measures a solution: its protocol, its fallbacks, and answers equal to inline."""
+
+from __future__ import annotations
+
+import os
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import hybridopt
+from hybridopt.solve import measure_fork, pipeline
+from hybridopt.solve.measure_fork import MeasureFork
+
+ROOT = Path(__file__).resolve().parent.parent
+
+needs_fork = pytest.mark.skipif(not measure_fork.enabled(), reason="fork needs Linux and two cores")
+
+
+def _ready(copy: MeasureFork, within: float = 10.0) -> bool:
+    end = time.monotonic() + within
+    while time.monotonic() < end:
+        if copy.ready():
+            return True
+        time.sleep(0.005)
+    return False
+
+
+def _gone(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return True
+    return False
+
+
+@pytest.mark.unit
+@needs_fork
+def test_the_copy_answers_what_its_function_returns_for_what_is_sent():
+    warmed = []
+    copy = MeasureFork.start(lambda: warmed.append(1),
+                             lambda sent: {"twice": 2 * sent["x"], "pid": os.getpid()})
+    assert copy is not None and _ready(copy)
+    assert copy.submit({"x": np.arange(3.0)})
+    answer = copy.result()
+    np.testing.assert_array_equal(answer["twice"], [0.0, 2.0, 4.0])
+    assert answer["pid"] != os.getpid()  # computed in the copy
+    assert warmed == []  # ... whose warm-up ran there, not here
+
+
+@pytest.mark.unit
+@needs_fork
+def test_a_large_outcome_and_answer_cross_the_pipes_whole():
+    w = np.linspace(0.0, 1.0, 300_000)  # 2.4 MB each way, far beyond a pipe's buffer
+    copy = MeasureFork.start(lambda: None, lambda sent: sent[::-1])
+    assert _ready(copy) and copy.submit(w)
+    np.testing.assert_array_equal(copy.result(), w[::-1])
+
+
+@pytest.mark.unit
+@needs_fork
+def test_a_copy_that_fails_or_dies_gives_none_and_is_reaped():
+    def fails(sent):
+        raise ValueError("no")
+
+    for measure in (fails, lambda sent: os._exit(3)):
+        copy = MeasureFork.start(lambda: None, measure)
+        pid = copy._pid
+        assert _ready(copy) and copy.submit(1)
+        assert copy.result() is None
+        assert _gone(pid)
+
+
+@pytest.mark.unit
+@needs_fork
+def test_a_copy_still_warming_up_is_ended_and_the_caller_measures_inline():
+    copy = MeasureFork.start(lambda: time.sleep(30), lambda sent: sent)
+    pid = copy._pid
+    t0 = time.perf_counter()
+    assert copy.submit(1) is False  # not ready: waiting would be slower than measuring here
+    assert copy.result() is None
+    assert time.perf_counter() - t0 < 5.0 and _gone(pid)
+
+
+@pytest.mark.unit
+def test_the_switch_turns_the_copy_off(monkeypatch):
+    monkeypatch.setenv(measure_fork.ENV_SWITCH, "0")
+    assert not measure_fork.enabled()
+    assert MeasureFork.start(lambda: None, lambda sent: sent) is None
+
+
+def _without_timings(summary: dict) -> dict:
+    return {k: v for k, v in summary.items() if k not in ("build_seconds", "solve_seconds")}
+
+
+@pytest.mark.solve
+@needs_fork
+@pytest.mark.parametrize("name", ["hopper", "compass_gait_mech", "ball"])
+def test_the_copy_measures_exactly_what_the_inline_path_does(name, monkeypatch, tmp_path):
+    """Local errors, their estimate, the local check and the replays of a hybrid plan (a
+    hand-written model, a mechanical one with its impact maps, a bouncing ball): the summary and
+    the local errors with the copy equal those measured inline, bit for bit."""
+    answered = []
+    submit, result = MeasureFork.submit, MeasureFork.result
+
+    def patient(self, outcome):  # on a loaded machine the copy may still be warming up when
+        assert _ready(self, 60.0)  # Ipopt returns (and would be ended); here it is waited for
+        return submit(self, outcome)
+
+    def spy(self, *args, **kwargs):
+        got = result(self, *args, **kwargs)
+        answered.append(got is not None)
+        return got
+
+    monkeypatch.setattr(MeasureFork, "submit", patient)
+    monkeypatch.setattr(MeasureFork, "result", spy)
+    problem = hybridopt.load(ROOT / "configs" / f"{name}.yaml", out=str(tmp_path))
+    forked = pipeline.solve(problem, fork=True)
+    inline = pipeline.solve(problem, fork=False)
+    assert answered == [True]
+    assert _without_timings(forked.summary) == _without_timings(inline.summary)
+    assert list(forked.summary) == list(inline.summary)  # summary.json's order too
+    assert forked.summary["verification"]["ok"] is True
+    if inline.local_errors is None:
+        assert forked.local_errors is None
+    else:
+        for a, b in zip(inline.local_errors, forked.local_errors, strict=True):
+            np.testing.assert_array_equal(a.errors, b.errors)
+
+
+@pytest.mark.solve
+def test_a_contact_implicit_solve_measures_inline(tmp_path):
+    """Its QP replay hot-starts each QP from the last: no copy is forked for it."""
+    problem = hybridopt.load(ROOT / "configs" / "brick_push.yaml", out=str(tmp_path))
+    options = pipeline.verify_options(problem)
+    assert pipeline._fork(problem, problem.transcribe(), np.zeros(1), options) is None
