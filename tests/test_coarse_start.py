@@ -10,9 +10,9 @@ import pytest
 import yaml
 
 import hybridopt
-from hybridopt.solve import coarse_start
+from hybridopt.solve import coarse_start, forked
 from hybridopt.solve.coarse_start import CoarseStart, coarse_knots
-from hybridopt.solve.strategies import Direct
+from hybridopt.solve.strategies import Direct, Outcome
 from hybridopt.spec.diagnostics import ConfigError
 
 DATA = Path(__file__).parent / "data"
@@ -91,8 +91,8 @@ def test_bryson_denham_from_the_coarse_start_reaches_the_cold_optimum(tmp_path):
 @pytest.mark.solve
 def test_a_failed_coarse_solve_falls_back_to_the_cold_start(tmp_path, monkeypatch):
     class FailsCoarse(Direct):
-        def run(self, tr, w0, solver_options, verbose=False):
-            out = super().run(tr, w0, solver_options, verbose)
+        def run(self, tr, w0, solver_options, verbose=False, built=None):
+            out = super().run(tr, w0, solver_options, verbose, built)
             if tr.phases[0].knots < 200:  # the coarse grid "fails"
                 out = dataclasses.replace(out, success=False, status="Maximum_Iterations_Exceeded")
             return out
@@ -102,6 +102,32 @@ def test_a_failed_coarse_solve_falls_back_to_the_cold_start(tmp_path, monkeypatc
     assert sol.success and abs(sol.summary["objective"] - 4.0) < 1e-5
     record = sol.summary["coarse_start"]
     assert record["fine_start"].startswith("the cold start (the coarse solve ended Maximum_Iterations")
+
+
+@pytest.mark.solve
+@pytest.mark.skipif(not forked.enabled(), reason="fork needs Linux and two cores")
+def test_the_coarse_solve_in_a_forked_copy_gives_the_same_solve(tmp_path, monkeypatch):
+    """The copy's coarse answer is the inline one: the same fine solve, iteration for iteration."""
+    answers = []
+    result = forked.ForkedCopy.result
+
+    def spy(self, *args, **kwargs):
+        got = result(self, *args, **kwargs)
+        answers.append(got)
+        return got
+
+    monkeypatch.setattr(forked.ForkedCopy, "result", spy)
+    problem = hybridopt.load(_bryson(tmp_path, 200))
+    inline = problem.solve(verify=False)
+    copied = problem.solve(verify=False, fork=True)
+    coarse = [a for a in answers if isinstance(a, Outcome)]  # (the measurements' copy answers too)
+    assert len(coarse) == 1 and coarse[0].iterations == inline.summary["coarse_start"]["iterations"]
+    assert copied.summary["objective"] == inline.summary["objective"]
+    assert copied.summary["iterations"] == inline.summary["iterations"]
+    drop = {"seconds"}
+    assert ({k: v for k, v in copied.summary["coarse_start"].items() if k not in drop}
+            == {k: v for k, v in inline.summary["coarse_start"].items() if k not in drop})
+    np.testing.assert_array_equal(copied.phases[0].states["x"], inline.phases[0].states["x"])
 
 
 @pytest.mark.unit

@@ -23,6 +23,7 @@ from typing import Any
 
 import numpy as np
 
+from hybridopt.solve.forked import ForkedCopy
 from hybridopt.solve.strategies import Direct, Outcome
 
 #: knots on the finest phase of the coarse grid, when the file does not say
@@ -45,9 +46,14 @@ def coarse_knots(knots: list[int], coarse: int | bool | None) -> list[int] | Non
 
 @dataclass(frozen=True)
 class CoarseStart:
-    """Solve the NLP on :attr:`knots` first, then the file's grid from that answer."""
+    """Solve the NLP on :attr:`knots` first, then the file's grid from that answer.
+
+    ``fork``: the coarse solve runs in a forked copy of the process (:mod:`hybridopt.solve.forked`)
+    while this one builds the fine solver, which does not need it; the same coarse answer, so
+    the same fine solve."""
 
     knots: tuple[int, ...]
+    fork: bool = False
 
     name = "direct"
 
@@ -60,7 +66,21 @@ class CoarseStart:
         coarse = tr.with_knots(list(self.knots))
         if verbose:
             print(f"coarse start: {'/'.join(map(str, self.knots))} knots")
-        first = Direct().run(coarse, coarse.linear_guess(), solver_options, verbose)
+
+        def coarse_solve(_: Any = None) -> Outcome:
+            return Direct().run(coarse, coarse.linear_guess(), solver_options, verbose)
+
+        # the copy prints the coarse log (verbose) while this process builds in silence
+        copy = ForkedCopy.start(coarse_solve, takes_input=False, output=verbose) if self.fork else None
+        fine = Direct(warm=True)
+        try:
+            built = fine.build(tr, solver_options, verbose) if copy is not None else None
+            first = copy.result() if copy is not None else None
+        finally:
+            if copy is not None:
+                copy.close()
+        if first is None:
+            first = coarse_solve()
         record: dict[str, Any] = {"knots": list(self.knots), "iterations": first.iterations,
                                   "status": first.status, "objective": first.objective}
         runs = [first]
@@ -68,8 +88,8 @@ class CoarseStart:
         if first.success:
             if verbose:
                 print("fine grid, from the coarse answer")
-            out = Direct(warm=True).run(tr, tr.guess_from_trajectory(coarse.unpack(first.w)),
-                                        solver_options, verbose)
+            out = fine.run(tr, tr.guess_from_trajectory(coarse.unpack(first.w)), solver_options, verbose,
+                           built=built)
             runs.append(out)
             record["fine_start"] = "the coarse answer"
         if out is None or not out.success:
@@ -82,7 +102,8 @@ class CoarseStart:
             record["fine_start"] = f"the cold start ({why})"
         record["seconds"] = round(time.perf_counter() - start, 4)
         out.iterations = int(sum(r.iterations for r in runs))
-        out.build_seconds = sum(r.build_seconds for r in runs)
+        unused = built.seconds if built is not None and not first.success else 0.0  # built beside it
+        out.build_seconds = sum(r.build_seconds for r in runs) + unused
         out.solve_seconds = sum(r.solve_seconds for r in runs)
         out.coarse_start = record
         return out

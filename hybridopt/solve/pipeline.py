@@ -24,15 +24,20 @@ from hybridopt.simulation.local_check import PhaseLocalError, estimate_block, lo
 from hybridopt.simulation.verify import VerifyOptions, record_source, verification_block
 from hybridopt.solve import refine as mesh
 from hybridopt.solve.diagnose import diagnose
+from hybridopt.solve.forked import ForkedCopy
 from hybridopt.solve.guess import initial_point
 from hybridopt.solve.ipopt import SUCCESS_STATUSES
-from hybridopt.solve.measure_fork import MeasureFork
 from hybridopt.solve.solution import Solution
 from hybridopt.solve.strategies import Outcome
 from hybridopt.transcription.base import Transcription
 
 if TYPE_CHECKING:  # the Problem imports this module; a type only
     from hybridopt.solve.problem import Problem
+
+
+#: how long the measurements' copy may take once it has the outcome (its work is the inline
+#: work; a copy that takes longer is stuck, and the measurements are made here)
+MEASURE_TIMEOUT = 300.0
 
 
 def verify_options(problem: Problem, tolerances: dict[str, float] | None = None) -> VerifyOptions:
@@ -49,9 +54,10 @@ def solve(problem: Problem, verbose: bool = False, verify: bool = True,
     measure (and replay, ``verify``, with the file's tolerances updated by ``tolerances``).
 
     ``solved`` gets the solution once it is unpacked, before the error estimate, the diagnosis
-    and the verification (the CLI hands it to the process drawing solution.png). ``fork``: the
-    measurements are made in a forked copy of this process (:mod:`~hybridopt.solve.measure_fork`),
-    which builds their Functions while Ipopt runs here; same results, sooner."""
+    and the verification (the CLI hands it to the process drawing solution.png). ``fork``: work
+    goes to forked copies of this process (:mod:`~hybridopt.solve.forked`): the measurements,
+    whose Functions the copy builds while Ipopt runs here, and a coarse-grid start's coarse
+    solve, while the fine solver is built here; same results, sooner."""
     start = time.perf_counter()
     tr = tr or problem.transcribe()
     w0 = initial_point(problem, tr)
@@ -60,7 +66,7 @@ def solve(problem: Problem, verbose: bool = False, verify: bool = True,
     options = verify_options(problem, tolerances) if verify else None
     copy = _fork(problem, tr, w0, options) if fork and problem.refine is None else None
     try:
-        outcome = problem.strategy().run(tr, w0, problem.solver, verbose=verbose)
+        outcome = problem.strategy(fork=fork).run(tr, w0, problem.solver, verbose=verbose)
         if copy is not None and not copy.submit((outcome, build)):
             copy = None
         refinement = None
@@ -73,7 +79,7 @@ def solve(problem: Problem, verbose: bool = False, verify: bool = True,
         if solved is not None:
             solved(solution)
         diagnosis = diagnose(tr, outcome.w, outcome.status, w0, outcome.lam_x)
-        measured = copy.result() if copy is not None else None
+        measured = copy.result(MEASURE_TIMEOUT) if copy is not None else None
     finally:
         if copy is not None:
             copy.close()
@@ -125,9 +131,12 @@ def solution_of(problem: Problem, tr: Transcription, outcome: Outcome, build: fl
 
 
 def _fork(problem: Problem, tr: Transcription, w0: np.ndarray,
-          options: VerifyOptions | None) -> MeasureFork | None:
-    """Start the copy that measures the solution: it first measures the start point ``w0`` (to
-    build the Functions), then the outcome it is sent, with the code of the inline path."""
+          options: VerifyOptions | None) -> ForkedCopy | None:
+    """Start the copy that measures the solution: it first measures the start point ``w0``,
+    which builds the Functions (the mode integrators and guards of the replay, the local
+    re-integration of each interval) while this process builds the solver and Ipopt runs; then
+    the outcome it is sent, with the code of the inline path. A copy still measuring the start
+    point when Ipopt returns is ended, and the measurements are made here."""
     if not isinstance(problem.model, HybridModel):
         # a contact-implicit solution has no local errors, and its QP replay hot-starts each
         # QP from the last one: a warm-up there would change the replay's round-off
@@ -142,7 +151,7 @@ def _fork(problem: Problem, tr: Transcription, w0: np.ndarray,
         traj, solution = solution_of(problem, tr, *sent)
         return measure(problem, tr, traj, solution, options)
 
-    return MeasureFork.start(warm_up, measured)
+    return ForkedCopy.start(measured, warm_up)
 
 
 def _summary(problem: Problem, tr: Transcription, traj: Any, outcome: Outcome,

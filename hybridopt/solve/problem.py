@@ -78,12 +78,13 @@ class Problem:
         """Return the NLP of this problem (the transcription of its method)."""
         return TRANSCRIPTIONS[self.method].from_problem(self)
 
-    def strategy(self):
-        """Return how the NLP is solved: the complementarity strategy, or one direct solve."""
+    def strategy(self, fork: bool = False):
+        """Return how the NLP is solved: the complementarity strategy, or one direct solve
+        (``fork``: a coarse-grid start solves its coarse NLP in a forked copy of the process)."""
         if self.complementarity is None:
             knots = coarse_knots([ph.knots for ph in self.phases], self.coarse)
             if knots is not None and self.guess == "linear":
-                return CoarseStart(tuple(knots))
+                return CoarseStart(tuple(knots), fork=fork)
             # a CSV guess is near a solution: Ipopt starts with a small barrier parameter
             return Direct(warm=self.guess not in ("linear", "simulate"))
         levels = horizon_levels(self.horizon["knots"], self.horizon.get("coarse"))

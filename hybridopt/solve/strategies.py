@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 
 from hybridopt.solve.ipopt import build_solver, ipopt_options, solve_nlp
-from hybridopt.transcription.base import Transcription
+from hybridopt.transcription.base import NLP, Transcription
 
 #: Ipopt options for a start from an earlier solution (the file's ``solver`` overrides them): the
 #: point is near a solution, so start the barrier low and let variables sit near their bounds,
@@ -70,7 +70,16 @@ class Direct:
         return "one Ipopt solve" + (" from a warm start" if self.warm else "")
 
     def run(self, tr: Transcription, w0: np.ndarray, solver_options: dict[str, Any] | None,
-            verbose: bool = False) -> Outcome:
+            verbose: bool = False, built: Built | None = None) -> Outcome:
+        """Solve from ``w0`` (with ``built``, the solver :meth:`build` returned for ``tr``)."""
+        built = built or self.build(tr, solver_options, verbose)
+        res = solve_nlp(built.solver, w0, tr.lbw, tr.ubw, built.nlp.lbg, built.nlp.ubg)
+        return Outcome(self.name, res.w, res.objective, res.status, res.success, res.iterations,
+                       built.seconds, res.solve_seconds, lam_x=res.lam_x)
+
+    def build(self, tr: Transcription, solver_options: dict[str, Any] | None,
+              verbose: bool = False) -> Built:
+        """Return the Ipopt solver of ``tr``'s NLP with this solve's options."""
         start = time.perf_counter()
         # what the transcription asks of Ipopt (e.g. the algebraic rule's start multipliers), under
         # the file's own options
@@ -79,7 +88,13 @@ class Direct:
             options = {**WARM_START_IPOPT, **options}
         nlp = tr.nlp()
         solver = build_solver(nlp, ipopt_options(options, verbose))
-        build = time.perf_counter() - start
-        res = solve_nlp(solver, w0, tr.lbw, tr.ubw, nlp.lbg, nlp.ubg)
-        return Outcome(self.name, res.w, res.objective, res.status, res.success, res.iterations,
-                       build, res.solve_seconds, lam_x=res.lam_x)
+        return Built(nlp, solver, time.perf_counter() - start)
+
+
+@dataclass
+class Built:
+    """An NLP's Ipopt solver, and the seconds its build took."""
+
+    nlp: NLP
+    solver: Any
+    seconds: float

@@ -1,4 +1,4 @@
-"""The forked copy that measures a solution: its protocol, its fallbacks, and answers equal to inline."""
+"""Forked copies: the protocol, the fallbacks, and the measurements and coarse start equal to inline."""
 
 from __future__ import annotations
 
@@ -10,15 +10,15 @@ import numpy as np
 import pytest
 
 import hybridopt
-from hybridopt.solve import measure_fork, pipeline
-from hybridopt.solve.measure_fork import MeasureFork
+from hybridopt.solve import forked, pipeline
+from hybridopt.solve.forked import ForkedCopy
 
 ROOT = Path(__file__).resolve().parent.parent
 
-needs_fork = pytest.mark.skipif(not measure_fork.enabled(), reason="fork needs Linux and two cores")
+needs_fork = pytest.mark.skipif(not forked.enabled(), reason="fork needs Linux and two cores")
 
 
-def _ready(copy: MeasureFork, within: float = 10.0) -> bool:
+def _ready(copy: ForkedCopy, within: float = 10.0) -> bool:
     end = time.monotonic() + within
     while time.monotonic() < end:
         if copy.ready():
@@ -39,8 +39,8 @@ def _gone(pid: int) -> bool:
 @needs_fork
 def test_the_copy_answers_what_its_function_returns_for_what_is_sent():
     warmed = []
-    copy = MeasureFork.start(lambda: warmed.append(1),
-                             lambda sent: {"twice": 2 * sent["x"], "pid": os.getpid()})
+    copy = ForkedCopy.start(lambda sent: {"twice": 2 * sent["x"], "pid": os.getpid()},
+                            lambda: warmed.append(1))
     assert copy is not None and _ready(copy)
     assert copy.submit({"x": np.arange(3.0)})
     answer = copy.result()
@@ -53,7 +53,7 @@ def test_the_copy_answers_what_its_function_returns_for_what_is_sent():
 @needs_fork
 def test_a_large_outcome_and_answer_cross_the_pipes_whole():
     w = np.linspace(0.0, 1.0, 300_000)  # 2.4 MB each way, far beyond a pipe's buffer
-    copy = MeasureFork.start(lambda: None, lambda sent: sent[::-1])
+    copy = ForkedCopy.start(lambda sent: sent[::-1])
     assert _ready(copy) and copy.submit(w)
     np.testing.assert_array_equal(copy.result(), w[::-1])
 
@@ -65,7 +65,7 @@ def test_a_copy_that_fails_or_dies_gives_none_and_is_reaped():
         raise ValueError("no")
 
     for measure in (fails, lambda sent: os._exit(3)):
-        copy = MeasureFork.start(lambda: None, measure)
+        copy = ForkedCopy.start(measure)
         pid = copy._pid
         assert _ready(copy) and copy.submit(1)
         assert copy.result() is None
@@ -75,7 +75,7 @@ def test_a_copy_that_fails_or_dies_gives_none_and_is_reaped():
 @pytest.mark.unit
 @needs_fork
 def test_a_copy_still_warming_up_is_ended_and_the_caller_measures_inline():
-    copy = MeasureFork.start(lambda: time.sleep(30), lambda sent: sent)
+    copy = ForkedCopy.start(lambda sent: sent, lambda: time.sleep(30))
     pid = copy._pid
     t0 = time.perf_counter()
     assert copy.submit(1) is False  # not ready: waiting would be slower than measuring here
@@ -84,10 +84,22 @@ def test_a_copy_still_warming_up_is_ended_and_the_caller_measures_inline():
 
 
 @pytest.mark.unit
+@needs_fork
+def test_a_copy_without_input_answers_at_once_and_may_keep_the_output(capfd):
+    copy = ForkedCopy.start(lambda _: print("from the copy") or os.getpid(), takes_input=False, output=True)
+    pid = copy.result(30.0)
+    assert pid is not None and pid != os.getpid()
+    assert "from the copy" in capfd.readouterr().out
+    silent = ForkedCopy.start(lambda _: print("unseen") or 1, takes_input=False)
+    assert silent.result(30.0) == 1
+    assert "unseen" not in capfd.readouterr().out
+
+
+@pytest.mark.unit
 def test_the_switch_turns_the_copy_off(monkeypatch):
-    monkeypatch.setenv(measure_fork.ENV_SWITCH, "0")
-    assert not measure_fork.enabled()
-    assert MeasureFork.start(lambda: None, lambda sent: sent) is None
+    monkeypatch.setenv(forked.ENV_SWITCH, "0")
+    assert not forked.enabled()
+    assert ForkedCopy.start(lambda sent: sent) is None
 
 
 def _without_timings(summary: dict) -> dict:
@@ -102,7 +114,7 @@ def test_the_copy_measures_exactly_what_the_inline_path_does(name, monkeypatch, 
     hand-written model, a mechanical one with its impact maps, a bouncing ball): the summary and
     the local errors with the copy equal those measured inline, bit for bit."""
     answered = []
-    submit, result = MeasureFork.submit, MeasureFork.result
+    submit, result = ForkedCopy.submit, ForkedCopy.result
 
     def patient(self, outcome):  # on a loaded machine the copy may still be warming up when
         assert _ready(self, 60.0)  # Ipopt returns (and would be ended); here it is waited for
@@ -113,8 +125,8 @@ def test_the_copy_measures_exactly_what_the_inline_path_does(name, monkeypatch, 
         answered.append(got is not None)
         return got
 
-    monkeypatch.setattr(MeasureFork, "submit", patient)
-    monkeypatch.setattr(MeasureFork, "result", spy)
+    monkeypatch.setattr(ForkedCopy, "submit", patient)
+    monkeypatch.setattr(ForkedCopy, "result", spy)
     problem = hybridopt.load(ROOT / "configs" / f"{name}.yaml", out=str(tmp_path))
     forked = pipeline.solve(problem, fork=True)
     inline = pipeline.solve(problem, fork=False)
