@@ -13,7 +13,11 @@ The ratio reported is the median over pairs of hybridopt's wall time / the scrip
 a load change on the shared machine hits both sides of a pair alike), with the medians of each
 side and Ipopt's iterations on both sides.
 
-    python scripts/bench_process.py [--knots 20,160] [--pairs 5] [--no-plot] [--no-verify] [--inline-plot]
+    python scripts/bench_process.py [--knots 20,160] [--pairs 5] [--no-plot] [--no-verify]
+                                    [--inline-plot] [--no-fork]
+
+``--no-fork`` runs hybridopt with ``HYBRIDOPT_FORK=0``: the measurements and a coarse start's
+coarse solve in the solving process instead of forked copies.
 """
 
 from __future__ import annotations
@@ -68,7 +72,8 @@ def timed_process(cmd: list[str], extra_env: dict[str, str] | None = None) -> fl
     return time.perf_counter() - t0
 
 
-def pairs(knots: int, n: int, plot: bool, verify: bool, tmp: Path, inline_plot: bool = False) -> dict:
+def pairs(knots: int, n: int, plot: bool, verify: bool, tmp: Path, inline_plot: bool = False,
+          fork: bool = True) -> dict:
     """Run ``n`` interleaved pairs; return the medians, the paired ratio and the iterations."""
     cfg = hopper_config(knots, plot, tmp)
     exe = str(Path(sys.executable).with_name("hybridopt"))
@@ -76,7 +81,8 @@ def pairs(knots: int, n: int, plot: bool, verify: bool, tmp: Path, inline_plot: 
     if not verify:
         ours.append("--no-verify")
     theirs = [sys.executable, str(Path(__file__).resolve()), "--hand", str(knots), "--dir", str(tmp)]
-    env = {"HYBRIDOPT_PLOT_WORKER": "0"} if inline_plot else None
+    env = {**({"HYBRIDOPT_PLOT_WORKER": "0"} if inline_plot else {}),
+           **({} if fork else {"HYBRIDOPT_FORK": "0"})}
     timed_process(ours, env)  # warm the file cache and bytecode once
     timed_process(theirs)
     a, b = [], []
@@ -104,6 +110,8 @@ def main() -> None:
     ap.add_argument("--no-verify", action="store_true", help="hybridopt skips the verification")
     ap.add_argument("--inline-plot", action="store_true",
                     help="hybridopt draws solution.png in its own process (HYBRIDOPT_PLOT_WORKER=0)")
+    ap.add_argument("--no-fork", action="store_true",
+                    help="hybridopt does all its work in one process (HYBRIDOPT_FORK=0)")
     ap.add_argument("--hand", type=int, default=None, help=argparse.SUPPRESS)
     ap.add_argument("--dir", type=Path, default=None, help=argparse.SUPPRESS)
     args = ap.parse_args()
@@ -113,11 +121,13 @@ def main() -> None:
     load = os.getloadavg()[0]
     print(f"# load average {load:.1f}; {args.pairs} pairs; plot {'off' if args.no_plot else 'on'}; "
           f"verification {'off' if args.no_verify else 'on'}"
-          + ("; solution.png drawn inline" if args.inline_plot and not args.no_plot else ""))
+          + ("; solution.png drawn inline" if args.inline_plot and not args.no_plot else "")
+          + ("; no forked copies" if args.no_fork else ""))
     print("knots  hybridopt [s]  hand script [s]  paired ratio  iterations (hybridopt / hand)  objective")
     with tempfile.TemporaryDirectory(prefix="bench_process_") as d:
         for k in (int(s) for s in args.knots.split(",")):
-            r = pairs(k, args.pairs, not args.no_plot, not args.no_verify, Path(d), args.inline_plot)
+            r = pairs(k, args.pairs, not args.no_plot, not args.no_verify, Path(d), args.inline_plot,
+                      not args.no_fork)
             print(f"{k:5d}  {r['hybridopt']:13.3f}  {r['hand']:15.3f}  {r['ratio']:12.3f}  "
                   f"{r['iterations']:>12d} / {r['hand_iterations']:<14d}  {r['objective']:.7f} / "
                   f"{r['hand_objective']:.7f}  verification ok: {r['verification']}")
