@@ -7,10 +7,7 @@ field path (``sequence[2].knots``), the line, what was expected and what was fou
 
 from __future__ import annotations
 
-import importlib
-import importlib.util
 import math
-import pkgutil
 import re
 from collections.abc import Callable
 from pathlib import Path
@@ -18,14 +15,12 @@ from typing import Any
 
 import casadi as ca
 
-import hybridopt.problems as pkg
-from hybridopt.models import ContactModel, HybridModel, ModelError, PathConstraint
-from hybridopt.models.mechanical import MechanicalModel
+from hybridopt.models import HybridModel, PathConstraint
 from hybridopt.output.files import ReadError, plain_name_problem, read_regular
 from hybridopt.solve.complementarity import DEFAULT_STRATEGY, STRATEGIES, option_names
 from hybridopt.solve.ipopt import refused_options
 from hybridopt.solve.problem import OutputOptions, Problem
-from hybridopt.spec import inline, mechanics
+from hybridopt.spec import inline
 from hybridopt.spec.accuracy import check_refine, check_verify
 from hybridopt.spec.diagnostics import (
     ConfigError,
@@ -36,7 +31,7 @@ from hybridopt.spec.diagnostics import (
     check_number,
     is_number,
 )
-from hybridopt.spec.model_files import build_model, import_model_file
+from hybridopt.spec.model_field import resolve_model
 from hybridopt.spec.numbers import check_finite, check_inside_bounds
 from hybridopt.spec.periodic import check_cycle, drop_redundant, is_long_form, parse_periodic
 from hybridopt.spec.solver_options import check_solver
@@ -90,87 +85,6 @@ def _read(path: Path, report: Report) -> Document | None:
         report.expected((), "a mapping of problem fields at the top level", doc.data)
         return None
     return doc
-
-
-def _builtin_names() -> list[str]:
-    return sorted(m.name for m in pkgutil.iter_modules(pkg.__path__) if not m.name.startswith("_"))
-
-
-def _model_from_module(report: Report, value: str, base: Path) -> HybridModel | ContactModel | None:
-    path, label = ("model",), repr(value)
-    if value.endswith(".py"):
-        file = (base / value).resolve()
-        label = str(file)
-        if not file.is_file():
-            report.error(path, f"expected a Python model file, found no file at {file}")
-            return None
-        module, why = import_model_file(file)  # runs the file: spec/model_files.py
-        if why:
-            report.error(path, why)
-            return None
-    else:
-        if not value.isidentifier():
-            report.expected(path, "a built-in model name, a .py file or an inline mapping", value)
-            return None
-        try:
-            module = importlib.import_module(f"hybridopt.problems.{value}")
-        except ModuleNotFoundError as exc:
-            if exc.name != f"hybridopt.problems.{value}":
-                raise
-            report.error(path, f"unknown built-in model {value!r}; built-in models are: "
-                         f"{', '.join(_builtin_names()) or '(none)'}")
-            return None
-    model, why = build_model(module, label, (HybridModel, ContactModel, MechanicalModel))
-    if why:
-        report.error(path, why)
-        return None
-    return model
-
-
-def _resolve_model(report: Report, data: dict, base: Path, name: str, method: str):
-    if "model" not in data:
-        report.error((), "missing required key 'model'")
-        return None
-    value = data["model"]
-    if isinstance(value, str):
-        model = _model_from_module(report, value, base)
-    elif isinstance(value, dict) and "mechanics" in value:
-        model = mechanics.build_mechanical(report, ("model",), value, name, method)
-    elif isinstance(value, dict):
-        builder = inline.build_contact if method == "contact-implicit" else inline.build_hybrid
-        model = builder(report, ("model",), value, name)
-    else:
-        report.expected(("model",), "a built-in model name, a .py path or an inline mapping", value)
-        return None
-    if isinstance(model, MechanicalModel):  # one description serves both methods
-        model = mechanics.for_method(report, model, method)
-    if model is None:
-        return None
-    want = ContactModel if method == "contact-implicit" else HybridModel
-    if not isinstance(model, want):
-        kind = "a contact model (coordinates, contacts)" if want is ContactModel else \
-            "a hybrid model (states, modes)"
-        report.error(("model",), f"method {method!r} needs {kind}, found a {model.kind} model")
-        return None
-    params = data.get("params", {}) or {}
-    if check_mapping(report, ("params",), params) is None:
-        return None
-    overrides = {}
-    for k, v in params.items():
-        if k not in model.param_defaults:
-            report.error(("params", k), f"unknown parameter {k!r}; the model's parameters are: "
-                         f"{', '.join(model.param_names) or '(none)'}")
-        else:
-            c = constant(report, ("params", k), v, {})
-            if c is not None:
-                overrides[k] = c
-    if not report.ok:
-        return None
-    try:
-        return model.bind(overrides)
-    except ModelError as exc:
-        report.error(("params",), str(exc))
-        return None
 
 
 def _expand_sequence(report: Report, value: Any, path: tuple, default_knots: int,
@@ -446,7 +360,7 @@ def load_problem(path: str | Path, out_override: str | None = None,
     # the model needs a valid method; name errors further down need the model
     # a fresh report: the model's builders ask "any errors yet?" about the model alone
     model_report = Report(report.file, doc)
-    model = _resolve_model(model_report, data, path.parent, name, method)
+    model = resolve_model(model_report, data, path.parent, name, method)
     report.messages += model_report.messages
     if model is None:
         report.raise_if_any()
