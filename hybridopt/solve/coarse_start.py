@@ -102,7 +102,8 @@ class CoarseStart:
             record["fine_start"] = f"the cold start ({why})"
         record["seconds"] = round(time.perf_counter() - start, 4)
         out.iterations = int(sum(r.iterations for r in runs))
-        unused = built.seconds if built is not None and not first.success else 0.0  # built beside it
+        # the fine solver built beside the coarse solve, then not used (the coarse solve failed)
+        unused = built.seconds if built is not None and not first.success else 0.0
         out.build_seconds = sum(r.build_seconds for r in runs) + unused
         out.solve_seconds = sum(r.solve_seconds for r in runs)
         out.coarse_start = record
