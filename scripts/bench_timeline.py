@@ -31,7 +31,7 @@ def stamp(key):
 
 stamp("python up")
 import hybridopt.cli as cli
-import hybridopt.solve.measure_fork as MF
+import hybridopt.solve.forked as FK
 import hybridopt.solve.pipeline as P
 import hybridopt.solve.problem as PR
 import hybridopt.solve.solution as SO
@@ -49,7 +49,7 @@ def after(mod, name, label):
 for mod, name, label in [(cli, "_load", "load"), (PR.Problem, "transcribe", "transcribe"),
                          (S, "build_solver", "nlpsol"), (S, "solve_nlp", "ipopt"),
                          (P, "solution_of", "solution"), (P, "diagnose", "diagnosis"),
-                         (MF.MeasureFork, "result", "measurements (copy)"),
+                         (FK.ForkedCopy, "result", "a copy answered"),
                          (P, "measure", "measurements"), (SO.Solution, "write", "files")]:
     after(mod, name, label)
 with contextlib.redirect_stdout(io.StringIO()):

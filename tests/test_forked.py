@@ -18,6 +18,13 @@ ROOT = Path(__file__).resolve().parent.parent
 needs_fork = pytest.mark.skipif(not forked.enabled(), reason="fork needs Linux and two cores")
 
 
+@pytest.fixture(autouse=True)
+def _an_idle_core(monkeypatch):
+    """A copy with a warm-up is made only when the load leaves a core idle; here, always (the
+    gate itself is tested below)."""
+    monkeypatch.setattr(forked, "idle_core", lambda: True)
+
+
 def _ready(copy: ForkedCopy, within: float = 10.0) -> bool:
     end = time.monotonic() + within
     while time.monotonic() < end:
@@ -93,6 +100,25 @@ def test_a_copy_without_input_answers_at_once_and_may_keep_the_output(capfd):
     silent = ForkedCopy.start(lambda _: print("unseen") or 1, takes_input=False)
     assert silent.result(30.0) == 1
     assert "unseen" not in capfd.readouterr().out
+
+
+@pytest.mark.unit
+@needs_fork
+def test_a_busy_machine_gets_no_speculative_copy(monkeypatch):
+    monkeypatch.setattr(forked, "idle_core", lambda: False)
+    assert ForkedCopy.start(lambda sent: sent, lambda: None) is None  # a warm-up: speculation
+    copy = ForkedCopy.start(lambda _: 7, takes_input=False)  # work that is needed anyway
+    assert copy is not None and copy.result(30.0) == 7
+
+
+@pytest.mark.unit
+def test_the_load_gate_reads_the_load_average(monkeypatch):
+    monkeypatch.undo()  # the real gate
+    monkeypatch.setattr(forked.os, "cpu_count", lambda: 4)
+    monkeypatch.setattr(forked.os, "getloadavg", lambda: (2.5, 0.0, 0.0))
+    assert forked.idle_core()
+    monkeypatch.setattr(forked.os, "getloadavg", lambda: (3.2, 0.0, 0.0))
+    assert not forked.idle_core()
 
 
 @pytest.mark.unit

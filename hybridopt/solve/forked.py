@@ -43,6 +43,18 @@ def enabled() -> bool:
     return sys.platform.startswith("linux") and hasattr(os, "fork") and (os.cpu_count() or 1) > 1
 
 
+def idle_core() -> bool:
+    """True when the last minute's load average leaves a core free for a copy: work a copy does
+    on speculation (the start point's measurements) only pays on a core nothing else wants; on
+    a busy machine it takes time from the solve instead (this project's 2-core benchmark VM at a
+    load of 1.6–1.9: a 6 % slower process with it, 2–4 % faster at a load under 1)."""
+    try:
+        load = os.getloadavg()[0]
+    except OSError:
+        return False
+    return load < (os.cpu_count() or 1) - 1
+
+
 class ForkedCopy:
     """A forked copy of this process that computes one answer."""
 
@@ -57,8 +69,9 @@ class ForkedCopy:
         """Fork; the copy runs ``warm_up()`` (errors ignored: it only prepares), says it is ready,
         then answers ``answer(x)`` for the input ``x`` sent with :meth:`submit` (``takes_input``)
         or ``answer(None)`` at once. ``output``: the copy keeps this process's standard output
-        and error (a solve's log), else it writes nothing. None if no copy is made."""
-        if not enabled():
+        and error (a solve's log), else it writes nothing. None if no copy is made (not
+        :func:`enabled`; with a ``warm_up``, also when no core is :func:`idle_core`)."""
+        if not enabled() or (warm_up is not None and not idle_core()):
             return None
         down_r, down_w = os.pipe()
         up_r, up_w = os.pipe()
