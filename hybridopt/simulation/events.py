@@ -199,6 +199,7 @@ class _HybridRun:
         #: the times no step crosses, ascending (a list: read one at a time by the loops)
         self.stops = unique_sorted(np.concatenate([out_times, bps[(bps > t0) & (bps < self.t_end)]])).tolist()
         self.out_set = set(out_times.tolist())
+        self.stop_table: step_chunks.StopTable | None = None  # the fast path's, built at its first call
         self.pending = list(schedule)
         self.integrators = integrators  # by (mode, method); may outlive this run
         self.rows: tuple[list, ...] = ([], [], [], [], [])  # t, phase, mode, x, u
@@ -405,10 +406,14 @@ class _HybridRun:
                 best = (tau, g)
         return best
 
-    def fire(self, it: _ModeIntegrator, tau: float, g: str) -> None:
-        """Take the transition on guard ``g`` crossed ``tau`` into the step (or settle onto it)."""
+    def fire(self, it: _ModeIntegrator, tau: float, g: str,
+             at: tuple[np.ndarray, np.ndarray] | None = None) -> None:
+        """Take the transition on guard ``g`` crossed ``tau`` into the step (or settle onto it);
+        ``at``: the state and watched guards at the crossing, when the fast path computed them."""
         model = self.model
-        if self.fast:  # the state at the crossing and its guards in one call
+        if at is not None:
+            x_e, phi_e = at[0], float(at[1][it.guard_names.index(g)])
+        elif self.fast:  # the state at the crossing and its guards in one call
             x_e, _, _, g_e = self.do_step_phi(it, self.t, self.x, tau) if tau > 0 else \
                 (self.x, None, None, it.call_phi.first(self.x))
             phi_e = float(g_e[it.guard_names.index(g)])

@@ -23,6 +23,7 @@ The packed state ``z = [x; t; h_try; status; trials]``: status 0 running, 1 segm
 
 from __future__ import annotations
 
+import bisect
 from typing import Any
 
 import casadi as ca
@@ -30,6 +31,13 @@ import numpy as np
 
 from hybridopt.models import HybridModel
 from hybridopt.simulation.buffered import Buffered
+from hybridopt.simulation.crossings import (
+    ROOT_ITERATIONS,
+    crossing_stage,
+    root_function,
+    step_phi_function,
+)
+from hybridopt.simulation.crossings import stage_inputs as _stage_inputs
 
 # Dormand–Prince 5(4) tableau
 _DP_C = (0.0, 1 / 5, 3 / 10, 4 / 5, 8 / 9, 1.0)
@@ -101,32 +109,20 @@ TRIALS_PER_CALL = 64
 SEGMENTS_PER_CALL = 48
 GROUP_INSTRUCTIONS = 2400
 
-RUNNING, DONE, FROZEN, UNFINISHED = 0.0, 1.0, 2.0, 3.0
-
-
-def _stage_inputs(d: ca.SX, t: ca.SX, h: ca.SX, c: tuple[float, ...], nu: int, q: int) -> ca.SX:
-    """Return the inputs at the stages t + c_i h of a segment's polynomial (nu × stages)."""
-    if not nu:
-        return ca.SX(0, len(c))
-    coef = ca.reshape(d[5:], nu, q)
-    lo, hi, tk, ih = d[3], d[4], d[1], d[2]
-    cols = []
-    for ci in c:
-        s = (ca.fmin(ca.fmax(t + ci * h, lo), hi) - tk) * ih
-        u = coef[:, q - 1]
-        for m in range(q - 2, -1, -1):  # Horner
-            u = u * s + coef[:, m]
-        cols.append(u)
-    return ca.horzcat(*cols)
+RUNNING, DONE, FROZEN, UNFINISHED, CROSSING = 0.0, 1.0, 2.0, 3.0, 4.0
 
 
 def _trial(step: ca.Function, phi: ca.Function, c: tuple[float, ...], nx: int, nu: int, q: int,
            atol: float, rtol: float, max_step: float) -> ca.Function:
     """Return one RK45 trial step (z, d, n) ↦ z' in segment ``seg`` of data column d (SX).
 
-    z = [x; t; h_try; status; trials; seg]; an accepted step that reaches the segment's end
-    moves on to segment seg + 1, and status becomes DONE when that was the last of n."""
-    z = ca.SX.sym("z", nx + 5)
+    z = [x; t; h_try; status; trials; seg; h_event]; an accepted step that reaches the
+    segment's end moves on to segment seg + 1, and status becomes DONE when that was the last
+    of n. An accepted step that ends with exactly one watched guard below zero, above zero at
+    its start (the others above zero), stops the run where the step starts (CROSSING, h_try
+    the accepted step's next, h_event the trial's own h_try): :func:`crossings.crossing_stage`
+    locates it; any other step that ends with a guard at or below zero freezes the run."""
+    z = ca.SX.sym("z", nx + 6)
     d = ca.SX.sym("d", 5 + nu * q)
     n = ca.SX.sym("n")
     x, t, h_try, trials, seg = z[:nx], z[nx], z[nx + 1], z[nx + 3], z[nx + 4]
@@ -140,9 +136,19 @@ def _trial(step: ca.Function, phi: ca.Function, c: tuple[float, ...], nx: int, n
     reject = e > 1.0
     h_rej = h * ca.fmin(factor, 0.5)
     g = phi(xn)
-    on_guard = ca.mmin(g) <= 0 if g.numel() else ca.SX(0)
-    freeze = ca.logic_or(ca.logic_not(finite), ca.if_else(reject, h_rej < 1e-14, on_guard))
-    accept = ca.logic_and(ca.logic_not(freeze), ca.logic_not(reject))
+    ng = g.numel()
+    on_guard = ca.mmin(g) <= 0 if ng else ca.SX(0)
+    if ng:  # one guard crossed from above zero, the others above zero
+        below = g < 0
+        simple = ca.logic_and(ca.logic_and(ca.sum1(below) == 1, ca.sum1(g > 0) == ng - 1),
+                              ca.dot(below, phi(x) > 0) == 1)
+    else:
+        simple = ca.SX(0)
+    crossing = ca.logic_and(ca.logic_and(finite, ca.logic_not(reject)), simple)
+    freeze = ca.logic_or(ca.logic_not(finite), ca.if_else(
+        reject, h_rej < 1e-14, ca.logic_and(on_guard, ca.logic_not(simple))))
+    accept = ca.logic_and(ca.logic_and(ca.logic_not(freeze), ca.logic_not(reject)),
+                          ca.logic_not(crossing))
     done = ca.logic_and(accept, ca.logic_not(t + h < tb - 1e-14))
     t_acc = ca.if_else(done, tb, t + h)
     h_acc = ca.fmin(h * factor, max_step)
@@ -150,10 +156,13 @@ def _trial(step: ca.Function, phi: ca.Function, c: tuple[float, ...], nx: int, n
     t_out = ca.if_else(accept, t_acc, t)
     h_out = ca.if_else(freeze, h_try, ca.if_else(reject, h_rej, h_acc))
     seg_out = seg + ca.if_else(done, 1, 0)
-    status = ca.if_else(freeze, FROZEN, ca.if_else(seg_out >= n, DONE, RUNNING))
-    stepped = ca.vertcat(x_out, t_out, h_out, status, trials + ca.if_else(freeze, 0, 1), seg_out)
+    status = ca.if_else(freeze, FROZEN, ca.if_else(crossing, CROSSING,
+                                                   ca.if_else(seg_out >= n, DONE, RUNNING)))
+    stepped = ca.vertcat(x_out, t_out, h_out, status, trials + ca.if_else(freeze, 0, 1), seg_out,
+                         ca.if_else(crossing, h_try, z[nx + 5]))
     # a segment entered at its end (zero length) is done without a step
-    passed = ca.vertcat(x, t, h_try, ca.if_else(seg + 1 >= n, DONE, RUNNING), trials, seg + 1)
+    passed = ca.vertcat(x, t, h_try, ca.if_else(seg + 1 >= n, DONE, RUNNING), trials, seg + 1,
+                        z[nx + 5])
     return ca.Function("rk45_trial", [z, d, n], [ca.if_else(t >= tb, passed, stepped)])
 
 
@@ -164,11 +173,12 @@ def group_size(trial: ca.Function) -> int:
 
 
 def chunk_function(step: ca.Function, phi: ca.Function, c: tuple[float, ...], nx: int, nu: int,
-                   q: int, atol: float, rtol: float, max_step: float, trials: int = TRIALS_PER_CALL,
-                   segments: int = SEGMENTS_PER_CALL) -> ca.Function:
-    """Return F(z0, D, n) ↦ Z: at most ``trials`` RK45 trial steps through the first n ≤
-    ``segments`` segments (the columns of D), stopping at a freeze; column k of Z is the packed
-    state ``[x; t; h_try; status; trials; seg]`` after trial k.
+                   q: int, atol: float, rtol: float, max_step: float, event_tol: float,
+                   trials: int = TRIALS_PER_CALL, segments: int = SEGMENTS_PER_CALL) -> ca.Function:
+    """Return F(z0, D, n) ↦ (Z, E): at most ``trials`` RK45 trial steps through the first n ≤
+    ``segments`` segments (the columns of D), stopping at a freeze or a crossing; column k of Z
+    is the packed state ``[x; t; h_try; status; trials; seg; h_event]`` after trial k, E the
+    crossing's (:func:`crossings.crossing_stage`, zeros when the run did not stop at one).
 
     The trials run in groups of G (:func:`group_size`) evaluated unconditionally in SX (a trial
     after a freeze or the last segment leaves the state as it is); a group is skipped (a
@@ -177,7 +187,7 @@ def chunk_function(step: ca.Function, phi: ca.Function, c: tuple[float, ...], nx
     rows = 5 + nu * q
     trial = _trial(step, phi, c, nx, nu, q, atol, rtol, max_step)
     G = group_size(trial)
-    zs, Ws, ns = ca.SX.sym("z", nx + 5), ca.SX.sym("W", rows, G + 1), ca.SX.sym("n")
+    zs, Ws, ns = ca.SX.sym("z", nx + 6), ca.SX.sym("W", rows, G + 1), ca.SX.sym("n")
     z, cols = zs, []
     for _ in range(G):
         local = z[nx + 4] - zs[nx + 4]  # the segment reached, counted from the window's first
@@ -190,68 +200,22 @@ def chunk_function(step: ca.Function, phi: ca.Function, c: tuple[float, ...], nx
     # a group with its window read (the G + 1 columns it may reach, clipped, by a parametric
     # index), skipped with the read (a Switch) once the run froze or finished; a Function of
     # its own so that the chunk is one call node a group (built from Python: ~30 µs a node)
-    z, D, n = ca.MX.sym("z", nx + 5), ca.MX.sym("D", rows, segments), ca.MX.sym("n")
+    z, D, n = ca.MX.sym("z", nx + 6), ca.MX.sym("D", rows, segments), ca.MX.sym("n")
     first = ca.fmin(z[nx + 4] + ca.DM(np.repeat(np.arange(G + 1), rows)), segments - 1)
     W = ca.reshape(D[first * rows + ca.DM(np.tile(np.arange(rows), G + 1))], rows, G + 1)
     read = ca.Function("rk45_group_read", [z, D, n], [group(z, W, n)])
     rest = ca.Function("rk45_rest", [z, D, n], [ca.repmat(z, 1, G)])
     Zg = ca.Function.if_else("maybe_rk45_group", read, rest)(z[nx + 2] == RUNNING, z, D, n)
     step_group = ca.Function("rk45_group_step", [z, D, n], [Zg[:, G - 1], Zg])
-    z0 = ca.MX.sym("z0", nx + 5)
+    z0 = ca.MX.sym("z0", nx + 6)
     zk, out = z0, []
     for _ in range(-(-trials // G)):
         zk, Zg = step_group(zk, D, n)
         out.append(Zg)
-    return ca.Function("rk45_chunk", [z0, D, n], [ca.horzcat(*out)])
-
-
-#: Illinois iterations in one call of the root function, and the most in all (as ``_find_root``)
-ROOT_ITERATIONS = 16
-ROOT_MAX_ITERATIONS = 300
-
-
-def root_function(step: ca.Function, phi: ca.Function, c: tuple[float, ...], nx: int, nu: int,
-                  q: int, tol: float, iterations: int = ROOT_ITERATIONS) -> ca.Function:
-    """Return R(r, x, t, d, sel) ↦ r': ``iterations`` steps of ``events._find_root`` (Illinois,
-    every third a bisection, to ``tol``) for φ_sel(step(x, τ)) − level = 0 on [a, b].
-
-    ``r = [a; b; fa; fb; side; i; state; τ; level]``, state 0 running, 1 done (τ the root);
-    ``sel`` one-hot over the mode's watched guards; the step from (t, x) of length τ is the
-    simulator's, its stage inputs from the segment column ``d``.
-    """
-    r = ca.SX.sym("r", 9)
-    x, t, d = ca.SX.sym("x", nx), ca.SX.sym("t"), ca.SX.sym("d", 5 + nu * q)
-    ng = phi.size1_out(0)
-    sel = ca.SX.sym("sel", ng)
-    a, b, fa, fb, side, i, level = r[0], r[1], r[2], r[3], r[4], r[5], r[8]
-    conv = b - a <= tol
-    cc = (a * fb - b * fa) / (fb - fa)
-    bis = ca.logic_or(ca.fmod(i, 3) == 2, ca.logic_not(ca.logic_and(a < cc, cc < b)))
-    cc = ca.if_else(bis, 0.5 * (a + b), cc)
-    side = ca.if_else(bis, 0, side)
-    xn, _ = step(x, _stage_inputs(d, t, cc, c, nu, q), cc)
-    fc = ca.dot(sel, phi(xn)) - level
-    pos, neg = fc > 0, fc < 0
-    a2, fa2 = ca.if_else(pos, cc, a), ca.if_else(pos, fc, fa)
-    fb2 = ca.if_else(ca.logic_and(pos, side == -1), 0.5 * fb, fb)
-    b2, fb2 = ca.if_else(neg, cc, b), ca.if_else(neg, fc, fb2)
-    fa2 = ca.if_else(ca.logic_and(neg, side == 1), 0.5 * fa2, fa2)
-    side2 = ca.if_else(pos, -1, ca.if_else(neg, 1, side))
-    i2 = i + 1
-    hit = ca.logic_and(ca.logic_not(pos), ca.logic_not(neg))  # fc = 0 (or NaN): c is the answer
-    last = i2 >= ROOT_MAX_ITERATIONS
-    stepped = ca.vertcat(a2, b2, fa2, fb2, side2, i2, ca.logic_or(hit, last),
-                         ca.if_else(hit, cc, 0.5 * (a2 + b2)), level)
-    finished = ca.vertcat(a, b, fa, fb, side, i, 1, 0.5 * (a + b), level)
-    it = ca.Function("illinois", [r, x, t, d, sel], [ca.if_else(conv, finished, stepped)])
-    skip = ca.Function("skip", [r, x, t, d, sel], [r])
-    maybe = ca.Function.if_else("maybe_illinois", it, skip)
-    rm, xm, tm = ca.MX.sym("r", 9), ca.MX.sym("x", nx), ca.MX.sym("t")
-    dm, sm = ca.MX.sym("d", 5 + nu * q), ca.MX.sym("sel", ng)
-    out = rm
-    for _ in range(iterations):
-        out = maybe(out[6] == 0, out, xm, tm, dm, sm)
-    return ca.Function("illinois_chunk", [rm, xm, tm, dm, sm], [out])
+    stage = crossing_stage(step, phi, c, nx, nu, q, event_tol, segments)
+    none = ca.Function("no_crossing", [z, D], [ca.DM.zeros(stage.size1_out(0))])
+    E = ca.Function.if_else("maybe_crossing", stage, none)(zk[nx + 2] == CROSSING, zk, D)
+    return ca.Function("rk45_chunk", [z0, D, n], [ca.horzcat(*out), E])
 
 
 def segment_columns(run: Any, starts: np.ndarray, ends: np.ndarray) -> tuple[np.ndarray, int]:
@@ -267,6 +231,56 @@ def segment_columns(run: Any, starts: np.ndarray, ends: np.ndarray) -> tuple[np.
     return D, 1
 
 
+class StopTable:
+    """A run's stops as arrays, built once a run: the stops, the running count of stops within
+    1e-14 of the one before (a window without any is read as it is), and which are recorded
+    (output times and the end)."""
+
+    __slots__ = ("close", "out", "stops")
+
+    def __init__(self, stops: list[float], out_set: set[float], t_end: float):
+        self.stops = np.array(stops, dtype=float)
+        close = np.zeros(len(stops), dtype=np.int64)
+        close[1:] = ~(self.stops[1:] > self.stops[:-1] + 1e-14)
+        self.close = np.cumsum(close)
+        self.out = np.array([s in out_set or abs(s - t_end) < 1e-14 for s in stops], dtype=bool)
+
+
+def _segment_ends(run: Any, i_stop: int, last: float) -> tuple[np.ndarray, np.ndarray]:
+    """Return the ends of the next segments from ``run.t`` (at most ``SEGMENTS_PER_CALL``, the
+    last at most ``last``) and whether each is a recorded time: the run's next stops, skipping
+    stops within 1e-14 of the segment's start, as the Python loop does."""
+    C, stops, t_end, t = SEGMENTS_PER_CALL, run.stops, run.t_end, run.t
+    tab = run.stop_table
+    if tab is None:
+        tab = run.stop_table = StopTable(stops, run.out_set, t_end)
+    n_stops = len(stops)
+    j0 = max(i_stop, bisect.bisect_right(stops, t + 1e-14))
+    m = min(C, n_stops - j0)
+    if m > 0 and tab.close[j0 + m - 1] == tab.close[j0]:  # consecutive stops, none within 1e-14
+        w = tab.stops[j0:j0 + m]
+        stop = np.flatnonzero((w >= t_end - 1e-14) | (w + 1e-14 >= last))  # the loop's exits
+        if stop.size or m == C:
+            n = int(stop[0]) + 1 if stop.size else m
+            ends = w[:n].copy()
+            rec = tab.out[j0:j0 + n].copy()
+            if ends[-1] > last:
+                ends[-1] = last
+                rec[-1] = last in run.out_set or abs(last - t_end) < 1e-14
+            return ends, rec
+    out: list[float] = []  # the loop itself, stop by stop
+    cur, j = t, i_stop
+    while len(out) < C and cur < t_end - 1e-14 and (not out or last > cur + 1e-14):
+        while j < n_stops and stops[j] <= cur + 1e-14:
+            j += 1
+        cur = min(stops[j] if j < n_stops else t_end, last)
+        out.append(cur)
+        if cur >= last:
+            break
+    rec_l = [tk in run.out_set or abs(tk - t_end) < 1e-14 for tk in out]
+    return np.array(out), np.array(rec_l, dtype=bool)
+
+
 def run_segments(run: Any, it: Any, i_stop: int, t_sched: float,
                  h_try: float) -> tuple[float, int, float]:
     """Take the RK45 steps of up to ``SEGMENTS_PER_CALL`` segments of the event simulator's run
@@ -276,38 +290,28 @@ def run_segments(run: Any, it: Any, i_stop: int, t_sched: float,
     and end at the run's next stops (skipping stops within 1e-14, as the Python loop does), at
     most at ``t_sched``."""
     opt, C = run.opt, SEGMENTS_PER_CALL
-    stops, t_end = run.stops, run.t_end  # stops: a list of floats
-    last = min(t_sched, t_end)
-    ends: list[float] = []
-    cur, j, n_stops = run.t, i_stop, len(stops)
-    while len(ends) < C and cur < t_end - 1e-14 and (not ends or last > cur + 1e-14):
-        while j < n_stops and stops[j] <= cur + 1e-14:
-            j += 1
-        cur = min(stops[j] if j < n_stops else t_end, last)
-        ends.append(cur)
-        if cur >= last:
-            break
-    n = len(ends)
-    ends_a = np.array(ends)
+    ends_a, rec = _segment_ends(run, i_stop, min(t_sched, run.t_end))
+    n = len(ends_a)
     starts = np.empty(n)
     starts[0] = run.t
     starts[1:] = ends_a[:-1]
     D, q = segment_columns(run, starts, ends_a)
     nx = run.model.nx
-    key = ("rk45 chunk", run.mode, q, opt.atol, opt.rtol, opt.max_step, TRIALS_PER_CALL, C)
+    key = ("rk45 chunk", run.mode, q, opt.atol, opt.rtol, opt.max_step, opt.event_tol,
+           TRIALS_PER_CALL, C)
     F = run.integrators.get(key)
     if F is None:
         F = run.integrators[key] = Buffered(chunk_function(
             it.step, it.phi, it.c, nx, run.model.nu, q, opt.atol, opt.rtol, opt.max_step,
-            TRIALS_PER_CALL, C))
+            opt.event_tol, TRIALS_PER_CALL, C))
     z0, Dbuf = F.args[0], F.args[1].reshape(D.shape[0], C, order="F")  # views of the bound buffers
     z0[:nx] = run.x
-    z0[nx:] = (run.t, h_try, RUNNING, 0.0, 0.0)
+    z0[nx:] = (run.t, h_try, RUNNING, 0.0, 0.0, h_try)
     Dbuf[:, :n] = D
     Dbuf[:, n:] = D[:, -1:]  # padding, never reached
     F.args[2][0] = n
     F.run()
-    Z = F.res[0].reshape(nx + 5, -1, order="F").copy()  # not a view: the buffer is the chunk's
+    Z = F.res[0].reshape(nx + 6, -1, order="F")  # a view of the chunk's buffer: read before the next call
     z = Z[:, -1]
     done = int(z[nx + 4])  # segments finished
     if done:
@@ -316,38 +320,48 @@ def run_segments(run: Any, it: Any, i_stop: int, t_sched: float,
         ended[0] = seg[0] != 0.0
         np.not_equal(seg[1:], seg[:-1], out=ended[1:])
         cols = np.flatnonzero(ended)
-        out_set = run.out_set
-        ts, keep = [], []
-        for k, s_k in zip(cols.tolist(), seg[cols].tolist()):
-            tk = ends[int(s_k) - 1]
-            if tk in out_set or abs(tk - t_end) < 1e-14:
-                ts.append(tk)
-                keep.append(k)
-        if ts:
-            run.record_many(ts, Z[:nx, keep])
+        which = seg[cols].astype(np.int64) - 1  # the segments they finish
+        kept = rec[which]
+        if kept.any():
+            run.record_many(ends_a[which[kept]].tolist(), Z[:nx, cols[kept]])
     trials = int(z[nx + 3])
     h_next = float(z[nx + 1])
+    status = float(z[nx + 2])
+    at = None
+    if status == CROSSING:
+        at = _crossing(run, it, F.res[1], Dbuf[1:, done], float(z[nx]))
+        if at is None:  # the Python loop takes that step, from the same state and trial step
+            trials, status, h_next = trials - 1, FROZEN, float(z[nx + 5])
     if trials:
         run.x, run.t = z[:nx].copy(), float(z[nx])
         run._phi_cache = None
-        for g in it.guard_names:  # every accepted step ended with the guards positive
+        # every accepted step ended with the guards positive; so did the crossing step, but for
+        # its own guard, whose level the event sets
+        for g in it.guard_names:
             run.surface.pop(g, None)
-    status = float(z[nx + 2])
+    if at is not None:
+        run.fire(it, *at)
     if status == FROZEN:  # its next step is the Python loop's
-        run._python_until = ends[done]
+        run._python_until = float(ends_a[done])
     elif status == RUNNING:
         status = UNFINISHED
     return h_next, trials, status
 
 
-def step_phi_function(step: ca.Function, phi: ca.Function, c: tuple[float, ...], nx: int, nu: int,
-                      q: int) -> ca.Function:
-    """Return (x, t, h, d) ↦ [x_new; err; φ(x); φ(x_new)]: one step from (t, x) of length h,
-    its stage inputs from the segment column d (as the fast path's trials), the watched guards
-    at both ends."""
-    x, t, h, d = ca.SX.sym("x", nx), ca.SX.sym("t"), ca.SX.sym("h"), ca.SX.sym("d", 5 + nu * q)
-    xn, err = step(x, _stage_inputs(d, t, h, c, nu, q), h)
-    return ca.Function("rk45_step_phi", [x, t, h, d], [ca.vertcat(xn, err, phi(x), phi(xn))])
+def _crossing(run: Any, it: Any, E: np.ndarray, d: np.ndarray,
+              t: float) -> tuple[float, str, tuple[np.ndarray, np.ndarray]] | None:
+    """Return the crossing a chunk stopped at, (τ, guard, (x_e, φ(x_e))), from its crossing
+    stage's output E, or None where the Python loop must take the step itself: the root finder
+    not done, τ = 0, or the step's inputs from t (the Python step's column) not the segment's
+    column ``d`` (rows 1..)."""
+    nx, ng = run.model.nx, len(it.guard_names)
+    if E[6] != 1.0 or not E[7] > 0.0:
+        return None
+    col, _ = segment_column(run, t)
+    if not np.array_equal(col[1:], d):
+        return None
+    k = int(np.argmax(E[9 + nx + ng:]))
+    return float(E[7]), it.guard_names[k], (E[9:9 + nx].copy(), E[9 + nx:9 + nx + ng].copy())
 
 
 def segment_column(run: Any, t: float) -> tuple[np.ndarray, int]:
@@ -390,6 +404,6 @@ def locate_crossing(run: Any, it: Any, k: int, h: float, fa: float, fb: float, l
     return float(r[7])
 
 
-__all__ = ["DONE", "FROZEN", "ROOT_ITERATIONS", "RUNNING", "SEGMENTS_PER_CALL", "TRIALS_PER_CALL",
+__all__ = ["CROSSING", "DONE", "FROZEN", "ROOT_ITERATIONS", "RUNNING", "SEGMENTS_PER_CALL", "TRIALS_PER_CALL",
            "UNFINISHED", "ModeIntegrator", "chunk_function", "locate_crossing", "root_function",
            "run_segments", "segment_column", "segment_columns", "step_phi_function", "step_with_guards"]
