@@ -16,6 +16,7 @@ step for a ``ContactModel``). This module adds what both need from a solve:
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -81,9 +82,10 @@ class PlannedPhase:
     def knot_t(self) -> np.ndarray:
         return self.points_t[:: self.stride]
 
-    @property
+    @functools.cached_property
     def knot_spacing(self) -> float:
-        """The largest distance between adjacent knots of the phase."""
+        """The largest distance between adjacent knots of the phase (computed once: a planned
+        phase's points are not changed after it is built)."""
         kt = self.knot_t
         return float(np.max(np.diff(kt))) if len(kt) > 1 else self.t1 - self.t0
 
@@ -203,18 +205,28 @@ class PlanInput:
     def __init__(self, plan: Plan, _phases: list | None = None):
         self.plan = plan
         self.nu = len(plan.input_names)
-        self._phases = _phases if _phases is not None else [_phase_pieces(plan.scheme, ph)
-                                                            for ph in plan.phases]
-        self.q = max((p.coef.shape[2] for p in self._phases), default=1)
-        knots_all = [p.kt for p in self._phases]
+        self._given = _phases
+        knots_all = [ph.points_t[::ph.stride] for ph in plan.phases]
         self._ends = np.array([ph.t1 for ph in plan.phases])  # each phase's end time
         self.breakpoints = unique_sorted(np.concatenate(knots_all)) if knots_all else np.zeros(0)
+
+    @functools.cached_property
+    def _phases(self) -> list[_PhasePieces]:
+        """Each phase's interpolant (built at its first use: a plan without inputs needs only
+        its knots)."""
+        given = self._given
+        return given if given is not None else _plan_pieces(self.plan.scheme, self.plan.phases)
+
+    @functools.cached_property
+    def q(self) -> int:
+        """The most coefficients of an interval's polynomial over the phases."""
+        return max((p.coef.shape[2] for p in self._phases), default=1)
 
     def alone(self, p: int) -> PlanInput:
         """Return phase ``p``'s inputs alone (a phase replay's), sharing this one's pieces."""
         ph = self.plan.phases[p]
         return PlanInput(Plan(self.plan.state_names, self.plan.input_names, self.plan.scheme, [ph]),
-                         [self._phases[p]])
+                         [self._phases[p]] if self.nu else None)
 
     def _phase_at(self, t: float) -> int:
         for i, ph in enumerate(self.plan.phases):
@@ -353,19 +365,59 @@ def _phase_pieces(scheme_name: str, ph: PlannedPhase) -> _PhasePieces:
     UU = U[:, idx].transpose(1, 0, 2)  # (N, nu, q)
     q = tt.shape[1]
     tk, h = kt[:-1], np.diff(kt)
-    ih = 1.0 / np.where(h > 0, h, 1.0)
     if not UU.shape[1]:  # no inputs: only the intervals are used
+        ih = 1.0 / np.where(h > 0, h, 1.0)
         return _PhasePieces(kt, tt, UU, np.ones((N, q)), tk, ih, np.zeros((N, 0, q)))
+    w, ih, coef = _interval_polynomials(tt, UU, tk, h)
+    return _PhasePieces(kt, tt, UU, w, tk, ih, coef)
+
+
+def _plan_pieces(scheme_name: str, phases: list[PlannedPhase]) -> list[_PhasePieces]:
+    """Return every phase's :func:`_phase_pieces`, the phases of one stride and with inputs in
+    one pass over their intervals together (the same numbers, interval by interval)."""
+    out: list[_PhasePieces | None] = [None] * len(phases)
+    groups: dict[int, list[int]] = {}
+    for i, ph in enumerate(phases):
+        if len(ph.points_t) > ph.stride and ph.points_U.shape[0]:
+            groups.setdefault(ph.stride, []).append(i)
+        else:
+            out[i] = _phase_pieces(scheme_name, ph)
+    for s, members in groups.items():
+        if len(members) == 1:
+            out[members[0]] = _phase_pieces(scheme_name, phases[members[0]])
+            continue
+        offsets = scheme_of_points(scheme_name, s).input_points(0)
+        kts = [phases[i].points_t[::s] for i in members]
+        idxs = [np.arange(len(kt) - 1)[:, None] * s + offsets[None, :] for kt in kts]
+        tt = np.concatenate([phases[i].points_t[idx] for i, idx in zip(members, idxs)])
+        UU = np.concatenate([phases[i].points_U[:, idx].transpose(1, 0, 2) for i, idx in zip(members, idxs)])
+        tk = np.concatenate([kt[:-1] for kt in kts])
+        h = np.concatenate([np.diff(kt) for kt in kts])
+        w, ih, coef = _interval_polynomials(tt, UU, tk, h)
+        lo = 0
+        for i, kt in zip(members, kts):
+            hi = lo + len(kt) - 1
+            out[i] = _PhasePieces(kt, tt[lo:hi], UU[lo:hi], w[lo:hi], tk[lo:hi], ih[lo:hi], coef[lo:hi])
+            lo = hi
+    return out  # type: ignore[return-value]
+
+
+def _interval_polynomials(tt: np.ndarray, UU: np.ndarray, tk: np.ndarray,
+                          h: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Return the intervals' barycentric weights, 1/h and monomial coefficients in their own
+    time s = (t − t_k)/h_k, from the points' times ``tt`` (n, q) and inputs ``UU`` (n, nu, q)."""
+    q = tt.shape[1]
+    ih = 1.0 / np.where(h > 0, h, 1.0)
     if q > 1:
         diff = tt[:, :, None] - tt[:, None, :]
         diff[:, np.arange(q), np.arange(q)] = 1.0
         w = 1.0 / np.prod(diff, axis=2)
     else:
-        w = np.ones((N, 1))
+        w = np.ones((len(tt), 1))
     sn = (tt - tk[:, None]) * ih[:, None]  # the points in the interval's own time
     V = sn[:, :, None] ** np.arange(q)[None, None, :]  # (N, q, q)
     coef = np.linalg.solve(V, UU.transpose(0, 2, 1)).transpose(0, 2, 1)
-    return _PhasePieces(kt, tt, UU, w, tk, ih, coef)
+    return w, ih, coef
 
 
 def _barycentric(pp: _PhasePieces, k: int, t: np.ndarray) -> np.ndarray:

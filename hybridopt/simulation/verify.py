@@ -61,23 +61,34 @@ class VerifyOptions:
     sim: SimOptions = field(default_factory=lambda: SimOptions(rtol=1e-9, atol=1e-11))
 
 
-def _stretch_states(traj: Trajectory, stretch: int, times: np.ndarray) -> np.ndarray:
-    """States of the simulation's ``stretch``-th mode stretch at ``times`` (held at its ends)."""
-    rows = np.flatnonzero(traj.phases == stretch)
-    if rows.size == 0:  # the simulation never reached this stretch: compare by time
-        rows = np.arange(len(traj.t))
-    tt, X = traj.t[rows], traj.x[rows]
-    # duplicate times (event rows) inside a stretch: keep the last row at each time
-    keep = np.r_[np.diff(tt) > 0, True]
-    tt, X = tt[keep], X[keep]
-    # the rows recorded at the times themselves (output times), else interpolated (np.interp,
-    # which gives those rows exactly too)
-    k = np.minimum(np.searchsorted(tt, times), len(tt) - 1)
-    out = X[k]
-    miss = tt[k] != times
-    if miss.any():
-        for j in range(X.shape[1]):
-            out[miss, j] = np.interp(times[miss], tt, X[:, j])
+def _stretch_states(traj: Trajectory, times: list[np.ndarray]) -> list[np.ndarray]:
+    """States of the simulation's p-th mode stretch at ``times[p]`` (held at its ends), for
+    every p; a stretch the simulation never reached is compared by time."""
+    t, X, phases = traj.t, traj.x, traj.phases
+    # duplicate times (event rows) inside a stretch: keep the last row at each time (the rows
+    # are in time order and the stretch index never decreases)
+    keep = np.ones(len(t), dtype=bool)
+    keep[:-1] = (t[1:] > t[:-1]) | (phases[1:] != phases[:-1])
+    bounds = np.searchsorted(phases, np.arange(len(times) + 1))
+    out = []
+    for p, tq in enumerate(times):
+        lo, hi = bounds[p], bounds[p + 1]
+        if lo == hi:  # never reached: every row
+            tt, Xs = t, X
+            k_all = np.r_[np.diff(tt) > 0, True]
+            tt, Xs = tt[k_all], Xs[k_all]
+        else:
+            sel = keep[lo:hi]
+            tt, Xs = t[lo:hi][sel], X[lo:hi][sel]
+        # the rows recorded at the times themselves (output times), else interpolated
+        # (np.interp, which gives those rows exactly too)
+        k = np.minimum(np.searchsorted(tt, tq), len(tt) - 1)
+        row = Xs[k]
+        miss = tt[k] != tq
+        if miss.any():
+            for j in range(Xs.shape[1]):
+                row[miss, j] = np.interp(tq[miss], tt, Xs[:, j])
+        out.append(row)
     return out
 
 
@@ -178,8 +189,8 @@ def _replay(model: HybridModel, plan: Plan, opt: VerifyOptions,
     names = model.state_names
     scale = np.max(np.abs(np.hstack([ph.points_X for ph in plan.phases])), axis=1)
     tol = opt.atol + opt.rtol * scale
-    devs = [np.abs(_stretch_states(traj, p, ph.points_t) - ph.points_X.T)  # (P, nx) each
-            for p, ph in enumerate(plan.phases)]
+    devs = [np.abs(S - ph.points_X.T)  # (P, nx) each
+            for S, ph in zip(_stretch_states(traj, [ph.points_t for ph in plan.phases]), plan.phases)]
     all_dev = np.vstack(devs)
     all_t = np.concatenate([ph.points_t for ph in plan.phases])
     per_state = dict(zip(names, np.max(all_dev, axis=0).tolist())) if all_dev.size else \
