@@ -202,7 +202,7 @@ class _HybridRun:
         self.stop_table: step_chunks.StopTable | None = None  # the fast path's, built at its first call
         self.pending = list(schedule)
         self.integrators = integrators  # by (mode, method); may outlive this run
-        self.rows: tuple[list, ...] = ([], [], [], [], [])  # t, phase, mode, x, u
+        self.rows: tuple[list, ...] = ([], [], [], [], [])  # t, phase, mode, x (rows or blocks), u
         self.events: list[Event] = []
         self.last_fire: dict[tuple[str, str, str], float] = {}
         self.held: dict[str, ca.Function] = {}
@@ -254,7 +254,7 @@ class _HybridRun:
         rows_t.extend(ts)
         rows_p.extend([self.phase] * m)
         rows_m.extend([self.mode] * m)
-        rows_x.extend(X.T.copy())
+        rows_x.append(X.T.copy())  # a block of rows (stacked when the run ends)
         rows_u.extend([None] * m)
 
     def rows_u(self) -> np.ndarray:
@@ -509,7 +509,7 @@ class _HybridRun:
             t=np.array(rows_t),
             modes=rows_m,
             phases=np.array(rows_p, dtype=int),
-            x=np.array(rows_x).reshape(len(rows_t), model.nx),
+            x=np.vstack(rows_x).reshape(len(rows_t), model.nx),
             u=self.rows_u(),
             events=self.events,
             settled=self.settled,

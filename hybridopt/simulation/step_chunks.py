@@ -236,9 +236,10 @@ class StopTable:
     1e-14 of the one before (a window without any is read as it is), and which are recorded
     (output times and the end)."""
 
-    __slots__ = ("close", "out", "stops")
+    __slots__ = ("breakpoints", "close", "out", "stops")
 
-    def __init__(self, stops: list[float], out_set: set[float], t_end: float):
+    def __init__(self, stops: list[float], out_set: set[float], t_end: float, breakpoints: list[float]):
+        self.breakpoints = breakpoints  # the inputs' (a plan's knots), ascending
         self.stops = np.array(stops, dtype=float)
         close = np.zeros(len(stops), dtype=np.int64)
         close[1:] = ~(self.stops[1:] > self.stops[:-1] + 1e-14)
@@ -253,7 +254,8 @@ def _segment_ends(run: Any, i_stop: int, last: float) -> tuple[np.ndarray, np.nd
     C, stops, t_end, t = SEGMENTS_PER_CALL, run.stops, run.t_end, run.t
     tab = run.stop_table
     if tab is None:
-        tab = run.stop_table = StopTable(stops, run.out_set, t_end)
+        bps = getattr(run.inputs, "breakpoints", None)
+        tab = run.stop_table = StopTable(stops, run.out_set, t_end, [] if bps is None else list(bps))
     n_stops = len(stops)
     j0 = max(i_stop, bisect.bisect_right(stops, t + 1e-14))
     m = min(C, n_stops - j0)
@@ -329,7 +331,7 @@ def run_segments(run: Any, it: Any, i_stop: int, t_sched: float,
     status = float(z[nx + 2])
     at = None
     if status == CROSSING:
-        at = _crossing(run, it, F.res[1], Dbuf[1:, done], float(z[nx]))
+        at = _crossing(run, it, F.res[1], float(starts[done]), float(z[nx]))
         if at is None:  # the Python loop takes that step, from the same state and trial step
             trials, status, h_next = trials - 1, FROZEN, float(z[nx + 5])
     if trials:
@@ -348,17 +350,17 @@ def run_segments(run: Any, it: Any, i_stop: int, t_sched: float,
     return h_next, trials, status
 
 
-def _crossing(run: Any, it: Any, E: np.ndarray, d: np.ndarray,
+def _crossing(run: Any, it: Any, E: np.ndarray, start: float,
               t: float) -> tuple[float, str, tuple[np.ndarray, np.ndarray]] | None:
     """Return the crossing a chunk stopped at, (τ, guard, (x_e, φ(x_e))), from its crossing
     stage's output E, or None where the Python loop must take the step itself: the root finder
-    not done, τ = 0, or the step's inputs from t (the Python step's column) not the segment's
-    column ``d`` (rows 1..)."""
+    not done, τ = 0, or an input breakpoint in (start, t] (the segment's polynomial, that of the
+    interval its ``start`` lies in, may not be the one the Python step from t would take)."""
     nx, ng = run.model.nx, len(it.guard_names)
     if E[6] != 1.0 or not E[7] > 0.0:
         return None
-    col, _ = segment_column(run, t)
-    if not np.array_equal(col[1:], d):
+    bps = run.stop_table.breakpoints
+    if bps and bisect.bisect_right(bps, start) != bisect.bisect_right(bps, t):
         return None
     k = int(np.argmax(E[9 + nx + ng:]))
     return float(E[7]), it.guard_names[k], (E[9:9 + nx].copy(), E[9 + nx:9 + nx + ng].copy())
