@@ -165,7 +165,10 @@ def _integrators(model: HybridModel) -> dict:
 def _output_times(opt: SimOptions, t0: float, duration: float) -> np.ndarray:
     """Return the times a trajectory records (besides events), ending exactly at t0 + duration."""
     t_end = t0 + duration
-    if opt.output_times is not None:
+    if opt.output_times is not None and len(opt.output_times) == 1:  # one (a phase replay's end)
+        v = float(opt.output_times[0])
+        out_times = np.array([v] if t0 < v < t_end else [], dtype=float)
+    elif opt.output_times is not None:
         out_times = unique_sorted(np.asarray(opt.output_times, dtype=float))
         out_times = out_times[(out_times > t0) & (out_times < t_end)]
     else:
@@ -199,6 +202,7 @@ class _HybridRun:
         #: the times no step crosses, ascending (a list: read one at a time by the loops)
         self.stops = unique_sorted(np.concatenate([out_times, bps[(bps > t0) & (bps < self.t_end)]])).tolist()
         self.out_set = set(out_times.tolist())
+        self.out_times = out_times
         self.stop_table: step_chunks.StopTable | None = None  # the fast path's, built at its first call
         self.pending = list(schedule)
         self.integrators = integrators  # by (mode, method); may outlive this run

@@ -238,13 +238,15 @@ class StopTable:
 
     __slots__ = ("breakpoints", "close", "out", "stops")
 
-    def __init__(self, stops: list[float], out_set: set[float], t_end: float, breakpoints: list[float]):
+    def __init__(self, stops: list[float], out_times: np.ndarray, t_end: float, breakpoints: list[float]):
         self.breakpoints = breakpoints  # the inputs' (a plan's knots), ascending
         self.stops = np.array(stops, dtype=float)
         close = np.zeros(len(stops), dtype=np.int64)
         close[1:] = ~(self.stops[1:] > self.stops[:-1] + 1e-14)
         self.close = np.cumsum(close)
-        self.out = np.array([s in out_set or abs(s - t_end) < 1e-14 for s in stops], dtype=bool)
+        # the stops equal to an output time (every output time is one of the stops), or the end
+        self.out = np.abs(self.stops - t_end) < 1e-14
+        self.out[np.searchsorted(self.stops, out_times)] = True
 
 
 def _segment_ends(run: Any, i_stop: int, last: float) -> tuple[np.ndarray, np.ndarray]:
@@ -255,7 +257,7 @@ def _segment_ends(run: Any, i_stop: int, last: float) -> tuple[np.ndarray, np.nd
     tab = run.stop_table
     if tab is None:
         bps = getattr(run.inputs, "breakpoints", None)
-        tab = run.stop_table = StopTable(stops, run.out_set, t_end, [] if bps is None else list(bps))
+        tab = run.stop_table = StopTable(stops, run.out_times, t_end, [] if bps is None else list(bps))
     n_stops = len(stops)
     j0 = max(i_stop, bisect.bisect_right(stops, t + 1e-14))
     m = min(C, n_stops - j0)
