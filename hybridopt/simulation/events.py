@@ -8,10 +8,11 @@ transition's jump map ``x⁺ = g(x⁻)`` is applied before integration resumes i
 The mode sequence is found by the simulation, never prescribed.
 
 RK45 runs on a *fast path* (:mod:`~hybridopt.simulation.step_chunks`) when the inputs are a
-plan's (or constant): the steps of up to 32 segments between stops in one CasADi call, the same
+plan's (or constant): the steps of up to 48 segments between stops in one CasADi call, the same
 step control, handing back to the Python loop before any step that ends with a watched guard at
-φ ≤ 0; crossings are then located by the same Illinois iteration, run in CasADi. It takes the
-steps the Python loop would take (``FAST_PATH = False`` runs that loop alone).
+φ ≤ 0; a plain crossing (one guard from above zero to below) is located in the same call, any
+other by the Python loop with the same Illinois iteration, run in CasADi. It takes the steps
+the Python loop would take (``FAST_PATH = False`` runs that loop alone).
 
 Which transitions can fire from mode ``a``:
 

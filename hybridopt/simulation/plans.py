@@ -350,50 +350,33 @@ class _PhasePieces:
         return out
 
 
-def _phase_pieces(scheme_name: str, ph: PlannedPhase) -> _PhasePieces:
-    s = ph.stride
-    scheme = scheme_of_points(scheme_name, s)
-    kt = ph.points_t[::s]
-    N = len(kt) - 1
-    U = ph.points_U
-    if N < 1:  # a phase of one point
-        return _PhasePieces(kt, ph.points_t[None, :1], U[None, :, :1], np.ones((1, 1)), kt[:1],
-                            np.ones(1), U[None, :, :1].copy())
-    offsets = scheme.input_points(0)  # the same offsets in every interval
-    idx = np.arange(N)[:, None] * s + offsets[None, :]
-    tt = ph.points_t[idx]  # (N, q)
-    UU = U[:, idx].transpose(1, 0, 2)  # (N, nu, q)
-    q = tt.shape[1]
-    tk, h = kt[:-1], np.diff(kt)
-    if not UU.shape[1]:  # no inputs: only the intervals are used
-        ih = 1.0 / np.where(h > 0, h, 1.0)
-        return _PhasePieces(kt, tt, UU, np.ones((N, q)), tk, ih, np.zeros((N, 0, q)))
-    w, ih, coef = _interval_polynomials(tt, UU, tk, h)
-    return _PhasePieces(kt, tt, UU, w, tk, ih, coef)
-
-
 def _plan_pieces(scheme_name: str, phases: list[PlannedPhase]) -> list[_PhasePieces]:
-    """Return every phase's :func:`_phase_pieces`, the phases of one stride and with inputs in
-    one pass over their intervals together (the same numbers, interval by interval)."""
+    """Return every phase's input interpolant (:class:`_PhasePieces`); the phases of one stride
+    with inputs in one pass over their intervals together (the same numbers, interval by
+    interval)."""
     out: list[_PhasePieces | None] = [None] * len(phases)
     groups: dict[int, list[int]] = {}
     for i, ph in enumerate(phases):
-        if len(ph.points_t) > ph.stride and ph.points_U.shape[0]:
-            groups.setdefault(ph.stride, []).append(i)
+        kt, U = ph.points_t[::ph.stride], ph.points_U
+        if len(kt) < 2:  # a phase of one point
+            out[i] = _PhasePieces(kt, ph.points_t[None, :1], U[None, :, :1], np.ones((1, 1)), kt[:1],
+                                  np.ones(1), U[None, :, :1].copy())
         else:
-            out[i] = _phase_pieces(scheme_name, ph)
+            groups.setdefault(ph.stride, []).append(i)
     for s, members in groups.items():
-        if len(members) == 1:
-            out[members[0]] = _phase_pieces(scheme_name, phases[members[0]])
-            continue
-        offsets = scheme_of_points(scheme_name, s).input_points(0)
+        offsets = scheme_of_points(scheme_name, s).input_points(0)  # the same in every interval
         kts = [phases[i].points_t[::s] for i in members]
         idxs = [np.arange(len(kt) - 1)[:, None] * s + offsets[None, :] for kt in kts]
-        tt = np.concatenate([phases[i].points_t[idx] for i, idx in zip(members, idxs)])
-        UU = np.concatenate([phases[i].points_U[:, idx].transpose(1, 0, 2) for i, idx in zip(members, idxs)])
+        tt = np.concatenate([phases[i].points_t[idx] for i, idx in zip(members, idxs)])  # (n, q)
+        UU = np.concatenate([phases[i].points_U[:, idx].transpose(1, 0, 2)  # (n, nu, q)
+                             for i, idx in zip(members, idxs)])
         tk = np.concatenate([kt[:-1] for kt in kts])
         h = np.concatenate([np.diff(kt) for kt in kts])
-        w, ih, coef = _interval_polynomials(tt, UU, tk, h)
+        if UU.shape[1]:
+            w, ih, coef = _interval_polynomials(tt, UU, tk, h)
+        else:  # no inputs: only the intervals are used
+            w, ih = np.ones(tt.shape), 1.0 / np.where(h > 0, h, 1.0)
+            coef = np.zeros((len(tt), 0, tt.shape[1]))
         lo = 0
         for i, kt in zip(members, kts):
             hi = lo + len(kt) - 1

@@ -9,15 +9,21 @@ runs the simulator's RK45 step control (the same error norm, step factors and li
 ``_HybridRun.accept``) over ``C`` segments, at most ``K`` trial steps each, and stops
 (*freezes*) before the first trial step the Python loop must see itself:
 
-- an accepted step that ends with a watched guard at φ ≤ 0 (a crossing to locate, a surface),
+- an accepted step that ends with a watched guard at φ ≤ 0 (a surface, two guards, a guard
+  that started at or below zero),
 - a non-finite state or error, or a step size underflow.
 
-A frozen or unfinished segment leaves the state, time and trial step where the Python loop
-picks them up, so a run with the fast path takes the same steps as one without it. Skipped
-trials (segment done, or frozen) are not evaluated (a CasADi ``if_else`` Switch).
+An accepted step that ends with exactly one watched guard below zero, above zero where it
+started (every other one above zero), stops the run at its start too (*crossing*); the same
+call then locates the crossing (:func:`crossings.crossing_stage`) and the simulator fires the
+event from it, without the Python step. A frozen or unfinished segment leaves the state, time
+and trial step where the Python loop picks them up, so a run with the fast path takes the same
+steps as one without it. Skipped trials (segment done, or frozen) are not evaluated (a CasADi
+``if_else`` Switch).
 
-The packed state ``z = [x; t; h_try; status; trials]``: status 0 running, 1 segment done,
-2 frozen, 3 unfinished after ``K`` trials. A segment's data column
+The packed state ``z = [x; t; h_try; status; trials; seg; h_event]``: status 0 running,
+1 segment done, 2 frozen, 3 unfinished after ``K`` trials, 4 crossing (``h_event`` the trial
+step the crossing step was taken with). A segment's data column
 ``[t_b; t_k; 1/h_k; lo; hi; C (nu·q, column-major by power)]``.
 """
 
