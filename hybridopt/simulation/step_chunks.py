@@ -218,9 +218,12 @@ def chunk_function(step: ca.Function, phi: ca.Function, c: tuple[float, ...], nx
     for _ in range(-(-trials // G)):
         zk, Zg = step_group(zk, D, n)
         out.append(Zg)
-    stage = crossing_stage(step, phi, c, nx, nu, q, event_tol, segments)
-    none = ca.Function("no_crossing", [z, D], [ca.DM.zeros(stage.size1_out(0))])
-    E = ca.Function.if_else("maybe_crossing", stage, none)(zk[nx + 2] == CROSSING, zk, D)
+    if phi.size1_out(0):
+        stage = crossing_stage(step, phi, c, nx, nu, q, event_tol, segments)
+        none = ca.Function("no_crossing", [z, D], [ca.DM.zeros(stage.size1_out(0))])
+        E = ca.Function.if_else("maybe_crossing", stage, none)(zk[nx + 2] == CROSSING, zk, D)
+    else:  # no watched guard: never a crossing
+        E = ca.MX(ca.DM.zeros(9 + nx))
     return ca.Function("rk45_chunk", [z0, D, n], [ca.horzcat(*out), E])
 
 
