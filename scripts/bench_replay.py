@@ -70,11 +70,11 @@ def main() -> None:
         pstats.Stats(prof).sort_stats("cumulative").print_stats(25)
         return
     print(f"# load average {os.getloadavg()[0]:.1f}, median of {args.repeat}")
-    print(f"{'config':26s} {'solve s':>8s} {'verify s':>9s} {'share':>6s}  ok")
+    print(f"{'config':26s} {'solve s':>8s} {'verify ms':>9s} {'share':>6s}  ok")
     for p in configs:
         r = measure(p, args.repeat)
-        print(f"{r['name']:26s} {r['solve']:8.3f} {r['verify']:9.3f} {100 * r['share']:5.1f}%  {r['ok']}",
-              flush=True)
+        ms = 1e3 * r["verify"]
+        print(f"{r['name']:26s} {r['solve']:8.3f} {ms:9.2f} {100 * r['share']:5.1f}%  {r['ok']}", flush=True)
 
 
 if __name__ == "__main__":
