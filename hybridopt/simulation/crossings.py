@@ -3,8 +3,8 @@
 The step with the watched guards at both ends (:func:`step_phi_function`), the Illinois root
 finder of ``events._find_root`` (:func:`root_function`), and the chunk's *crossing stage*
 (:func:`crossing_stage`): when a chunk's trial step is accepted and ends with exactly one
-watched guard below zero that was above zero where the step started (every other one above
-zero), the chunk stops there (status CROSSING) and this stage, in the same call, computes what
+watched guard below zero, from a state with every watched guard above zero (every other one
+still above zero), the chunk stops there (status CROSSING) and this stage, in the same call, computes what
 the Python loop would: the step again with its guards, the root τ of that guard on [0, h] by
 the same Illinois iterations (at most ``CROSSING_ROOT_CALLS`` × ``ROOT_ITERATIONS``), and the
 state and guards at the crossing, step(x, τ). The simulator fires the event from these values
@@ -104,7 +104,7 @@ def crossing_stage(step: ca.Function, phi: ca.Function, c: tuple[float, ...], nx
                    q: int, tol: float, segments: int) -> ca.Function:
     """Return S(z, D) ↦ [r; x_e; φ(x_e); sel]: the crossing of the step a chunk stopped at.
 
-    ``z = [x; t; h_try; status; trials; seg; h_event]`` is the chunk's packed state (the step's
+    ``z = [x; t; h_try; status; trials; seg; h_event; above]`` is the chunk's packed state (the step's
     start, ``h_event`` the trial step it was taken with), ``D`` its segment columns; the step
     is h = min(h_event, t_b − t) in segment ``seg``'s inputs, as the trial's. ``sel`` is the
     crossing guard (one-hot: the guard below zero at the step's end), ``r`` the root finder's
@@ -117,7 +117,7 @@ def crossing_stage(step: ca.Function, phi: ca.Function, c: tuple[float, ...], nx
     r_s = ca.MX.sym("r", 9)
     skip = ca.Function("root_done", [r_s, x_s, t_s, d_s, s_s], [r_s])
     maybe_root = ca.Function.if_else("maybe_illinois_chunk", root, skip)
-    z, D = ca.MX.sym("z", nx + 6), ca.MX.sym("D", rows, segments)
+    z, D = ca.MX.sym("z", nx + 7), ca.MX.sym("D", rows, segments)
     x, t = z[:nx], z[nx]
     seg = ca.fmin(z[nx + 4], segments - 1)
     d = D[seg * rows + ca.DM(np.arange(rows))]  # the segment's column, by a parametric index

@@ -13,17 +13,19 @@ runs the simulator's RK45 step control (the same error norm, step factors and li
   that started at or below zero),
 - a non-finite state or error, or a step size underflow.
 
-An accepted step that ends with exactly one watched guard below zero, above zero where it
-started (every other one above zero), stops the run at its start too (*crossing*); the same
+An accepted step that ends with exactly one watched guard below zero, from a state with every
+watched guard above zero (the others still above zero), stops the run at its start too
+(*crossing*); the same
 call then locates the crossing (:func:`crossings.crossing_stage`) and the simulator fires the
 event from it, without the Python step. A frozen or unfinished segment leaves the state, time
 and trial step where the Python loop picks them up, so a run with the fast path takes the same
 steps as one without it. Skipped trials (segment done, or frozen) are not evaluated (a CasADi
 ``if_else`` Switch).
 
-The packed state ``z = [x; t; h_try; status; trials; seg; h_event]``: status 0 running,
-1 segment done, 2 frozen, 3 unfinished after ``K`` trials, 4 crossing (``h_event`` the trial
-step the crossing step was taken with). A segment's data column
+The packed state ``z = [x; t; h_try; status; trials; seg; h_event; above]``: status 0
+running, 1 segment done, 2 frozen, 3 unfinished after ``K`` trials, 4 crossing (``h_event``
+the trial step the crossing step was taken with; ``above`` 1 where every watched guard is
+above zero at x). A segment's data column
 ``[t_b; t_k; 1/h_k; lo; hi; C (nu·q, column-major by power)]``.
 """
 
@@ -122,13 +124,14 @@ def _trial(step: ca.Function, phi: ca.Function, c: tuple[float, ...], nx: int, n
            atol: float, rtol: float, max_step: float) -> ca.Function:
     """Return one RK45 trial step (z, d, n) ↦ z' in segment ``seg`` of data column d (SX).
 
-    z = [x; t; h_try; status; trials; seg; h_event]; an accepted step that reaches the
+    z = [x; t; h_try; status; trials; seg; h_event; above]; an accepted step that reaches the
     segment's end moves on to segment seg + 1, and status becomes DONE when that was the last
-    of n. An accepted step that ends with exactly one watched guard below zero, above zero at
-    its start (the others above zero), stops the run where the step starts (CROSSING, h_try
+    of n. An accepted step that ends with exactly one watched guard below zero, all above zero
+    at its start (``above`` = 1; the others still above zero), stops the run where the step
+    starts (CROSSING, h_try
     the accepted step's next, h_event the trial's own h_try): :func:`crossings.crossing_stage`
     locates it; any other step that ends with a guard at or below zero freezes the run."""
-    z = ca.SX.sym("z", nx + 6)
+    z = ca.SX.sym("z", nx + 7)
     d = ca.SX.sym("d", 5 + nu * q)
     n = ca.SX.sym("n")
     x, t, h_try, trials, seg = z[:nx], z[nx], z[nx + 1], z[nx + 3], z[nx + 4]
@@ -144,10 +147,10 @@ def _trial(step: ca.Function, phi: ca.Function, c: tuple[float, ...], nx: int, n
     g = phi(xn)
     ng = g.numel()
     on_guard = ca.mmin(g) <= 0 if ng else ca.SX(0)
-    if ng:  # one guard crossed from above zero, the others above zero
+    if ng:  # one guard crossed, all above zero where the step started, the others still
         below = g < 0
         simple = ca.logic_and(ca.logic_and(ca.sum1(below) == 1, ca.sum1(g > 0) == ng - 1),
-                              ca.dot(below, phi(x) > 0) == 1)
+                              z[nx + 6] == 1)
     else:
         simple = ca.SX(0)
     crossing = ca.logic_and(ca.logic_and(finite, ca.logic_not(reject)), simple)
@@ -165,10 +168,11 @@ def _trial(step: ca.Function, phi: ca.Function, c: tuple[float, ...], nx: int, n
     status = ca.if_else(freeze, FROZEN, ca.if_else(crossing, CROSSING,
                                                    ca.if_else(seg_out >= n, DONE, RUNNING)))
     stepped = ca.vertcat(x_out, t_out, h_out, status, trials + ca.if_else(freeze, 0, 1), seg_out,
-                         ca.if_else(crossing, h_try, z[nx + 5]))
+                         ca.if_else(crossing, h_try, z[nx + 5]),
+                         ca.if_else(accept, 1, z[nx + 6]))  # an accepted step ends above every guard
     # a segment entered at its end (zero length) is done without a step
     passed = ca.vertcat(x, t, h_try, ca.if_else(seg + 1 >= n, DONE, RUNNING), trials, seg + 1,
-                        z[nx + 5])
+                        z[nx + 5], z[nx + 6])
     return ca.Function("rk45_trial", [z, d, n], [ca.if_else(t >= tb, passed, stepped)])
 
 
@@ -183,7 +187,7 @@ def chunk_function(step: ca.Function, phi: ca.Function, c: tuple[float, ...], nx
                    trials: int = TRIALS_PER_CALL, segments: int = SEGMENTS_PER_CALL) -> ca.Function:
     """Return F(z0, D, n) ↦ (Z, E): at most ``trials`` RK45 trial steps through the first n ≤
     ``segments`` segments (the columns of D), stopping at a freeze or a crossing; column k of Z
-    is the packed state ``[x; t; h_try; status; trials; seg; h_event]`` after trial k, E the
+    is the packed state ``[x; t; h_try; status; trials; seg; h_event; above]`` after trial k, E the
     crossing's (:func:`crossings.crossing_stage`, zeros when the run did not stop at one).
 
     The trials run in groups of G (:func:`group_size`) evaluated unconditionally in SX (a trial
@@ -193,7 +197,7 @@ def chunk_function(step: ca.Function, phi: ca.Function, c: tuple[float, ...], nx
     rows = 5 + nu * q
     trial = _trial(step, phi, c, nx, nu, q, atol, rtol, max_step)
     G = group_size(trial)
-    zs, Ws, ns = ca.SX.sym("z", nx + 6), ca.SX.sym("W", rows, G + 1), ca.SX.sym("n")
+    zs, Ws, ns = ca.SX.sym("z", nx + 7), ca.SX.sym("W", rows, G + 1), ca.SX.sym("n")
     z, cols = zs, []
     for _ in range(G):
         local = z[nx + 4] - zs[nx + 4]  # the segment reached, counted from the window's first
@@ -206,15 +210,16 @@ def chunk_function(step: ca.Function, phi: ca.Function, c: tuple[float, ...], nx
     # a group with its window read (the G + 1 columns it may reach, clipped, by a parametric
     # index), skipped with the read (a Switch) once the run froze or finished; a Function of
     # its own so that the chunk is one call node a group (built from Python: ~30 µs a node)
-    z, D, n = ca.MX.sym("z", nx + 6), ca.MX.sym("D", rows, segments), ca.MX.sym("n")
+    z, D, n = ca.MX.sym("z", nx + 7), ca.MX.sym("D", rows, segments), ca.MX.sym("n")
     first = ca.fmin(z[nx + 4] + ca.DM(np.repeat(np.arange(G + 1), rows)), segments - 1)
     W = ca.reshape(D[first * rows + ca.DM(np.tile(np.arange(rows), G + 1))], rows, G + 1)
     read = ca.Function("rk45_group_read", [z, D, n], [group(z, W, n)])
     rest = ca.Function("rk45_rest", [z, D, n], [ca.repmat(z, 1, G)])
     Zg = ca.Function.if_else("maybe_rk45_group", read, rest)(z[nx + 2] == RUNNING, z, D, n)
     step_group = ca.Function("rk45_group_step", [z, D, n], [Zg[:, G - 1], Zg])
-    z0 = ca.MX.sym("z0", nx + 6)
-    zk, out = z0, []
+    z0 = ca.MX.sym("z0", nx + 7)
+    g0 = phi(z0[:nx])  # whether every watched guard is above zero at the start
+    zk, out = ca.vertcat(z0[:nx + 6], ca.mmin(g0) > 0 if g0.numel() else 0), []
     for _ in range(-(-trials // G)):
         zk, Zg = step_group(zk, D, n)
         out.append(Zg)
@@ -319,12 +324,12 @@ def run_segments(run: Any, it: Any, i_stop: int, t_sched: float,
             opt.event_tol, TRIALS_PER_CALL, C))
     z0, Dbuf = F.args[0], F.args[1].reshape(D.shape[0], C, order="F")  # views of the bound buffers
     z0[:nx] = run.x
-    z0[nx:] = (run.t, h_try, RUNNING, 0.0, 0.0, h_try)
+    z0[nx:] = (run.t, h_try, RUNNING, 0.0, 0.0, h_try, 0.0)
     Dbuf[:, :n] = D
     Dbuf[:, n:] = D[:, -1:]  # padding, never reached
     F.args[2][0] = n
     F.run()
-    Z = F.res[0].reshape(nx + 6, -1, order="F")  # a view of the chunk's buffer: read before the next call
+    Z = F.res[0].reshape(nx + 7, -1, order="F")  # a view of the chunk's buffer: read before the next call
     z = Z[:, -1]
     done = int(z[nx + 4])  # segments finished
     if done:
