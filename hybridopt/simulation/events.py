@@ -8,10 +8,11 @@ transition's jump map ``x⁺ = g(x⁻)`` is applied before integration resumes i
 The mode sequence is found by the simulation, never prescribed.
 
 RK45 runs on a *fast path* (:mod:`~hybridopt.simulation.step_chunks`) when the inputs are a
-plan's (or constant): the steps of up to 32 segments between stops in one CasADi call, the same
+plan's (or constant): the steps of up to 48 segments between stops in one CasADi call, the same
 step control, handing back to the Python loop before any step that ends with a watched guard at
-φ ≤ 0; crossings are then located by the same Illinois iteration, run in CasADi. It takes the
-steps the Python loop would take (``FAST_PATH = False`` runs that loop alone).
+φ ≤ 0; a plain crossing (one guard from above zero to below) is located in the same call, any
+other by the Python loop with the same Illinois iteration, run in CasADi. It takes the steps
+the Python loop would take (``FAST_PATH = False`` runs that loop alone).
 
 Which transitions can fire from mode ``a``:
 
@@ -165,7 +166,10 @@ def _integrators(model: HybridModel) -> dict:
 def _output_times(opt: SimOptions, t0: float, duration: float) -> np.ndarray:
     """Return the times a trajectory records (besides events), ending exactly at t0 + duration."""
     t_end = t0 + duration
-    if opt.output_times is not None:
+    if opt.output_times is not None and len(opt.output_times) == 1:  # one (a phase replay's end)
+        v = float(opt.output_times[0])
+        out_times = np.array([v] if t0 < v < t_end else [], dtype=float)
+    elif opt.output_times is not None:
         out_times = unique_sorted(np.asarray(opt.output_times, dtype=float))
         out_times = out_times[(out_times > t0) & (out_times < t_end)]
     else:
@@ -199,9 +203,11 @@ class _HybridRun:
         #: the times no step crosses, ascending (a list: read one at a time by the loops)
         self.stops = unique_sorted(np.concatenate([out_times, bps[(bps > t0) & (bps < self.t_end)]])).tolist()
         self.out_set = set(out_times.tolist())
+        self.out_times = out_times
+        self.stop_table: step_chunks.StopTable | None = None  # the fast path's, built at its first call
         self.pending = list(schedule)
         self.integrators = integrators  # by (mode, method); may outlive this run
-        self.rows: tuple[list, ...] = ([], [], [], [], [])  # t, phase, mode, x, u
+        self.rows: tuple[list, ...] = ([], [], [], [], [])  # t, phase, mode, x (rows or blocks), u
         self.events: list[Event] = []
         self.last_fire: dict[tuple[str, str, str], float] = {}
         self.held: dict[str, ca.Function] = {}
@@ -253,7 +259,7 @@ class _HybridRun:
         rows_t.extend(ts)
         rows_p.extend([self.phase] * m)
         rows_m.extend([self.mode] * m)
-        rows_x.extend(X.T.copy())
+        rows_x.append(X.T.copy())  # a block of rows (stacked when the run ends)
         rows_u.extend([None] * m)
 
     def rows_u(self) -> np.ndarray:
@@ -405,10 +411,14 @@ class _HybridRun:
                 best = (tau, g)
         return best
 
-    def fire(self, it: _ModeIntegrator, tau: float, g: str) -> None:
-        """Take the transition on guard ``g`` crossed ``tau`` into the step (or settle onto it)."""
+    def fire(self, it: _ModeIntegrator, tau: float, g: str,
+             at: tuple[np.ndarray, np.ndarray] | None = None) -> None:
+        """Take the transition on guard ``g`` crossed ``tau`` into the step (or settle onto it);
+        ``at``: the state and watched guards at the crossing, when the fast path computed them."""
         model = self.model
-        if self.fast:  # the state at the crossing and its guards in one call
+        if at is not None:
+            x_e, phi_e = at[0], float(at[1][it.guard_names.index(g)])
+        elif self.fast:  # the state at the crossing and its guards in one call
             x_e, _, _, g_e = self.do_step_phi(it, self.t, self.x, tau) if tau > 0 else \
                 (self.x, None, None, it.call_phi.first(self.x))
             phi_e = float(g_e[it.guard_names.index(g)])
@@ -504,7 +514,7 @@ class _HybridRun:
             t=np.array(rows_t),
             modes=rows_m,
             phases=np.array(rows_p, dtype=int),
-            x=np.array(rows_x).reshape(len(rows_t), model.nx),
+            x=np.vstack(rows_x).reshape(len(rows_t), model.nx),
             u=self.rows_u(),
             events=self.events,
             settled=self.settled,
