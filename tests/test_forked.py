@@ -115,9 +115,9 @@ def test_a_busy_machine_gets_no_speculative_copy(monkeypatch):
 def test_the_load_gate_reads_the_load_average(monkeypatch):
     monkeypatch.undo()  # the real gate
     monkeypatch.setattr(forked.os, "cpu_count", lambda: 4)
-    monkeypatch.setattr(forked.os, "getloadavg", lambda: (2.5, 0.0, 0.0))
-    assert forked.idle_core()
-    monkeypatch.setattr(forked.os, "getloadavg", lambda: (3.2, 0.0, 0.0))
+    monkeypatch.setattr(forked.os, "getloadavg", lambda: (3.4, 0.0, 0.0))
+    assert forked.idle_core()  # about one core's worth free
+    monkeypatch.setattr(forked.os, "getloadavg", lambda: (3.6, 0.0, 0.0))
     assert not forked.idle_core()
 
 

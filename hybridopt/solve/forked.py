@@ -47,12 +47,14 @@ def idle_core() -> bool:
     """True when the last minute's load average leaves a core free for a copy: work a copy does
     on speculation (the start point's measurements) only pays on a core nothing else wants; on
     a busy machine it takes time from the solve instead (this project's 2-core benchmark VM at a
-    load of 1.6–1.9: a 6 % slower process with it, 2–4 % faster at a load under 1)."""
+    load of 1.6–1.9: a 6 % slower process with it). The margin is half a core, not one, because
+    the load counts this process's own predecessors too: solves run one after another keep the
+    load near 1 with the second core idle."""
     try:
         load = os.getloadavg()[0]
     except OSError:
         return False
-    return load < (os.cpu_count() or 1) - 1
+    return load < (os.cpu_count() or 1) - 0.5
 
 
 class ForkedCopy:
