@@ -23,6 +23,7 @@ from hybridopt.models.mechanical import check_start_point
 from hybridopt.simulation.local_check import PhaseLocalError, estimate_block, local_errors
 from hybridopt.simulation.verify import VerifyOptions, record_source, verification_block
 from hybridopt.solve import refine as mesh
+from hybridopt.solve.coarse_start import CoarseStart
 from hybridopt.solve.diagnose import diagnose
 from hybridopt.solve.forked import ForkedCopy
 from hybridopt.solve.guess import initial_point
@@ -64,9 +65,13 @@ def solve(problem: Problem, verbose: bool = False, verify: bool = True,
     check_start_point(problem.model, tr.phase_arrays(tr.unpack(w0)), problem.source)
     build = time.perf_counter() - start
     options = verify_options(problem, tolerances) if verify else None
-    copy = _fork(problem, tr, w0, options) if fork and problem.refine is None else None
+    strategy = problem.strategy(fork=fork)
+    # a coarse start's copy takes the second core while the fine solver is built, where the
+    # measurements' copy would warm up: the one that does needed work has it
+    coarse_copy = isinstance(strategy, CoarseStart) and strategy.fork
+    copy = _fork(problem, tr, w0, options) if fork and problem.refine is None and not coarse_copy else None
     try:
-        outcome = problem.strategy(fork=fork).run(tr, w0, problem.solver, verbose=verbose)
+        outcome = strategy.run(tr, w0, problem.solver, verbose=verbose)
         if copy is not None and not copy.submit((outcome, build)):
             copy = None
         refinement = None
