@@ -22,7 +22,7 @@ def _solved(tmp_path):
 
 
 def _as_traj(phase, tr):
-    from hybridopt.transcription.hybrid import PhaseTrajectory
+    from hybridopt.transcription.phases import PhaseTrajectory
 
     return PhaseTrajectory(phase.index, phase.mode, phase.points_t, phase.points_X, phase.points_U,
                            phase.duration, tr.scheme.stride)

@@ -14,7 +14,8 @@ from hybridopt.output.files import read_csv
 from hybridopt.simulation.events import simulate_hybrid
 from hybridopt.simulation.records import ConstantInput, SimOptions
 from hybridopt.transcription.base import Transcription
-from hybridopt.transcription.hybrid import HybridTranscription, PhaseTrajectory
+from hybridopt.transcription.hybrid import HybridTranscription
+from hybridopt.transcription.phases import PhaseTrajectory
 
 if TYPE_CHECKING:  # the Problem imports this module; a type only
     from hybridopt.solve.problem import Problem

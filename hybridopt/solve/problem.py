@@ -19,8 +19,9 @@ from hybridopt.solve.solution import Solution
 from hybridopt.solve.strategies import Direct
 from hybridopt.transcription.base import Transcription
 from hybridopt.transcription.contact import ContactTranscription
-from hybridopt.transcription.hybrid import HybridTranscription, PhaseSpec
+from hybridopt.transcription.hybrid import HybridTranscription
 from hybridopt.transcription.periodic import Cycle
+from hybridopt.transcription.phases import PhaseSpec
 from hybridopt.transcription.schemes import Scheme
 
 #: the transcription of each method

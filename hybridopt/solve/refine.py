@@ -23,7 +23,8 @@ from hybridopt.simulation.local_check import ESTIMATOR, PhaseLocalError, local_e
 from hybridopt.simulation.plans import Plan, PlannedPhase
 from hybridopt.solve.strategies import Direct, Outcome
 from hybridopt.spec.accuracy import RefineOptions
-from hybridopt.transcription.hybrid import HybridTranscription, PhaseSpec, PhaseTrajectory
+from hybridopt.transcription.hybrid import HybridTranscription
+from hybridopt.transcription.phases import PhaseSpec, PhaseTrajectory
 
 #: the most intervals refinement gives one phase (the problem file's own limit)
 MAX_KNOTS = 10_000

@@ -39,7 +39,8 @@ from hybridopt.spec.tracking import check_tracking
 from hybridopt.spec.values import bounds as value_bounds
 from hybridopt.spec.values import constant, number_or_bounds
 from hybridopt.spec.yaml_lines import MAX_BYTES, Document, YAMLProblem, load_text
-from hybridopt.transcription.hybrid import INVARIANTS, PhaseSpec
+from hybridopt.transcription.hybrid import INVARIANTS
+from hybridopt.transcription.phases import PhaseSpec
 from hybridopt.transcription.schemes import SCHEMES, make_scheme
 
 __all__ = ["ConfigError", "load_problem", "SECTION_CHECKS"]

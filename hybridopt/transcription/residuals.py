@@ -24,7 +24,7 @@ from hybridopt.transcription.periodic import Cycle, cycle_residual
 from hybridopt.transcription.schemes import Scheme, point_blocks
 
 if TYPE_CHECKING:  # hybrid.py imports this module; a type only
-    from hybridopt.transcription.hybrid import PhaseTrajectory
+    from hybridopt.transcription.phases import PhaseTrajectory
 
 
 @dataclass
