@@ -42,6 +42,7 @@ SETTINGS: dict[str, dict] = {
     "scaling=none": {"nlp_scaling_method": "none"},
     "bound_push=1e-4": {"bound_push": 1e-4, "bound_frac": 1e-4},
     "adaptive+mu_init=1e-2": {"mu_strategy": "adaptive", "mu_init": 1e-2},
+    "amd": {"mumps_pivot_order": 0},  # MUMPS' ordering: fewer fill-ins on banded KKT systems
 }
 
 
