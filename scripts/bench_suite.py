@@ -151,6 +151,8 @@ def main() -> None:
         print(f"#   {n:24s} {a:.3f}  time {time_areas[n]:.3f}  solved {solved}/{len(table)}{note}")
     winner = max((n for n in areas if eligible[n]), key=lambda n: areas[n], default=None)
     print(f"# winner among eligible settings: {winner} {SETTINGS.get(winner)}")
+    fastest = max((n for n in time_areas if eligible[n]), key=lambda n: time_areas[n], default=None)
+    print(f"# fastest among eligible settings (time area): {fastest} {SETTINGS.get(fastest)}")
     print(f"# wrote {args.plot}")
 
 
