@@ -221,8 +221,9 @@ def _parse_assignments(items: list[str] | None, what: str) -> dict[str, float]:
 
 def cmd_simulate(args: argparse.Namespace) -> int:
     from hybridopt.output.files import OutputDir, write_json
-    from hybridopt.simulation.plans import PlanError, SimOptions
+    from hybridopt.simulation.plans import PlanError
     from hybridopt.simulation.problem_run import format_run, simulate_problem
+    from hybridopt.simulation.records import SimOptions
 
     problem = _load(args)
     out = Path(problem.output.dir) if args.out else Path(problem.output.dir) / "simulation"

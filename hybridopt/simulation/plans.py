@@ -1,8 +1,9 @@
-"""Simulation, the library entry: planned trajectories as inputs.
+"""Planned trajectories as the simulators' inputs.
 
-Two simulators live beside this module: :mod:`hybridopt.simulate_events` (event-based hybrid
-simulation of a ``HybridModel``) and :mod:`hybridopt.simulate_qp` (time stepping with a QP per
-step for a ``ContactModel``). This module adds what both need from a solve:
+Two simulators live beside this module: :mod:`~hybridopt.simulation.events` (event-based hybrid
+simulation of a ``HybridModel``) and :mod:`~hybridopt.simulation.time_stepping` (time stepping
+with a QP per step for a ``ContactModel``); their records (options, inputs, trajectories) are in
+:mod:`~hybridopt.simulation.records`. This module adds what both need from a solve:
 
 - :class:`Plan`: a solution's phases with every collocation point, from a :class:`Solution`
   or read back from a results directory (``collocation.csv`` when present, else
@@ -27,24 +28,11 @@ import numpy as np
 from hybridopt.errors import InputError
 from hybridopt.models import ContactModel, HybridModel
 from hybridopt.output.files import read_csv, read_summary
-from hybridopt.simulation.events import simulate_hybrid, unique_sorted
-from hybridopt.simulation.records import (
-    ConstantInput,
-    Event,
-    InputSignal,
-    ScheduledSwitch,
-    SimOptions,
-    Trajectory,
-    ZeroInput,
-)
-from hybridopt.simulation.time_stepping import QPOptions, TimeStepper, simulate_time_stepping
+from hybridopt.simulation.events import unique_sorted
+from hybridopt.simulation.records import ScheduledSwitch
 from hybridopt.transcription.schemes import scheme_of_points
 
-__all__ = [
-    "ConstantInput", "Event", "InputSignal", "Plan", "PlanInput", "PlannedPhase", "QPOptions",
-    "ScheduledSwitch", "SimOptions", "TimeStepper", "Trajectory", "ZeroInput", "simulate_hybrid",
-    "simulate_time_stepping",
-]
+__all__ = ["Plan", "PlanError", "PlanInput", "PlannedPhase"]
 
 
 class PlanError(InputError):
