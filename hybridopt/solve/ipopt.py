@@ -63,8 +63,12 @@ def refused_options(options: dict[str, Any]) -> str | None:
 
 def build_solver(nlp: NLP, options: dict[str, Any], name: str = "solver") -> ca.Function:
     """Return an Ipopt ``nlpsol`` for ``nlp`` (an SX NLP); refused options are an InputError."""
+    form = nlp.solver_form() if nlp.solver_form is not None and nlp.p is None else None
+    problem, extra = nlp.as_dict(), {}
+    if form is not None:
+        problem, extra = {"x": form.x, "f": form.f, "g": form.g}, form.functions
     try:
-        return ca.nlpsol(name, "ipopt", nlp.as_dict(), {"ipopt": options, "print_time": False})
+        return ca.nlpsol(name, "ipopt", problem, {"ipopt": options, "print_time": False, **extra})
     except RuntimeError:
         why = refused_options(options)
         if why is None:

@@ -10,7 +10,7 @@ through this interface and nothing else.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Protocol
@@ -31,6 +31,9 @@ class NLP:
     lbg: np.ndarray
     ubg: np.ndarray
     p: ca.SX | None = None
+    #: returns the NLP as Ipopt is to get it with its derivatives
+    #: (:class:`~hybridopt.transcription.phase_templates.SolverForm`), or None: CasADi's own
+    solver_form: Callable[[], Any] | None = None
 
     def as_dict(self) -> dict[str, ca.SX]:
         out = {"x": self.w, "f": self.f, "g": self.g}

@@ -43,8 +43,10 @@ from hybridopt.transcription.base import midpoint as _midpoint
 from hybridopt.transcription.invariants import HeldGuard, Invariants, final_given, start_given
 from hybridopt.transcription.mechanical import entry_rows, leaving_function, switch_outputs
 from hybridopt.transcription.periodic import Cycle, closing_map
-from hybridopt.transcription.phases import GroupIndex, Layout, Phases, PhaseSpec, PhaseTrajectory
+from hybridopt.transcription.phase_templates import solver_form
+from hybridopt.transcription.phases import Layout, Phases, PhaseSpec, PhaseTrajectory
 from hybridopt.transcription.residuals import measure_hybrid
+from hybridopt.transcription.rows import PhaseBlock, Rows
 from hybridopt.transcription.schemes import Scheme, point_blocks
 from hybridopt.transcription.table_guess import phase_samples
 
@@ -157,133 +159,41 @@ class HybridTranscription:
 
     # -- building ----------------------------------------------------------------------------
     def _build(self) -> None:
-        model, scheme, s = self.model, self.scheme, self.scheme.stride
+        model = self.model
         w = ca.SX.sym("w", self.n_variables)
         lbw = np.full(self.n_variables, -np.inf)
         ubw = np.full(self.n_variables, np.inf)
-        g_parts, lbg_parts, ubg_parts = [], [], []
-        self.constraint_groups: list[tuple[str, int, int]] = []  # (label, start, stop)
-        self.constraint_index: list[GroupIndex] = []  # per group: the knot and row of each entry
-
-        def add(label: str, expr: ca.SX, lo, hi, knots=None, rows: list[str] | None = None,
-                keep: np.ndarray | None = None) -> None:
-            r = max(expr.size1(), 1)
-            cols = np.asarray(knots if knots is not None else np.full(expr.size2(), -1), int)
-            expr = ca.vec(expr)
-            n = expr.numel()
-            at_knot, at_row = np.repeat(cols, r)[:n], np.tile(np.arange(r), n // r)
-            lo = np.broadcast_to(np.asarray(lo, float), (n,))
-            hi = np.broadcast_to(np.asarray(hi, float), (n,))
-            if keep is not None:  # entries (row, column) left out of the group
-                idx = np.flatnonzero(np.asarray(keep, bool).ravel(order="F"))
-                expr, lo, hi = expr[idx.tolist()], lo[idx], hi[idx]
-                at_knot, at_row = at_knot[idx], at_row[idx]
-                n = len(idx)
-            if n == 0:
-                return
-            self.constraint_index.append(GroupIndex(at_knot, at_row, rows))
-            start = self.constraint_groups[-1][2] if self.constraint_groups else 0
-            g_parts.append(expr)
-            lbg_parts.append(lo)
-            ubg_parts.append(hi)
-            self.constraint_groups.append((label, start, start + n))
+        rows = Rows()
+        add = rows.add
 
         xlo = np.array([self.state_bounds[n][0] for n in model.state_names])
         xhi = np.array([self.state_bounds[n][1] for n in model.state_names])
         ulo = np.array([self.input_bounds[n][0] for n in model.input_names])
         uhi = np.array([self.input_bounds[n][1] for n in model.input_names])
 
-        Xs, Us, Ts = [], [], []
+        Xs, Us = [], []
         t0 = ca.SX(0)
-        cost = ca.SX(0)
-        running_fns: dict[str, ca.Function] = {}  # per mode: named outputs take the mode's values
+        phase_cost = ca.SX(0)
+        self._running_fns: dict[str, ca.Function] = {}  # per mode: named outputs take the mode's values
+        #: per phase: the variables it owns (a range of w), its groups, and what makes two alike
+        self.phase_blocks: list[PhaseBlock] = []
         for p, (ph, lay) in enumerate(zip(self.phases, self.layouts)):
             M = lay.points
-            X = ca.reshape(w[lay.x], self.nx, M)
-            U = ca.reshape(w[lay.u], self.nu, M)
             lbw[lay.x] = np.tile(xlo, M)
             ubw[lay.x] = np.tile(xhi, M)
             lbw[lay.u] = np.tile(ulo, M)
             ubw[lay.u] = np.tile(uhi, M)
             if lay.T is not None:
-                T = w[lay.T]
                 lbw[lay.T], ubw[lay.T] = ph.duration_bounds()
-            else:
-                T = ca.SX(float(ph.duration))
+            X, U, T = self._phase_symbols(p, w[lay.x.start:self._phase_end(p)])
             Xs.append(X)
             Us.append(U)
-            Ts.append(T)
-            N = ph.knots
-            h = T / N if ph.mesh is None else ca.repmat(T * ca.DM(np.diff(ph.mesh)).T, self.nx, 1)
-            hq = h if ph.mesh is None else h[0, :]  # the quadrature's interval lengths (1 × N)
-            running_fn = None
-            if self.running is not None:
-                if ph.mode not in running_fns:
-                    running_fns[ph.mode] = ca.Function("L", [model.x, model.u, model.t],
-                                                       [model.in_mode(self.running, ph.mode)])
-                running_fn = running_fns[ph.mode]
-            needs_t = running_fn is not None or bool(self.constraints) or bool(model.constraints)
-            tpts = t0 + T * ca.DM(self.fractions(ph)).T if needs_t else None  # 1 × M
-
-            # dynamics: one Function mapped over all points of the phase
-            f = model.mapped(model.dynamics_function(ph.mode), M)
-            F = f(X, U)
-            names_x, intervals = list(model.state_names), np.arange(N)
-            rows_p = self.row_plan[p] if self.row_plan else None
-            for k, d in enumerate(scheme.defects(h, point_blocks(X, s, N), point_blocks(F, s, N))):
-                keep = None
-                if rows_p is not None and any(b == k for b, _, _ in rows_p.omit_defects):
-                    keep = np.ones((self.nx, N), bool)
-                    for _, i, j in (e for e in rows_p.omit_defects if e[0] == k):
-                        keep[i, j] = False
-                add(f"phase {ph.index} ({ph.mode}) defects[{k}]", d, 0.0, 0.0, intervals, names_x, keep)
-
-            if scheme.first_input_free and self.nu:
-                add(f"phase {ph.index} ({ph.mode}) first input", U[:, 0] - U[:, 1], 0.0, 0.0, [0],
-                    list(model.input_names))
-
-            # guards at every knot
-            knots = X[:, ::s]
-            contact = model.modes[ph.mode].contact
-            domain = set(model.domain_of(ph.mode))
-            for gname in model.guards:
-                if gname not in domain and gname not in contact:
-                    continue
-                phi = model.mapped(model.guard_function(gname), N + 1)(knots)
-                held = None
-                if gname in contact:
-                    held = self.invariants.held(ph.mode, gname) if self.invariant_rows == "once" else \
-                        HeldGuard(gname, 0, model.guard_function(gname))
-                if held is not None and held.order > 0:
-                    for what, fn in ((gname, held.phi), (f"{gname} rate", held.rate)):
-                        if fn is not None and not self._start_given(p, fn):
-                            add(f"phase {ph.index} ({ph.mode}) guard {what} == 0 at the start", fn(X[:, 0]),
-                                0.0, 0.0, [0])
-                elif held is not None:
-                    keep = None
-                    if rows_p is not None and rows_p.omit_knots.get(gname):
-                        keep = np.array([[k not in rows_p.omit_knots[gname] for k in range(N + 1)]])
-                    add(f"phase {ph.index} ({ph.mode}) guard {gname} == 0", phi, 0.0, 0.0, np.arange(N + 1),
-                        keep=keep)
-                else:
-                    add(f"phase {ph.index} ({ph.mode}) guard {gname} >= 0", phi, 0.0, np.inf,
-                        np.arange(N + 1))
-
-            for what, fn in (rows_p.start_rows if rows_p is not None else []):
-                add(f"phase {ph.index} ({ph.mode}) guard {what} == 0 at the start", fn(X[:, 0]),
-                    0.0, 0.0, [0])
-
-            # path constraints of the model and the file that apply in this mode
-            cons = model.constraints_for(ph.mode, self.constraints)
-            if cons:
-                cf, lo, hi = model.path_function(cons)
-                vals = cf.map(N + 1)(knots, U[:, ::s], tpts[:, ::s])
-                add(f"phase {ph.index} ({ph.mode}) path", vals, np.tile(lo, N + 1), np.tile(hi, N + 1),
-                    np.arange(N + 1), [c.label or "constraint" for c in cons])
-
-            if running_fn is not None:
-                Lv = running_fn.map(M)(X, U, tpts)
-                cost = cost + ca.sum2(scheme.quadrature(hq, point_blocks(Lv, s, N)))
+            first_call, first = len(rows.calls), rows.count
+            phase_cost = phase_cost + self._phase_rows(p, add, X, U, T, t0)
+            prefix = f"phase {ph.index} ({ph.mode}) "
+            key = (ph.mode, ph.knots, ph.mesh, None if lay.T is not None else float(ph.duration),
+                   rows.signature(first_call, prefix))
+            self.phase_blocks.append(PhaseBlock(lay.x.start, self._phase_end(p), first, rows.count, key))
             t0 = t0 + T
 
         # switches between consecutive phases
@@ -323,21 +233,119 @@ class HybridTranscription:
         offsets = self._cycle_constraints(add, w, lbw, ubw, Xs, Us)
 
         T_total = t0
+        #: the cost's terms after the phases' own, in the order they are added
+        self.cost_tail: list[ca.SX] = []
         if self.terminal is not None:
             syms = self.cycle.offset_symbols() if self.cycle else []
             phi_T = ca.Function("Phi", [model.x, self.T_symbol, *syms],
                                 [model.in_mode(self.terminal, self.phases[-1].mode)])
-            cost = cost + phi_T(Xs[-1][:, -1], T_total, *offsets)
+            self.cost_tail.append(phi_T(Xs[-1][:, -1], T_total, *offsets))
         if self.time_weight:
-            cost = cost + self.time_weight * T_total
+            self.cost_tail.append(self.time_weight * T_total)
+        cost = phase_cost
+        for term in self.cost_tail:
+            cost = cost + term
 
         self.w = w
         self.f = cost
-        self.g = ca.vertcat(*g_parts) if g_parts else ca.SX(0, 1)
+        self.g = rows.g()
+        self.constraint_groups, self.constraint_index = rows.groups, rows.index
         self.lbw, self.ubw = lbw, ubw
-        self.lbg = np.concatenate(lbg_parts) if lbg_parts else np.zeros(0)
-        self.ubg = np.concatenate(ubg_parts) if ubg_parts else np.zeros(0)
+        self.lbg, self.ubg = rows.lbg(), rows.ubg()
         self.n_constraints = self.g.numel()
+
+    def _phase_end(self, p: int) -> int:
+        """Return the index after phase ``p``'s last variable (its inputs, or its duration)."""
+        lay = self.layouts[p]
+        return lay.T + 1 if lay.T is not None else lay.u.stop
+
+    def _phase_symbols(self, p: int, z: ca.SX) -> tuple[ca.SX, ca.SX, ca.SX]:
+        """Return phase ``p``'s states (nx × M), inputs (nu × M) and duration from ``z``, its
+        variables in their order in w (states, inputs, then the duration when free)."""
+        ph, lay = self.phases[p], self.layouts[p]
+        M, o = lay.points, lay.x.start
+        X = ca.reshape(z[lay.x.start - o:lay.x.stop - o], self.nx, M)
+        U = ca.reshape(z[lay.u.start - o:lay.u.stop - o], self.nu, M)
+        T = z[lay.T - o] if lay.T is not None else ca.SX(float(ph.duration))
+        return X, U, T
+
+    def _phase_rows(self, p: int, add, X: ca.SX, U: ca.SX, T: ca.SX, t0: ca.SX) -> ca.SX:
+        """Add phase ``p``'s own rows (defects, guards, path constraints) on its states ``X``,
+        inputs ``U`` and duration ``T`` starting at time ``t0``; return its running cost."""
+        model, scheme, s = self.model, self.scheme, self.scheme.stride
+        ph, lay = self.phases[p], self.layouts[p]
+        M, N = lay.points, ph.knots
+        h = T / N if ph.mesh is None else ca.repmat(T * ca.DM(np.diff(ph.mesh)).T, self.nx, 1)
+        hq = h if ph.mesh is None else h[0, :]  # the quadrature's interval lengths (1 × N)
+        running_fn = None
+        if self.running is not None:
+            if ph.mode not in self._running_fns:
+                self._running_fns[ph.mode] = ca.Function("L", [model.x, model.u, model.t],
+                                                         [model.in_mode(self.running, ph.mode)])
+            running_fn = self._running_fns[ph.mode]
+        needs_t = running_fn is not None or bool(self.constraints) or bool(model.constraints)
+        tpts = t0 + T * ca.DM(self.fractions(ph)).T if needs_t else None  # 1 × M
+
+        # dynamics: one Function mapped over all points of the phase
+        f = model.mapped(model.dynamics_function(ph.mode), M)
+        F = f(X, U)
+        names_x, intervals = list(model.state_names), np.arange(N)
+        rows_p = self.row_plan[p] if self.row_plan else None
+        for k, d in enumerate(scheme.defects(h, point_blocks(X, s, N), point_blocks(F, s, N))):
+            keep = None
+            if rows_p is not None and any(b == k for b, _, _ in rows_p.omit_defects):
+                keep = np.ones((self.nx, N), bool)
+                for _, i, j in (e for e in rows_p.omit_defects if e[0] == k):
+                    keep[i, j] = False
+            add(f"phase {ph.index} ({ph.mode}) defects[{k}]", d, 0.0, 0.0, intervals, names_x, keep)
+
+        if scheme.first_input_free and self.nu:
+            add(f"phase {ph.index} ({ph.mode}) first input", U[:, 0] - U[:, 1], 0.0, 0.0, [0],
+                list(model.input_names))
+
+        # guards at every knot
+        knots = X[:, ::s]
+        contact = model.modes[ph.mode].contact
+        domain = set(model.domain_of(ph.mode))
+        for gname in model.guards:
+            if gname not in domain and gname not in contact:
+                continue
+            phi = model.mapped(model.guard_function(gname), N + 1)(knots)
+            held = None
+            if gname in contact:
+                held = self.invariants.held(ph.mode, gname) if self.invariant_rows == "once" else \
+                    HeldGuard(gname, 0, model.guard_function(gname))
+            if held is not None and held.order > 0:
+                for what, fn in ((gname, held.phi), (f"{gname} rate", held.rate)):
+                    if fn is not None and not self._start_given(p, fn):
+                        add(f"phase {ph.index} ({ph.mode}) guard {what} == 0 at the start", fn(X[:, 0]),
+                            0.0, 0.0, [0])
+            elif held is not None:
+                keep = None
+                if rows_p is not None and rows_p.omit_knots.get(gname):
+                    keep = np.array([[k not in rows_p.omit_knots[gname] for k in range(N + 1)]])
+                add(f"phase {ph.index} ({ph.mode}) guard {gname} == 0", phi, 0.0, 0.0, np.arange(N + 1),
+                    keep=keep)
+            else:
+                add(f"phase {ph.index} ({ph.mode}) guard {gname} >= 0", phi, 0.0, np.inf,
+                    np.arange(N + 1))
+
+        for what, fn in (rows_p.start_rows if rows_p is not None else []):
+            add(f"phase {ph.index} ({ph.mode}) guard {what} == 0 at the start", fn(X[:, 0]),
+                0.0, 0.0, [0])
+
+        # path constraints of the model and the file that apply in this mode
+        cons = model.constraints_for(ph.mode, self.constraints)
+        if cons:
+            cf, lo, hi = model.path_function(cons)
+            vals = cf.map(N + 1)(knots, U[:, ::s], tpts[:, ::s])
+            add(f"phase {ph.index} ({ph.mode}) path", vals, np.tile(lo, N + 1), np.tile(hi, N + 1),
+                np.arange(N + 1), [c.label or "constraint" for c in cons])
+
+        if running_fn is None:
+            return ca.SX(0)
+        Lv = running_fn.map(M)(X, U, tpts)
+        return ca.sum2(scheme.quadrature(hq, point_blocks(Lv, s, N)))
 
     def _fixed(self, values: dict[str, tuple[float, float]]) -> dict[int, float]:
         """Return the fixed entries (lo == hi) of ``initial`` or ``final`` by state index."""
@@ -505,7 +513,13 @@ class HybridTranscription:
 
     # -- the pipeline's view -----------------------------------------------------------------
     def nlp(self) -> NLP:
-        return NLP(self.w, self.f, self.g, self.lbg, self.ubg)
+        return NLP(self.w, self.f, self.g, self.lbg, self.ubg, solver_form=self._solver_form)
+
+    def _solver_form(self):
+        """Return (once) the NLP with derivatives assembled from phase templates, or None."""
+        if not hasattr(self, "_form"):
+            self._form = solver_form(self)
+        return self._form
 
     def residuals(self, trajs: Phases) -> dict[str, float]:
         return measure_hybrid(self.model, self.scheme, trajs, self.constraints, self.initial,
