@@ -25,6 +25,7 @@ from hybridopt.errors import (
     UnverifiedSolution,
     plain_text,
 )
+from hybridopt.solve.lifetime import keeping, started
 
 
 def _run(fn: Callable[[argparse.Namespace], int], args: argparse.Namespace) -> int:
@@ -146,6 +147,8 @@ def _solve(args: argparse.Namespace, worker) -> int:
     from hybridopt.solve.diagnose import format_diagnosis
     from hybridopt.solve.refine import format_rounds
     from hybridopt.solve.run import run
+
+    started()
 
     tolerances = {"atol": args.atol, "rtol": args.rtol}
     done = run(_load(args), force=args.force, animate=args.animate, report=args.report,
@@ -425,6 +428,11 @@ COMMANDS: dict[str, Callable[[argparse.Namespace], int]] = {
 _QUICK_EXIT = {"solve"}
 
 
+def _quick_exit(argv: list[str]) -> bool:
+    """Return whether ``argv`` runs a command that ends with ``os._exit``."""
+    return bool(argv) and argv[0] in _QUICK_EXIT
+
+
 def main(argv: list[str] | None = None) -> int:
     return _main(argv)[0]
 
@@ -445,7 +453,10 @@ def entry() -> None:
     its files are written and closed, its lock released and its plot worker reaped by then,
     and no ``atexit`` work is left, while the interpreter's teardown (freeing CasADi's graphs,
     the Ipopt solver, every module) costs 0.05–0.1 s. Other commands (a sweep's Dask cluster,
-    for one) exit as usual."""
+    for one) exit as usual. Such a process also keeps its CasADi objects to the end and
+    collects no garbage while it imports its modules (:mod:`hybridopt.solve.lifetime`)."""
+    if _quick_exit(sys.argv[1:]):
+        keeping()
     code, command = _main(None)
     if command in _QUICK_EXIT:
         try:

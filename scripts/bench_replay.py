@@ -67,7 +67,7 @@ def main() -> None:
         prof.enable()
         attach_verification(solution, verify_options(problem))
         prof.disable()
-        pstats.Stats(prof).sort_stats("cumulative").print_stats(25)
+        pstats.Stats(prof).sort_stats(os.environ.get("BENCH_SORT", "cumulative")).print_stats(25)
         return
     print(f"# load average {os.getloadavg()[0]:.1f}, median of {args.repeat}")
     print(f"{'config':26s} {'solve s':>8s} {'verify ms':>9s} {'share':>6s}  ok")

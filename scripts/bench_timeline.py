@@ -6,7 +6,8 @@ solution unpacked, diagnosis, the measurements: local errors and verification, a
 forked copy or made inline, files); the parent stamps the process's exit. Printed: the
 median of each stage's increment and of its end since the launch. ``--quick`` ends the child
 with ``os._exit`` after its last stamp, as the ``hybridopt`` program does after a solve, to see
-what the interpreter's teardown costs.
+what the interpreter's teardown costs (and, as the program does, keeps the CasADi objects to the
+end and collects no garbage during the imports: ``hybridopt.solve.lifetime``).
 
     python scripts/bench_timeline.py FILE [--runs 5] [--quick]
 """
@@ -30,6 +31,9 @@ def stamp(key):
     T[key] = time.time()
 
 stamp("python up")
+if os.environ.get("TL_QUICK"):  # as the program does for a command that ends with os._exit
+    import hybridopt.solve.lifetime
+    hybridopt.solve.lifetime.keeping()
 import hybridopt.cli as cli
 import hybridopt.solve.forked as FK
 import hybridopt.solve.pipeline as P

@@ -173,3 +173,38 @@ def test_a_contact_implicit_solve_measures_inline(tmp_path):
     problem = hybridopt.load(ROOT / "configs" / "brick_push.yaml", out=str(tmp_path))
     options = pipeline.verify_options(problem)
     assert pipeline._fork(problem, problem.transcribe(), np.zeros(1), options) is None
+
+
+@pytest.mark.solve
+@needs_fork
+def test_a_run_with_copies_writes_the_tables_early_and_the_same_files(tmp_path):
+    """``run(fork=True)`` writes solution.csv and collocation.csv once the solution is unpacked
+    (the journal begun), while the copy measures, and then the rest: the same files, the same
+    tables byte for byte, the same summary but its timings, as a run without copies."""
+    from hybridopt.output.files import OutputDir
+    from hybridopt.solve.run import run
+    from hybridopt.solve.solution import Solution
+
+    seen = []
+    write_tables = Solution.write_tables
+
+    def spy(self, out_dir, **kw):
+        written = write_tables(self, out_dir, **kw)
+        # written before the measurements: no verification in the summary yet, journal "writing"
+        seen.append(("verification" in self.summary, OutputDir(out_dir).state(),
+                     sorted(p.name for p in written)))
+        return written
+
+    mp = pytest.MonkeyPatch()
+    mp.setattr(Solution, "write_tables", spy)
+    try:
+        a = run(ROOT / "configs" / "hopper.yaml", out=str(tmp_path / "fork"), fork=True)
+        b = run(ROOT / "configs" / "hopper.yaml", out=str(tmp_path / "inline"), fork=False)
+    finally:
+        mp.undo()
+    assert seen[0] == (False, "writing", ["collocation.csv", "solution.csv"])
+    assert sorted(p.name for p in a.files) == sorted(p.name for p in b.files)
+    for name in ("solution.csv", "collocation.csv"):
+        assert (tmp_path / "fork" / name).read_bytes() == (tmp_path / "inline" / name).read_bytes()
+    assert _without_timings(a.solution.summary) == _without_timings(b.solution.summary)
+    assert OutputDir(tmp_path / "fork").state() == "complete"

@@ -9,6 +9,7 @@ from pathlib import Path
 from hybridopt.output.figure_data import solution_figure
 from hybridopt.output.files import OutputDir
 from hybridopt.output.plot_worker import PlotWorker
+from hybridopt.solve.lifetime import keep_until_exit
 from hybridopt.solve.problem import Problem
 from hybridopt.solve.solution import Solution, output_files
 from hybridopt.spec.problem_file import load_problem
@@ -37,7 +38,8 @@ def run(path: str | Path | Problem, *, out: str | None = None, force: bool = Fal
     ``path`` may be a problem loaded already (e.g. with ``--set`` overrides, which ``overrides``
     records in the summary). solution.png is drawn by ``plot_worker`` (one is started when none
     is given), a second process that loads matplotlib while this one solves; ``fork``: the
-    measurements are made in a forked copy of this process (see :func:`hybridopt.solve.pipeline.solve`).
+    measurements are made in a forked copy of this process (see :func:`hybridopt.solve.pipeline.solve`),
+    and solution.csv and collocation.csv are written meanwhile.
     """
     problem = path if isinstance(path, Problem) else load_problem(path, out_override=out)
     opts = problem.output
@@ -55,13 +57,22 @@ def run(path: str | Path | Problem, *, out: str | None = None, force: bool = Fal
         tr = problem.transcribe()
         if show is not None:
             show(problem.describe(tr) + "\n")
-        solved = (lambda s: worker.submit(solution_figure(s))) if worker is not None else None
+        written = dict(csv=opts.csv, plot=opts.plot, animate=opts.animate, force=force, report=opts.report)
+        tables: list[Path] | None = None
+
+        def solved(s: Solution) -> None:
+            nonlocal tables
+            if worker is not None:
+                worker.submit(solution_figure(s))
+            if fork:  # the tables while a copy measures the solution
+                tables = s.write_tables(opts.dir, **written)
+
         solution = problem.solve(verbose=verbose, verify=verify, tr=tr, tolerances=tolerances,
                                  solved=solved, fork=fork)
         if overrides:
             solution.summary["overrides"] = list(overrides)
-        files = solution.write(opts.dir, csv=opts.csv, plot=opts.plot, animate=opts.animate,
-                               force=force, report=opts.report, figure=worker)
+        files = solution.write(opts.dir, **written, figure=worker, tables=tables)
+        keep_until_exit(problem, tr)
     finally:
         if worker is not None:
             worker.close()

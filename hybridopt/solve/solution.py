@@ -95,11 +95,11 @@ class Solution:
         header, rows = self.rows()
         return files.write_csv(path, header, rows)
 
-    def write(self, out_dir: str | Path, *, csv: bool = True, plot: bool = True,
-              animate: bool = False, force: bool = False, report: bool = False,
-              figure: PlotWorker | None = None) -> list[Path]:
-        """Write the outputs into ``out_dir``; return the files written. ``figure``: a worker
-        drawing solution.png already (it is drawn here when the worker returns nothing)."""
+    def write_tables(self, out_dir: str | Path, *, csv: bool = True, plot: bool = True,
+                     animate: bool = False, force: bool = False, report: bool = False) -> list[Path]:
+        """Journal every file :meth:`write` writes with these options, and write the tables
+        (solution.csv, collocation.csv) now: they hold the trajectory alone, so they can be
+        written while its measurements are still being made; return the files written."""
         out = Path(out_dir)
         guard = files.OutputDir(out, force=force)
         # the journal first (output/files.py): what this run writes, before it writes it
@@ -111,6 +111,24 @@ class Solution:
                 header, rows = self.point_rows()
                 if rows:
                     written.append(files.write_csv(out / "collocation.csv", header, rows))
+        except BaseException:
+            guard.release()  # the journal says "writing": a re-run may replace what got written
+            raise
+        return written
+
+    def write(self, out_dir: str | Path, *, csv: bool = True, plot: bool = True,
+              animate: bool = False, force: bool = False, report: bool = False,
+              figure: PlotWorker | None = None, tables: list[Path] | None = None) -> list[Path]:
+        """Write the outputs into ``out_dir``; return the files written. ``figure``: a worker
+        drawing solution.png already (it is drawn here when the worker returns nothing);
+        ``tables``: what :meth:`write_tables` wrote already, with the same options."""
+        out = Path(out_dir)
+        guard = files.OutputDir(out, force=force)
+        if tables is None:
+            tables = self.write_tables(out, csv=csv, plot=plot, animate=animate, force=force,
+                                       report=report)
+        written = list(tables)
+        try:
             if plot:
                 png = figure.result() if figure is not None else None
                 if png is not None:

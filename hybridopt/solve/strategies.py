@@ -14,6 +14,7 @@ from typing import Any
 import numpy as np
 
 from hybridopt.solve.ipopt import build_solver, ipopt_options, solve_nlp
+from hybridopt.solve.lifetime import keep_until_exit
 from hybridopt.transcription.base import NLP, Transcription
 
 #: Ipopt options for a start from an earlier solution (the file's ``solver`` overrides them): the
@@ -74,6 +75,7 @@ class Direct:
         """Solve from ``w0`` (with ``built``, the solver :meth:`build` returned for ``tr``)."""
         built = built or self.build(tr, solver_options, verbose)
         res = solve_nlp(built.solver, w0, tr.lbw, tr.ubw, built.nlp.lbg, built.nlp.ubg)
+        keep_until_exit(built)
         return Outcome(self.name, res.w, res.objective, res.status, res.success, res.iterations,
                        built.seconds, res.solve_seconds, lam_x=res.lam_x)
 
