@@ -13,20 +13,23 @@ import casadi as ca
 from hybridopt.models import ContactModel, HybridModel, PathConstraint
 from hybridopt.solve import pipeline
 from hybridopt.solve.coarse_start import CoarseStart, coarse_knots
-from hybridopt.solve.complementarity import CoarseToFine, horizon_levels
 from hybridopt.solve.guess import initial_point
 from hybridopt.solve.solution import Solution
 from hybridopt.solve.strategies import Direct
 from hybridopt.transcription.base import Transcription
-from hybridopt.transcription.contact import ContactTranscription
 from hybridopt.transcription.hybrid import HybridTranscription
 from hybridopt.transcription.periodic import Cycle
 from hybridopt.transcription.phases import PhaseSpec
 from hybridopt.transcription.schemes import Scheme
 
-#: the transcription of each method
-TRANSCRIPTIONS: dict[str, type] = {"hybrid": HybridTranscription,
-                                   "contact-implicit": ContactTranscription}
+
+def transcription_class(method: str) -> type:
+    """Return the transcription of ``method`` (the contact-implicit one is imported when named)."""
+    if method == "hybrid":
+        return HybridTranscription
+    from hybridopt.transcription.contact import ContactTranscription
+
+    return {"contact-implicit": ContactTranscription}[method]
 
 
 @dataclass
@@ -77,7 +80,7 @@ class Problem:
 
     def transcribe(self) -> Transcription:
         """Return the NLP of this problem (the transcription of its method)."""
-        return TRANSCRIPTIONS[self.method].from_problem(self)
+        return transcription_class(self.method).from_problem(self)
 
     def strategy(self, fork: bool = False):
         """Return how the NLP is solved: the complementarity strategy, or one direct solve
@@ -88,6 +91,8 @@ class Problem:
                 return CoarseStart(tuple(knots), fork=fork)
             # a CSV guess is near a solution: Ipopt starts with a small barrier parameter
             return Direct(warm=self.guess not in ("linear", "simulate"))
+        from hybridopt.solve.complementarity import CoarseToFine, horizon_levels
+
         levels = horizon_levels(self.horizon["knots"], self.horizon.get("coarse"))
         if len(levels) > 1 and self.guess == "linear":
             return CoarseToFine(self.complementarity, tuple(levels))

@@ -17,7 +17,6 @@ import casadi as ca
 
 from hybridopt.models import HybridModel, PathConstraint
 from hybridopt.output.files import ReadError, plain_name_problem, read_regular
-from hybridopt.solve.complementarity import DEFAULT_STRATEGY, STRATEGIES, option_names
 from hybridopt.solve.ipopt import refused_options
 from hybridopt.solve.problem import OutputOptions, Problem
 from hybridopt.spec import inline
@@ -35,7 +34,6 @@ from hybridopt.spec.model_field import resolve_model
 from hybridopt.spec.numbers import check_finite, check_inside_bounds
 from hybridopt.spec.periodic import check_cycle, drop_redundant, is_long_form, parse_periodic
 from hybridopt.spec.solver_options import check_solver
-from hybridopt.spec.tracking import check_tracking
 from hybridopt.spec.values import bounds as value_bounds
 from hybridopt.spec.values import constant, number_or_bounds
 from hybridopt.spec.yaml_lines import MAX_BYTES, Document, YAMLProblem, load_text
@@ -56,7 +54,16 @@ DEFAULT_KNOTS = 20
 
 #: further top-level sections: name -> check(report, value, model) returning the parsed value
 SECTION_CHECKS: dict[str, Callable[[Report, Any, Any], Any]] = {}
-SECTION_CHECKS["tracking"] = check_tracking  # `hybridopt track`: reference, perturb, Q, R, ...
+
+
+def _check_tracking(*args: Any) -> Any:
+    """``tracking`` (``hybridopt track``: reference, perturb, Q, R, ...), checked when present."""
+    from hybridopt.spec.tracking import check_tracking
+
+    return check_tracking(*args)
+
+
+SECTION_CHECKS["tracking"] = _check_tracking
 SECTION_CHECKS["verify"] = check_verify  # tolerances of the verification: {atol, rtol}
 
 
@@ -280,6 +287,8 @@ def _output(report: Report, value: Any, name: str, out_override: str | None) -> 
 
 def _complementarity(report: Report, value: Any):
     """Return the complementarity strategy the file names, built with its own options only."""
+    from hybridopt.solve.complementarity import DEFAULT_STRATEGY, STRATEGIES, option_names
+
     path = ("complementarity",)
     if value is None:
         return STRATEGIES[DEFAULT_STRATEGY]()
