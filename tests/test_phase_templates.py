@@ -37,7 +37,7 @@ def _form_derivatives(form) -> ca.Function:
 
 @pytest.mark.unit
 @pytest.mark.parametrize("name,templates", [("hopper", 3), ("slip_mech", 2), ("ball", 1),
-                                            ("hopper_track_lqr", 3)])
+                                            ("hopper_track_lqr", 3), ("hopper_track", 3)])
 def test_derivatives_equal_casadis_own(name, templates):
     tr = hybridopt.load(ROOT / "configs" / f"{name}.yaml").transcribe()
     form = solver_form(tr)
@@ -71,14 +71,18 @@ def test_phase_rows_and_variables_tile_the_nlp():
 
 
 @pytest.mark.unit
-def test_nothing_shared_or_time_dependent_keeps_casadis_own():
-    # one phase: nothing to share
-    tr = hybridopt.load(ROOT / "configs" / "cartpole.yaml").transcribe()
+def test_nothing_shared_keeps_casadis_own():
+    tr = hybridopt.load(ROOT / "configs" / "cartpole.yaml").transcribe()  # one phase
     assert solver_form(tr) is None
-    # a tracking cost in time: the rows depend on where a phase starts
+
+
+@pytest.mark.unit
+def test_a_time_dependent_phase_reaches_the_durations_before_it():
+    # hopper_track's cost tracks a reference in time: its phases' templates take t0
+    from hybridopt.transcription.phase_templates import _template
+
     tr = hybridopt.load(ROOT / "configs" / "hopper_track.yaml").transcribe()
-    assert len({b.key for b in tr.phase_blocks}) < len(tr.phase_blocks)
-    assert solver_form(tr) is None
+    assert _template(tr, 0).timed and _template(tr, 4).timed
 
 
 @pytest.mark.unit
@@ -94,7 +98,29 @@ def test_fixed_durations_enter_the_key(tmp_path):
     flights = [b.key for b in tr.phase_blocks[1::2]]
     assert flights[0] == flights[1] != flights[2]
     assert flights[0][3] == 0.3 and flights[2][3] == 0.4
+    _assert_equal_derivatives(tr)
+
+
+@pytest.mark.unit
+def test_a_time_dependent_cost_after_fixed_and_free_durations(tmp_path):
+    # t in the running cost: every phase's template takes t0, which sums fixed and free durations
+    data = yaml.safe_load((ROOT / "configs" / "hopper.yaml").read_text())
+    data["sequence"] = [{"mode": "stance", "duration": [0.2, 0.5]}]
+    for T in (0.3, [0.25, 0.5], 0.3):
+        data["sequence"] += [{"mode": "flight", "duration": T}, {"mode": "stance", "duration": [0.2, 0.5]}]
+    data["cost"] = {"running": "F^2 + tau^2 + 10 * t * zb^2"}
+    path = tmp_path / "hopper_timed.yaml"
+    path.write_text(yaml.safe_dump(data))
+    tr = hybridopt.load(path).transcribe()
+    from hybridopt.transcription.phase_templates import _template
+
+    assert _template(tr, 1).timed
+    _assert_equal_derivatives(tr)
+
+
+def _assert_equal_derivatives(tr) -> None:
     form = solver_form(tr)
+    assert form is not None
     own, ours = _own_derivatives(tr), _form_derivatives(form)
     w = np.clip(np.linspace(-0.5, 0.5, tr.n_variables), np.maximum(tr.lbw, -1), np.minimum(tr.ubw, 1))
     lam = np.linspace(-1, 1, tr.n_constraints)

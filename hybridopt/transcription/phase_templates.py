@@ -15,9 +15,13 @@ Ipopt gets these as ``grad_f``, ``jac_g`` and ``hess_lag`` and an MX NLP that ca
 templates, so per iteration it evaluates the same SX instructions as before (the templates are
 SX Functions); only the differentiation and the Functions' construction are shared.
 
-This holds when phase rows depend on their own variables only: a template whose rows or cost
-depend on the phase's start time (a time-dependent cost or constraint) makes the NLP keep
-CasADi's own derivatives, as does an NLP in which no two phases are alike (nothing to share).
+A phase whose rows or cost depend on its start time t0 = Σ_{q<p} T_q (a time-dependent cost
+or constraint) has a template in y = [z_p; t0], and its derivatives reach the earlier phases'
+free durations through the chain rule: with y = S_p w (+ the fixed durations),
+
+    ∂g_p/∂w = (∂g_p/∂y) S_p,    ∇²L_p(w) = S_pᵀ ∇²L_p(y) S_p    (t0 is linear in w).
+
+An NLP in which no two phases are alike keeps CasADi's own derivatives (nothing to share).
 """
 
 from __future__ import annotations
@@ -44,14 +48,17 @@ class SolverForm:
 
 @dataclass
 class _Template:
-    value: ca.Function  # z -> (c, g)
-    gradient: ca.Function  # z -> (c, ∇c)
-    jacobian: ca.Function  # z -> (g, ∂g/∂z)
-    hessian: ca.Function  # z, σ, λ -> triu ∇²(σ c + λᵀ g)
+    """A kind of phase's Functions of y = z (its variables) or, ``timed``, y = [z; t0]."""
+
+    timed: bool  # its rows or cost depend on the phase's start time t0
+    value: ca.Function  # y -> (c, g)
+    gradient: ca.Function  # y -> (c, ∇c)
+    jacobian: ca.Function  # y -> (g, ∂g/∂y)
+    hessian: ca.Function  # y, σ, λ -> ∇²(σ c + λᵀ g): its upper triangle, whole when timed
 
 
-def _template(tr: Any, p: int) -> _Template | None:
-    """Return phase ``p``'s template, or None when its rows depend on its start time."""
+def _template(tr: Any, p: int) -> _Template:
+    """Return phase ``p``'s template."""
     block = tr.phase_blocks[p]
     z = ca.SX.sym("z", block.stop - block.start)
     t0 = ca.SX.sym("t0")
@@ -60,19 +67,45 @@ def _template(tr: Any, p: int) -> _Template | None:
     c = tr._phase_rows(p, rows.add, X, U, T, t0)
     g = rows.g()
     if ca.depends_on(ca.vertcat(c, g), t0):
-        return None
-    return _Template(*_functions("phase", z, c, g))
+        # t0 = Σ_{q<p} T_q ties the rows to earlier phases' durations; the Hessian is mapped to
+        # them whole (its t0 row lands left of the phase's own columns)
+        return _Template(True, *_functions("phase", ca.vertcat(z, t0), c, g, upper=False))
+    return _Template(False, *_functions("phase", z, c, g))
 
 
-def _functions(name: str, z: ca.SX, c: ca.SX, g: ca.SX, *extra: ca.SX) -> list[ca.Function]:
-    """Return the value, gradient, Jacobian and Hessian Functions of cost ``c`` and rows ``g``
-    in ``z`` (``extra``: further inputs of the value and gradient, not differentiated)."""
+def _functions(name: str, y: ca.SX, c: ca.SX, g: ca.SX, *extra: ca.SX,
+               upper: bool = True) -> list[ca.Function]:
+    """Return the value, gradient, Jacobian and Hessian (``upper``: its upper triangle)
+    Functions of cost ``c`` and rows ``g`` in ``y`` (``extra``: further inputs of the value and
+    gradient, not differentiated)."""
     sigma, lam = ca.SX.sym("sigma"), ca.SX.sym("lam", g.numel())
-    hess = ca.triu(ca.hessian(sigma * c + ca.dot(lam, g), z)[0])
-    return [ca.Function(f"{name}_f", [z, *extra], [c, g]),
-            ca.Function(f"{name}_df", [z, *extra], [c, ca.gradient(c, z)]),
-            ca.Function(f"{name}_dg", [z], [g, ca.jacobian(g, z)]),
-            ca.Function(f"{name}_h", [z, sigma, lam], [hess])]
+    hess = ca.hessian(sigma * c + ca.dot(lam, g), y)[0]
+    return [ca.Function(f"{name}_f", [y, *extra], [c, g]),
+            ca.Function(f"{name}_df", [y, *extra], [c, ca.gradient(c, y)]),
+            ca.Function(f"{name}_dg", [y], [g, ca.jacobian(g, y)]),
+            ca.Function(f"{name}_h", [y, sigma, lam], [ca.triu(hess) if upper else hess])]
+
+
+def _start_time(tr: Any, x: ca.MX, p: int) -> ca.MX:
+    """Return phase ``p``'s start time t0 = Σ_{q<p} T_q, added up as the transcription does."""
+    t0 = ca.MX(0)
+    for q in range(p):
+        T = tr.layouts[q].T
+        t0 = t0 + (x[T] if T is not None else float(tr.phases[q].duration))
+    return t0
+
+
+def _embedding(tr: Any, p: int) -> ca.DM:
+    """Return S_p, y_p = S_p w + (fixed durations), for a timed phase ``p``: its variables, then
+    the free durations of the phases before it."""
+    b = tr.phase_blocks[p]
+    n = b.stop - b.start
+    rows, cols = list(range(n)), list(range(b.start, b.stop))
+    for q in range(p):
+        if tr.layouts[q].T is not None:
+            rows.append(n)
+            cols.append(tr.layouts[q].T)
+    return ca.DM(ca.Sparsity.triplet(n + 1, tr.n_variables, rows, cols), 1.0)
 
 
 def solver_form(tr: Any) -> SolverForm | None:
@@ -84,49 +117,62 @@ def solver_form(tr: Any) -> SolverForm | None:
     keys = [b.key for b in blocks]
     if len(set(keys)) == len(keys):
         return None
-    templates: dict[tuple, _Template] = {}
-    for p, key in enumerate(keys):
-        if key not in templates:
-            t = _template(tr, p)
-            if t is None:
-                return None
-            templates[key] = t
-
     nw, ng = tr.n_variables, tr.n_constraints
     end, R = blocks[-1].stop, blocks[-1].end
     tiled = all(a.stop == b.start and a.end == b.first for a, b in zip(blocks, blocks[1:]))
     if not tiled or blocks[0].start != 0 or blocks[0].first != 0:
         return None  # the assembly below takes the phases' variables and rows to come first
+    templates: dict[tuple, _Template] = {}
+    for p, key in enumerate(keys):
+        if key not in templates:
+            templates[key] = _template(tr, p)
     s = ca.SX.sym("s")  # the sum of the phases' costs, to which the rest's terms are added
     f_tail = s
     for term in tr.cost_tail:
         f_tail = f_tail + term
-    rest = _Template(*_functions("rest", tr.w, f_tail, tr.g[R:], s))
+    rest = _Template(False, *_functions("rest", tr.w, f_tail, tr.g[R:], s))
 
     x, p = ca.MX.sym("x", nw), ca.MX.sym("p", 0)
     lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", ng)
+    timed = any(t.timed for t in templates.values())
     costs, gs, costs_d, grads, gs_d, jacs, hessians = [], [], [], [], [], [], []
-    for b in blocks:
+    spread = ca.MX(nw, nw)  # the timed phases' Hessians, mapped to w whole
+    for i, b in enumerate(blocks):
         t = templates[b.key]
-        z, lam = x[b.start:b.stop], lam_g[b.first:b.end]
-        c, g = t.value(z)
+        lam = lam_g[b.first:b.end]
+        y = ca.vertcat(x[b.start:b.stop], _start_time(tr, x, i)) if t.timed else x[b.start:b.stop]
+        c, g = t.value(y)
         costs.append(c)
-        c, dc = t.gradient(z)
-        costs_d.append(c)
-        grads.append(dc)
-        g1, dg = t.jacobian(z)
         gs.append(g)
+        c, dc = t.gradient(y)
+        costs_d.append(c)
+        g1, dg = t.jacobian(y)
         gs_d.append(g1)
-        jacs.append(dg)
-        hessians.append(t.hessian(z, lam_f, lam))
+        h = t.hessian(y, lam_f, lam)
+        if t.timed:
+            S = _embedding(tr, i)
+            grads.append(ca.mtimes(S.T, dc))
+            jacs.append(ca.mtimes(dg, S))
+            spread = spread + ca.mtimes(S.T, ca.mtimes(h, S))
+            hessians.append(ca.MX(b.stop - b.start, b.stop - b.start))
+        else:
+            grads.append(dc)
+            jacs.append(dg)
+            hessians.append(h)
     f, g_r = rest.value(x, _sum(costs))
     f1, dc_r = rest.gradient(x, _sum(costs_d))
     g_r1, dg_r = rest.jacobian(x)
     pad = nw - end
     g = ca.vertcat(*gs, g_r)
-    grad = ca.vertcat(*grads, ca.MX(pad, 1)) + dc_r
-    jac = ca.vertcat(ca.diagcat(*jacs, ca.MX(0, pad)), dg_r)
     hess = ca.diagcat(*hessians, ca.MX(pad, pad)) + rest.hessian(x, lam_f, lam_g[R:])
+    if timed:
+        grad = _sum([ca.vertcat(d, ca.MX(nw - d.numel(), 1)) if d.numel() < nw else d
+                     for d in _placed(blocks, grads, templates, nw)]) + dc_r
+        jac = ca.vertcat(*_placed_rows(blocks, jacs, templates, nw), dg_r)
+        hess = hess + ca.triu(spread)
+    else:
+        grad = ca.vertcat(*grads, ca.MX(pad, 1)) + dc_r
+        jac = ca.vertcat(ca.diagcat(*jacs, ca.MX(0, pad)), dg_r)
     functions = {
         "grad_f": ca.Function("grad_f", [x, p], [f1, grad], ["x", "p"], ["f", "grad_f_x"]),
         "jac_g": ca.Function("jac_g", [x, p], [ca.vertcat(*gs_d, g_r1), jac], ["x", "p"], ["g", "jac_g_x"]),
@@ -134,6 +180,28 @@ def solver_form(tr: Any) -> SolverForm | None:
                                 ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"]),
     }
     return SolverForm(x, f, g, functions)
+
+
+def _placed(blocks, grads, templates, nw: int) -> list[ca.MX]:
+    """Return each phase's gradient as a vector over w (a timed one's is already)."""
+    out = []
+    for b, d in zip(blocks, grads):
+        if templates[b.key].timed:
+            out.append(d)
+        else:
+            out.append(ca.vertcat(ca.MX(b.start, 1), d, ca.MX(nw - b.stop, 1)))
+    return out
+
+
+def _placed_rows(blocks, jacs, templates, nw: int) -> list[ca.MX]:
+    """Return each phase's Jacobian rows over all of w (a timed one's are already)."""
+    out = []
+    for b, d in zip(blocks, jacs):
+        if templates[b.key].timed:
+            out.append(d)
+        else:
+            out.append(ca.horzcat(ca.MX(d.size1(), b.start), d, ca.MX(d.size1(), nw - b.stop)))
+    return out
 
 
 def _sum(terms: list[ca.MX]) -> ca.MX:
