@@ -130,11 +130,11 @@ def cmd_check(args: argparse.Namespace) -> int:
 
 
 def cmd_solve(args: argparse.Namespace) -> int:
-    from hybridopt.output.plot_worker import PlotWorker
+    from hybridopt.output.plot_worker import PlotWorker, plot_asked
 
-    # started first, so that matplotlib loads in the worker while CasADi loads here; closed
-    # unused when the problem file turns the plot off
-    worker = PlotWorker.start()
+    # started first, so that matplotlib loads in the worker while CasADi loads here, unless the
+    # file turns the plot off
+    worker = PlotWorker.start() if plot_asked(args.file, getattr(args, "set", None)) else None
     try:
         return _solve(args, worker)
     finally:

@@ -98,3 +98,45 @@ def test_solve_writes_the_same_png_with_and_without_the_worker(tmp_path, monkeyp
         assert main(["solve", "configs/ball.yaml", "--quiet", "--out", str(out)]) == 0
         pngs[switch] = (out / "solution.png").read_bytes()
     assert pngs["1"] == pngs["0"] and len(pngs["1"]) > 10_000
+
+
+@pytest.mark.unit
+def test_the_worker_is_not_started_for_a_file_that_turns_the_plot_off(tmp_path):
+    off = tmp_path / "off.yaml"
+    off.write_text("name: x\noutput: {plot: false, csv: true}\n")
+    on = tmp_path / "on.yaml"
+    on.write_text("name: x\noutput: {csv: true}\n")
+    assert plot_worker.plot_asked(off) is False
+    assert plot_worker.plot_asked(on) is True
+    assert plot_worker.plot_asked(off, ["output.plot=true"]) is True  # a --set may turn it on
+    assert plot_worker.plot_asked(off, ["guess=linear"]) is False
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("output: [unclosed\n")
+    assert plot_worker.plot_asked(bad) is True  # the loader proper reports the error
+    assert plot_worker.plot_asked(tmp_path / "missing.yaml") is True
+    tagged = tmp_path / "tagged.yaml"
+    tagged.write_text("output: !!python/object:os.system {plot: false}\n")
+    assert plot_worker.plot_asked(tagged) is True  # no tag is ever constructed
+
+
+@pytest.mark.solve
+def test_solve_of_a_plotless_file_starts_no_worker(tmp_path, monkeypatch):
+    from pathlib import Path
+
+    started = []
+    real = PlotWorker.start.__func__
+
+    def spy(cls):
+        started.append(True)
+        return real(cls)
+
+    monkeypatch.setattr(PlotWorker, "start", classmethod(spy))
+    data = Path(__file__).parent / "data" / "block_move.yaml"
+    text = data.read_text()
+    assert "output" not in text
+    plotless = tmp_path / "block_move.yaml"
+    plotless.write_text(text + "output: {plot: false}\n")
+    assert main(["solve", str(plotless), "--quiet", "--out", str(tmp_path / "out")]) == 0
+    assert started == [] and not (tmp_path / "out" / "solution.png").exists()
+    assert main(["solve", str(data), "--quiet", "--out", str(tmp_path / "out2")]) == 0
+    assert started == [True] and (tmp_path / "out2" / "solution.png").exists()

@@ -42,6 +42,27 @@ def enabled() -> bool:
     return (os.cpu_count() or 1) > 1
 
 
+def plot_asked(path: str | Path, sets: list[str] | None = None) -> bool:
+    """Return whether the problem file at ``path`` may ask for solution.png: False only when it
+    says ``output: {plot: false}`` and no ``--set`` assignment touches ``output`` (a hint for
+    starting the worker before the file is loaded: a worker started for a file that turns the
+    plot off imports matplotlib on the second core for nothing, beside the solve)."""
+    if any(str(s).strip().startswith("output") for s in sets or []):
+        return True
+    try:
+        import yaml
+
+        p = Path(path)
+        if p.stat().st_size > 1 << 20:
+            return True
+        loader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+        data = yaml.load(p.read_text(encoding="utf-8"), Loader=loader)  # safe: no tags run
+    except Exception:  # the loader proper reports what is wrong with the file
+        return True
+    output = data.get("output") if isinstance(data, dict) else None
+    return not (isinstance(output, dict) and output.get("plot") is False)
+
+
 class PlotWorker:
     """A child process that has matplotlib loaded and draws one solution figure."""
 
