@@ -26,6 +26,7 @@ end on a guard within one knot spacing of the end (``terminal``), but no guard m
 
 from __future__ import annotations
 
+import math
 import weakref
 from dataclasses import dataclass
 from typing import Any
@@ -284,13 +285,24 @@ def _jacobian(model: HybridModel, mode: str, n: int) -> Buffered:
     return Buffered(ca.Function("A", [x, u], [ca.densify(ca.jacobian(f(x, u), x))]).map(n))
 
 
-def _distinct(A: np.ndarray) -> np.ndarray:
-    """Return the distinct matrices of the stack ``A`` (n, r, c), in sorted order."""
-    flat = A.reshape(len(A), -1)
-    s = flat[np.lexsort(flat.T[::-1])]
-    keep = np.ones(len(s), dtype=bool)
-    keep[1:] = np.any(s[1:] != s[:-1], axis=1)
-    return s[keep].reshape(-1, *A.shape[1:])
+#: entries of a model's cache of eigenvalue maxima before it is emptied (a bound on its memory)
+EIG_CACHE_SIZE = 4096
+
+
+def _max_real_eig(model: HybridModel, A: np.ndarray) -> float:
+    """Return max over the stack ``A`` (n, nx, nx) of the largest real part of each matrix's
+    eigenvalues (NaN when one is); each distinct matrix's eigenvalues computed once a model
+    (a free flight's Jacobian is the same at every knot of every plan)."""
+    store = _CACHE.setdefault(model, {}).setdefault(("max Re eig",), {})
+    keys = [a.tobytes() for a in A]
+    new = {k: a for k, a in zip(keys, A) if k not in store}
+    if new:
+        if len(store) + len(new) > EIG_CACHE_SIZE:
+            store.clear()
+        ev = np.linalg.eigvals(np.array(list(new.values()))).real  # one batched eig
+        store.update(zip(new, np.max(ev, axis=1).tolist()))
+    rates = [store[k] for k in dict.fromkeys(keys)]
+    return math.nan if any(r != r for r in rates) else max(rates)
 
 
 def linear_growth_rate(model: HybridModel, plan: Plan) -> float:
@@ -309,9 +321,9 @@ def linear_growth_rate(model: HybridModel, plan: Plan) -> float:
             continue
         fn = _cached(model, ("A", mode, n), lambda m=mode, n=n: _jacobian(model, m, n))
         # one call for every knot of the mode (mapped over the columns), one batched eig of
-        # the distinct matrices (a free flight's is the same at every knot)
+        # the distinct matrices not seen before
         A = fn.first(X, U).reshape(nx, n, nx).transpose(1, 0, 2)
-        best = max(best, float(np.max(np.linalg.eigvals(_distinct(A)).real)))
+        best = max(best, _max_real_eig(model, A))
     return best if np.isfinite(best) else 0.0
 
 

@@ -246,21 +246,26 @@ def segment_columns(run: Any, starts: np.ndarray, ends: np.ndarray) -> tuple[np.
 
 
 class StopTable:
-    """A run's stops as arrays, built once a run: the stops, the running count of stops within
-    1e-14 of the one before (a window without any is read as it is), and which are recorded
-    (output times and the end)."""
+    """A run's stops, built once a run: the stops and each plus 1e-14 (ascending lists, searched
+    by bisection), the running count of stops within 1e-14 of the one before (a window without
+    any is read as it is), and which are recorded (output times and the end)."""
 
-    __slots__ = ("breakpoints", "close", "out", "stops")
+    __slots__ = ("breakpoints", "close", "out", "plus", "stops")
 
     def __init__(self, stops: list[float], out_times: np.ndarray, t_end: float, breakpoints: list[float]):
         self.breakpoints = breakpoints  # the inputs' (a plan's knots), ascending
-        self.stops = np.array(stops, dtype=float)
-        close = np.zeros(len(stops), dtype=np.int64)
-        close[1:] = ~(self.stops[1:] > self.stops[:-1] + 1e-14)
-        self.close = np.cumsum(close)
+        self.stops = stops
+        self.plus = [s + 1e-14 for s in stops]  # ascending too (rounding is monotone)
+        close, c = [0], 0
+        for before, s in zip(stops, stops[1:]):
+            if not s > before + 1e-14:
+                c += 1
+            close.append(c)
+        self.close = close
         # the stops equal to an output time (every output time is one of the stops), or the end
-        self.out = np.abs(self.stops - t_end) < 1e-14
-        self.out[np.searchsorted(self.stops, out_times)] = True
+        out = np.abs(np.array(stops) - t_end) < 1e-14
+        out[np.searchsorted(stops, out_times)] = True
+        self.out = out
 
 
 def _segment_ends(run: Any, i_stop: int, last: float) -> tuple[np.ndarray, np.ndarray]:
@@ -276,11 +281,12 @@ def _segment_ends(run: Any, i_stop: int, last: float) -> tuple[np.ndarray, np.nd
     j0 = max(i_stop, bisect.bisect_right(stops, t + 1e-14))
     m = min(C, n_stops - j0)
     if m > 0 and tab.close[j0 + m - 1] == tab.close[j0]:  # consecutive stops, none within 1e-14
-        w = tab.stops[j0:j0 + m]
-        stop = np.flatnonzero((w >= t_end - 1e-14) | (w + 1e-14 >= last))  # the loop's exits
-        if stop.size or m == C:
-            n = int(stop[0]) + 1 if stop.size else m
-            ends = w[:n].copy()
+        hi = j0 + m
+        # the loop's exits: the first stop at the end, or within 1e-14 of ``last``
+        e = min(bisect.bisect_left(stops, t_end - 1e-14, j0, hi), bisect.bisect_left(tab.plus, last, j0, hi))
+        if e < hi or m == C:
+            n = e - j0 + 1 if e < hi else m
+            ends = np.array(stops[j0:j0 + n])
             rec = tab.out[j0:j0 + n].copy()
             if ends[-1] > last:
                 ends[-1] = last

@@ -28,6 +28,8 @@ global part of the ``verification`` block (its top-level keys) reports:
 
 from __future__ import annotations
 
+import functools
+import os
 import traceback
 import weakref
 from dataclasses import dataclass, field
@@ -401,8 +403,16 @@ def attach_verification(solution: Any, options: VerifyOptions | None = None,
 def record_source(solution: Any) -> None:
     """Put the solution's problem file in its summary (``source``) unless one is there."""
     problem = getattr(solution, "problem", None)
-    if problem is not None and getattr(problem, "source", None) is not None:
-        solution.summary.setdefault("source", str(Path(problem.source).resolve()))
+    if problem is not None and getattr(problem, "source", None) is not None and \
+            "source" not in solution.summary:
+        solution.summary["source"] = _resolved(str(problem.source), os.getcwd())
+
+
+@functools.lru_cache(maxsize=64)
+def _resolved(source: str, cwd: str) -> str:
+    """Return the absolute, resolved path of ``source`` (relative to ``cwd``); a problem file is
+    verified after every solve, the resolution (a few lstat calls) is done once a path."""
+    return str((Path(cwd) / source).resolve())
 
 
 def verification_block(solution: Any, options: VerifyOptions | None = None,
