@@ -341,10 +341,16 @@ def growth_rate(t: np.ndarray, dev: np.ndarray, floor: float = 1e-6) -> float:
         return 0.0
     T = t[-1] - t[0]
     best = -np.inf
-    for start in t[0] + T * np.linspace(0.5, 0.75, 5):
-        win = (t >= start - 1e-12 * T) & (t <= start + 0.25 * T + 1e-12 * T) & (dev > floor)
-        if np.count_nonzero(win) >= 3 and np.ptp(t[win]) > 0:
-            tw, yw = t[win], np.log(dev[win])
+    starts = t[0] + T * np.linspace(0.5, 0.75, 5)
+    # the five windows' masks at once (the same comparisons as window by window)
+    lo, hi = starts - 1e-12 * T, starts + 0.25 * T + 1e-12 * T
+    wins = (t[None, :] >= lo[:, None]) & (t[None, :] <= hi[:, None]) & (dev > floor)[None, :]
+    for win, count in zip(wins, np.count_nonzero(wins, axis=1).tolist()):
+        if count < 3:
+            continue
+        tw = t[win]
+        if tw.max() > tw.min():  # np.ptp(tw) > 0
+            yw = np.log(dev[win])
             tw = tw - tw.mean()  # the least-squares slope (np.polyfit's, in closed form)
             best = max(best, float(np.dot(tw, yw - yw.mean()) / np.dot(tw, tw)))
     return best if np.isfinite(best) else 0.0

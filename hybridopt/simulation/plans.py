@@ -354,12 +354,17 @@ def _plan_pieces(scheme_name: str, phases: list[PlannedPhase]) -> list[_PhasePie
     for s, members in groups.items():
         offsets = scheme_of_points(scheme_name, s).input_points(0)  # the same in every interval
         kts = [phases[i].points_t[::s] for i in members]
-        idxs = [np.arange(len(kt) - 1)[:, None] * s + offsets[None, :] for kt in kts]
-        tt = np.concatenate([phases[i].points_t[idx] for i, idx in zip(members, idxs)])  # (n, q)
-        UU = np.concatenate([phases[i].points_U[:, idx].transpose(1, 0, 2)  # (n, nu, q)
-                             for i, idx in zip(members, idxs)])
-        tk = np.concatenate([kt[:-1] for kt in kts])
-        h = np.concatenate([np.diff(kt) for kt in kts])
+        # the members' points end to end, indexed at once: interval k of a member starts at its
+        # point k·s (its knot k) and interpolates the points k·s + offsets
+        base = np.cumsum([0] + [len(phases[i].points_t) for i in members[:-1]])
+        first = np.concatenate([b + s * np.arange(len(kt) - 1) for b, kt in zip(base.tolist(), kts)])
+        all_t = np.concatenate([phases[i].points_t for i in members])
+        idx = first[:, None] + offsets[None, :]
+        tt = all_t[idx]  # (n, q)
+        UU = np.ascontiguousarray(np.concatenate([phases[i].points_U for i in members], axis=1)[:, idx]
+                                  .transpose(1, 0, 2))  # (n, nu, q)
+        tk = all_t[first]
+        h = all_t[first + s] - tk  # np.diff of the knots
         if UU.shape[1]:
             w, ih, coef = _interval_polynomials(tt, UU, tk, h)
         else:  # no inputs: only the intervals are used

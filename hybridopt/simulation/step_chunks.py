@@ -313,31 +313,32 @@ def run_segments(run: Any, it: Any, i_stop: int, t_sched: float,
     trial steps taken, status: DONE, FROZEN or UNFINISHED). The segments start at ``run.t``
     and end at the run's next stops (skipping stops within 1e-14, as the Python loop does), at
     most at ``t_sched``."""
-    opt, C = run.opt, SEGMENTS_PER_CALL
+    C = SEGMENTS_PER_CALL
     ends_a, rec = _segment_ends(run, i_stop, min(t_sched, run.t_end))
     n = len(ends_a)
-    starts = np.empty(n)
-    starts[0] = run.t
-    starts[1:] = ends_a[:-1]
-    D, q = segment_columns(run, starts, ends_a)
-    nx = run.model.nx
-    key = ("rk45 chunk", run.mode, q, opt.atol, opt.rtol, opt.max_step, opt.event_tol,
-           TRIALS_PER_CALL, C)
-    F = run.integrators.get(key)
-    if F is None:
-        F = run.integrators[key] = Buffered(chunk_function(
-            it.step, it.phi, it.c, nx, run.model.nu, q, opt.atol, opt.rtol, opt.max_step,
-            opt.event_tol, TRIALS_PER_CALL, C))
-    z0, Dbuf = F.args[0], F.args[1].reshape(D.shape[0], C, order="F")  # views of the bound buffers
+    nx, nu, inputs = run.model.nx, run.model.nu, run.inputs
+    planned = nu and hasattr(inputs, "segment_data")
+    q = int(inputs.q) if planned else 1
+    F = _chunk(run, it, q)
+    z0, Dbuf = F.args[0], F.args[1].reshape(-1, C, order="F")  # views of the bound buffers
     z0[:nx] = run.x
     z0[nx:] = (run.t, h_try, RUNNING, 0.0, 0.0, h_try, 0.0)
-    Dbuf[:, :n] = D
-    Dbuf[:, n:] = D[:, -1:]  # padding, never reached
+    if planned:
+        starts = np.empty(n)
+        starts[0] = run.t
+        starts[1:] = ends_a[:-1]
+        Dbuf[:, :n] = inputs.segment_data(starts, ends_a, run.phase, run.mode)
+    else:  # constant inputs: every column [t_b; 0; 1; 0; 1; u] (as segment_columns)
+        Dbuf[0, :n] = ends_a
+        Dbuf[1:5, :n] = _CONSTANT_ROWS
+        if nu:
+            Dbuf[5:, :n] = np.asarray(inputs(float(run.t)), dtype=float).reshape(nu, 1)
+    Dbuf[:, n:] = Dbuf[:, n - 1:n]  # padding, never reached
     F.args[2][0] = n
     F.run()
     Z = F.res[0].reshape(nx + 7, -1, order="F")  # a view of the chunk's buffer: read before the next call
-    z = Z[:, -1]
-    done = int(z[nx + 4])  # segments finished
+    last = Z[nx:, -1].tolist()  # the packed state after the last trial: [t; h_try; status; trials; seg; ...]
+    t_new, h_next, status, trials, done = last[0], last[1], last[2], int(last[3]), int(last[4])
     if done:
         seg = Z[nx + 4]
         ended = np.empty(seg.size, dtype=bool)  # the trials that finish a segment
@@ -348,21 +349,19 @@ def run_segments(run: Any, it: Any, i_stop: int, t_sched: float,
         kept = rec[which]
         if kept.any():
             run.record_many(ends_a[which[kept]].tolist(), Z[:nx, cols[kept]])
-    trials = int(z[nx + 3])
-    h_next = float(z[nx + 1])
-    status = float(z[nx + 2])
     at = None
     if status == CROSSING:
-        at = _crossing(run, it, F.res[1], float(starts[done]), float(z[nx]))
+        at = _crossing(run, it, F.res[1], float(ends_a[done - 1]) if done else run.t, t_new)
         if at is None:  # the Python loop takes that step, from the same state and trial step
-            trials, status, h_next = trials - 1, FROZEN, float(z[nx + 5])
+            trials, status, h_next = trials - 1, FROZEN, last[5]
     if trials:
-        run.x, run.t = z[:nx].copy(), float(z[nx])
+        run.x, run.t = Z[:nx, -1].copy(), t_new
         run._phi_cache = None
         # every accepted step ended with the guards positive; so did the crossing step, but for
         # its own guard, whose level the event sets
-        for g in it.guard_names:
-            run.surface.pop(g, None)
+        if run.surface:
+            for g in it.guard_names:
+                run.surface.pop(g, None)
     if at is not None:
         run.fire(it, *at)
     if status == FROZEN:  # its next step is the Python loop's
@@ -370,6 +369,23 @@ def run_segments(run: Any, it: Any, i_stop: int, t_sched: float,
     elif status == RUNNING:
         status = UNFINISHED
     return h_next, trials, status
+
+
+#: rows 1-4 of a constant input's segment column (t_k = 0, 1/h = 1, lo = 0, hi = 1)
+_CONSTANT_ROWS = np.array([[0.0], [1.0], [0.0], [1.0]])
+
+
+def _chunk(run: Any, it: Any, q: int) -> Buffered:
+    """Return the run's buffered :func:`chunk_function` of its mode (built once a model)."""
+    opt = run.opt
+    key = ("rk45 chunk", run.mode, q, opt.atol, opt.rtol, opt.max_step, opt.event_tol,
+           TRIALS_PER_CALL, SEGMENTS_PER_CALL)
+    F = run.integrators.get(key)
+    if F is None:
+        F = run.integrators[key] = Buffered(chunk_function(
+            it.step, it.phi, it.c, run.model.nx, run.model.nu, q, opt.atol, opt.rtol, opt.max_step,
+            opt.event_tol, TRIALS_PER_CALL, SEGMENTS_PER_CALL))
+    return F
 
 
 def _crossing(run: Any, it: Any, E: np.ndarray, start: float,
