@@ -155,16 +155,20 @@ def state_scale(plan: Plan) -> np.ndarray:
 
 def estimate_block(model: HybridModel, errors: list[PhaseLocalError]) -> dict[str, Any]:
     """Return summary.json's per-phase discretization error estimate from the local errors."""
+    return _estimate(model, errors, [np.abs(pe.errors) for pe in errors])
+
+
+def _estimate(model: HybridModel, errors: list[PhaseLocalError], abs_errors: list[np.ndarray]) -> dict[str, Any]:
+    """:func:`estimate_block` from the errors' magnitudes ``abs_errors`` (one array a phase)."""
     phases = []
-    for pe in errors:
+    for pe, a in zip(errors, abs_errors):
         if pe.intervals == 0:
             phases.append({"phase": pe.index, "mode": pe.mode, "intervals": 0, "max_local_error": 0.0})
             continue
-        a = np.abs(pe.errors)
-        j, k = np.unravel_index(int(np.argmax(a)), a.shape)
+        j, k = divmod(int(np.argmax(a)), a.shape[1])
         phases.append({"phase": pe.index, "mode": pe.mode, "intervals": pe.intervals,
                        "max_local_error": float(a[j, k]), "state": model.state_names[j],
-                       "interval": int(k), "t": [float(pe.knot_t[k]), float(pe.knot_t[k + 1])],
+                       "interval": k, "t": [float(pe.knot_t[k]), float(pe.knot_t[k + 1])],
                        "summed_local_error": float(np.max(np.sum(a, axis=1)))})
     return {"estimator": ESTIMATOR, "phases": phases,
             "max_local_error": max((p["max_local_error"] for p in phases), default=0.0)}
@@ -176,10 +180,10 @@ def local_check(model: HybridModel, plan: Plan, errors: list[PhaseLocalError], a
     names = model.state_names
     tol = atol + rtol * state_scale(plan)
     failures = []
-    for pe in errors:
+    abs_errors = [np.abs(pe.errors) for pe in errors]
+    for pe, a in zip(errors, abs_errors):
         if pe.intervals == 0:
             continue
-        a = np.abs(pe.errors)
         summed = np.sum(a, axis=1)
         for j in np.flatnonzero(summed > tol):
             k = int(np.argmax(a[j]))
@@ -190,7 +194,7 @@ def local_check(model: HybridModel, plan: Plan, errors: list[PhaseLocalError], a
                 "interval_error": float(pe.errors[j, k]),
                 "ratio": float(summed[j] / tol[j])})
     failures.sort(key=lambda f: -f["ratio"])
-    est = estimate_block(model, errors)
+    est = _estimate(model, errors, abs_errors)
     ok = not failures
     if ok:
         worst = max(est["phases"], key=lambda p: p["max_local_error"], default=None)

@@ -63,34 +63,37 @@ class VerifyOptions:
     sim: SimOptions = field(default_factory=lambda: SimOptions(rtol=1e-9, atol=1e-11))
 
 
-def _stretch_states(traj: Trajectory, times: list[np.ndarray]) -> list[np.ndarray]:
+def _stretch_states(traj: Trajectory, times: list[np.ndarray]) -> np.ndarray:
     """States of the simulation's p-th mode stretch at ``times[p]`` (held at its ends), for
-    every p; a stretch the simulation never reached is compared by time."""
+    every p, stacked (Σ_p len(times[p]) × nx); a stretch the simulation never reached is
+    compared by time."""
     t, X, phases = traj.t, traj.x, traj.phases
     # duplicate times (event rows) inside a stretch: keep the last row at each time (the rows
     # are in time order and the stretch index never decreases)
     keep = np.ones(len(t), dtype=bool)
     keep[:-1] = (t[1:] > t[:-1]) | (phases[1:] != phases[:-1])
-    bounds = np.searchsorted(phases, np.arange(len(times) + 1))
-    out = []
+    bounds = np.searchsorted(phases, np.arange(len(times) + 1)).tolist()
+    out = np.empty((sum(len(tq) for tq in times), X.shape[1]))
+    r = 0
     for p, tq in enumerate(times):
         lo, hi = bounds[p], bounds[p + 1]
         if lo == hi:  # never reached: every row
-            tt, Xs = t, X
-            k_all = np.r_[np.diff(tt) > 0, True]
-            tt, Xs = tt[k_all], Xs[k_all]
+            k_all = np.r_[np.diff(t) > 0, True]
+            tt, Xs = t[k_all], X[k_all]
         else:
             sel = keep[lo:hi]
             tt, Xs = t[lo:hi][sel], X[lo:hi][sel]
         # the rows recorded at the times themselves (output times), else interpolated
         # (np.interp, which gives those rows exactly too)
-        k = np.minimum(np.searchsorted(tt, tq), len(tt) - 1)
-        row = Xs[k]
+        k = np.searchsorted(tt, tq)
+        np.minimum(k, len(tt) - 1, out=k)
+        row = out[r:r + len(tq)]
+        np.take(Xs, k, axis=0, out=row)
         miss = tt[k] != tq
         if miss.any():
             for j in range(Xs.shape[1]):
                 row[miss, j] = np.interp(tq[miss], tt, Xs[:, j])
-        out.append(row)
+        r += len(tq)
     return out
 
 
@@ -159,8 +162,9 @@ def _replay(model: HybridModel, plan: Plan, opt: VerifyOptions,
         raise PlanError("the plan's states do not match the model's: "
                         f"{', '.join(plan.state_names)} vs {', '.join(model.state_names)}")
     schedule = plan.schedule(model)
-    times = unique_sorted(np.concatenate([ph.points_t for ph in plan.phases]))
-    sim_opt = SimOptions(**{**opt.sim.__dict__, "output_times": tuple(times), "record_inputs": False})
+    all_t = np.concatenate([ph.points_t for ph in plan.phases])
+    times = unique_sorted(all_t)
+    sim_opt = SimOptions(**{**opt.sim.__dict__, "output_times": tuple(times.tolist()), "record_inputs": False})
     traj = simulate_hybrid(model, plan.x0, plan.phases[0].mode, plan.t1 - plan.t0,
                            inputs=inputs or plan.inputs(), schedule=schedule, options=sim_opt, t0=plan.t0)
 
@@ -189,25 +193,24 @@ def _replay(model: HybridModel, plan: Plan, opt: VerifyOptions,
 
     # state deviation phase against phase, at every collocation point
     names = model.state_names
-    scale = np.max(np.abs(np.hstack([ph.points_X for ph in plan.phases])), axis=1)
+    X_plan = np.hstack([ph.points_X for ph in plan.phases])  # (nx, Σ P)
+    scale = np.max(np.abs(X_plan), axis=1)
     tol = opt.atol + opt.rtol * scale
-    devs = [np.abs(S - ph.points_X.T)  # (P, nx) each
-            for S, ph in zip(_stretch_states(traj, [ph.points_t for ph in plan.phases]), plan.phases)]
-    all_dev = np.vstack(devs)
-    all_t = np.concatenate([ph.points_t for ph in plan.phases])
+    all_dev = np.abs(_stretch_states(traj, [ph.points_t for ph in plan.phases]) - X_plan.T)  # (Σ P, nx)
+    nx = all_dev.shape[1]
     per_state = dict(zip(names, np.max(all_dev, axis=0).tolist())) if all_dev.size else \
         dict.fromkeys(names, 0.0)
     worst, worst_t, worst_state = 0.0, plan.t0, names[0]
     if all_dev.size:  # the first largest, phase by phase (as np.argmax over each, then the phases)
-        k, j = np.unravel_index(int(np.argmax(all_dev)), all_dev.shape)
+        k, j = divmod(int(np.argmax(all_dev)), nx)
         if all_dev[k, j] > 0.0:
             worst, worst_t, worst_state = float(all_dev[k, j]), float(all_t[k]), names[j]
-    bad = np.argwhere(all_dev > tol[None, :])
+    bad = np.flatnonzero(all_dev > tol[None, :])
     first_exceeded: tuple[float, str, float] | None = None
     if bad.size:
-        k, j = bad[0]
+        k, j = divmod(int(bad[0]), nx)
         first_exceeded = (float(all_t[k]), names[j], float(all_dev[k, j]))
-    final_dev = dict(zip(names, devs[-1][-1].tolist()))
+    final_dev = dict(zip(names, all_dev[-1].tolist()))
     drift = np.max(all_dev / tol[None, :], axis=1)
     switches_ok = all(s["within_tolerance"] for s in switches)
     ok = bool(matches and switches_ok and first_exceeded is None and traj.stopped is None)
