@@ -145,16 +145,28 @@ def simulate_hybrid(
                       options or SimOptions(), _integrators(model) if cache is None else cache).run()
 
 
+#: arrays up to this size are sorted by Python's list sort in :func:`unique_sorted`
+SMALL_SORT = 256
+
+
 def unique_sorted(a: np.ndarray) -> np.ndarray:
-    """Return the distinct values of ``a`` ascending (``np.unique`` without its first-call
-    import of ``numpy.ma``, 15–20 ms in a fresh process)."""
-    a = np.sort(np.ravel(a))
-    if a.size < 2:
-        return a
-    keep = np.empty(a.size, dtype=bool)
+    """Return the distinct values of ``a`` ascending, as ``np.unique`` (of the same dtype).
+
+    Without ``np.unique`` (its first call imports ``numpy.ma``, 15–20 ms in a fresh process);
+    a small array (a phase's knots, a plan's times) by Python's list sort, as ``np.sort``
+    costs 10–20 µs a call between the solver's work against a few µs."""
+    a = np.ravel(a)
+    if a.size <= SMALL_SORT:
+        values = sorted(a.tolist())
+        if not any(v != v for v in values):  # no NaN (np.sort puts those last)
+            return np.array([v for v, before in zip(values, [None, *values]) if v != before], dtype=a.dtype)
+    s = np.sort(a)
+    if s.size < 2:
+        return s
+    keep = np.empty(s.size, dtype=bool)
     keep[0] = True
-    np.not_equal(a[1:], a[:-1], out=keep[1:])
-    return a[keep]
+    np.not_equal(s[1:], s[:-1], out=keep[1:])
+    return s[keep]
 
 
 def _integrators(model: HybridModel) -> dict:
