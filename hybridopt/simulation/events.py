@@ -175,21 +175,30 @@ def _integrators(model: HybridModel) -> dict:
     return model._functions.setdefault(("simulation integrators",), {})
 
 
-def _output_times(opt: SimOptions, t0: float, duration: float) -> np.ndarray:
-    """Return the times a trajectory records (besides events), ending exactly at t0 + duration."""
+def distinct_ascending(values: list[float]) -> list[float]:
+    """Return the distinct values of a list of floats ascending (:func:`unique_sorted` of a
+    list, in Python: the simulator's stops are read one at a time)."""
+    values = sorted(values)
+    if any(map(math.isnan, values)):  # np.sort's order (NaN last)
+        return unique_sorted(np.array(values, dtype=float)).tolist()
+    return [v for v, before in zip(values, [None, *values]) if v != before]
+
+
+def _output_times(opt: SimOptions, t0: float, duration: float) -> list[float]:
+    """Return the times a trajectory records (besides events), ending exactly at t0 + duration
+    (ascending, a list)."""
     t_end = t0 + duration
     if opt.output_times is not None and len(opt.output_times) == 1:  # one (a phase replay's end)
         v = float(opt.output_times[0])
-        out_times = np.array([v] if t0 < v < t_end else [], dtype=float)
-    elif opt.output_times is not None:
-        out_times = unique_sorted(np.asarray(opt.output_times, dtype=float))
-        out_times = out_times[(out_times > t0) & (out_times < t_end)]
+        out_times = [v] if t0 < v < t_end else []
+    elif opt.output_times is not None:  # those inside (t0, t_end), distinct (no NaN: not inside)
+        out_times = distinct_ascending([v for v in map(float, opt.output_times) if t0 < v < t_end])
     else:
         dt_out = opt.output_dt or duration / 200
         n_out = max(1, int(math.floor(duration / dt_out + 1e-9)))
-        out_times = t0 + dt_out * np.arange(1, n_out + 1)
-    if out_times.size == 0 or out_times[-1] < t_end - 1e-12:
-        out_times = np.append(out_times, t_end)
+        out_times = (t0 + dt_out * np.arange(1, n_out + 1)).tolist()
+    if not out_times or out_times[-1] < t_end - 1e-12:
+        out_times.append(t_end)
     out_times[-1] = min(out_times[-1], t_end)
     return out_times
 
@@ -211,11 +220,13 @@ class _HybridRun:
         self.x, self.mode, self.t, self.phase = x, mode, t0, 0
         self.t_end = t0 + duration
         out_times = _output_times(opt, t0, duration)
-        bps = np.asarray(getattr(inputs, "breakpoints", np.zeros(0)), dtype=float)
+        bps = getattr(inputs, "breakpoints", None)
+        t_end = self.t_end
+        inside = [] if bps is None else [b for b in np.asarray(bps, dtype=float).tolist() if t0 < b < t_end]
         #: the times no step crosses, ascending (a list: read one at a time by the loops)
-        self.stops = unique_sorted(np.concatenate([out_times, bps[(bps > t0) & (bps < self.t_end)]])).tolist()
-        self.out_set = set(out_times.tolist())
-        self.out_times = out_times
+        self.stops = distinct_ascending(out_times + inside)
+        self.out_set = set(out_times)
+        self.out_times = out_times  # ascending, distinct: a list
         self.stop_table: step_chunks.StopTable | None = None  # the fast path's, built at its first call
         self.pending = list(schedule)
         self.integrators = integrators  # by (mode, method); may outlive this run

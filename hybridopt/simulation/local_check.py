@@ -158,7 +158,8 @@ def estimate_block(model: HybridModel, errors: list[PhaseLocalError]) -> dict[st
     return _estimate(model, errors, [np.abs(pe.errors) for pe in errors])
 
 
-def _estimate(model: HybridModel, errors: list[PhaseLocalError], abs_errors: list[np.ndarray]) -> dict[str, Any]:
+def _estimate(model: HybridModel, errors: list[PhaseLocalError],
+              abs_errors: list[np.ndarray]) -> dict[str, Any]:
     """:func:`estimate_block` from the errors' magnitudes ``abs_errors`` (one array a phase)."""
     phases = []
     for pe, a in zip(errors, abs_errors):

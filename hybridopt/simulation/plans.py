@@ -18,6 +18,7 @@ runs, is beside it.)
 
 from __future__ import annotations
 
+import bisect
 import functools
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -288,19 +289,24 @@ class PlanInput:
         """Return the fast stepper's data of the segments [starts_j, ends_j] (columns
         ``[t_b; t_k; 1/h_k; lo; hi; coefficients]``, see :mod:`~hybridopt.simulation.step_chunks`):
         each segment's polynomial is that of the interval its start lies in."""
-        starts = np.asarray(starts, float)
-        n = starts.size
+        n = len(starts)
         D = np.empty((5 + self.nu * self.q, n))
         D[0] = ends
         if not n:
             return D
         phases = self.plan.phases
         if phase is not None and 0 <= phase < len(phases) and (mode is None or phases[phase].mode == mode):
-            parts: Any = ((phase, slice(None)),)  # all in the run's own phase
-        else:
-            which = self._phases_of(starts, phase, mode)
-            parts = ((p, np.flatnonzero(which == p)) for p in unique_sorted(which).tolist())
-        for p, cols in parts:
+            # all in the run's own phase: each start's interval by bisection (a few tens)
+            pp = self._phases[phase]
+            kt, last = pp.knot_list(), pp.n - 1
+            k = [min(max(bisect.bisect_right(kt, t) - 1, 0), last)
+                 for t in np.asarray(starts, float).tolist()]
+            D[1:] = pp.columns(self.nu, self.q)[:, k]
+            return D
+        starts = np.asarray(starts, float)
+        which = self._phases_of(starts, phase, mode)
+        for p in unique_sorted(which).tolist():
+            cols = np.flatnonzero(which == p)
             pp = self._phases[p]
             k = np.searchsorted(pp.kt, starts[cols], side="right") - 1  # clipping t to the knots
             np.minimum(np.maximum(k, 0, out=k), pp.n - 1, out=k)  # and k to the intervals: the same k
@@ -320,10 +326,17 @@ class _PhasePieces:
     ih: np.ndarray  # (n,) 1 / interval lengths
     coef: np.ndarray  # (n, nu, q) monomial coefficients in s = (t - t_k) * ih
     _columns: dict = field(default_factory=dict)  # by q: the segment columns' rows 1.. per interval
+    _knots: list[float] | None = None  # kt as a list (bisected by segment_data)
 
     @property
     def n(self) -> int:
         return len(self.tk)
+
+    def knot_list(self) -> list[float]:
+        """Return the knots as a list of floats (made once)."""
+        if self._knots is None:
+            self._knots = self.kt.tolist()
+        return self._knots
 
     def columns(self, nu: int, q: int) -> np.ndarray:
         """Return rows 1.. of every interval's segment column, ``[t_k; 1/h_k; lo; hi; C]`` with C

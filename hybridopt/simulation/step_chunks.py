@@ -252,7 +252,7 @@ class StopTable:
 
     __slots__ = ("breakpoints", "close", "out", "plus", "stops")
 
-    def __init__(self, stops: list[float], out_times: np.ndarray, t_end: float, breakpoints: list[float]):
+    def __init__(self, stops: list[float], out_times: list[float], t_end: float, breakpoints: list[float]):
         self.breakpoints = breakpoints  # the inputs' (a plan's knots), ascending
         self.stops = stops
         self.plus = [s + 1e-14 for s in stops]  # ascending too (rounding is monotone)
@@ -263,15 +263,16 @@ class StopTable:
             close.append(c)
         self.close = close
         # the stops equal to an output time (every output time is one of the stops), or the end
-        out = np.abs(np.array(stops) - t_end) < 1e-14
-        out[np.searchsorted(stops, out_times)] = True
+        out = [abs(s - t_end) < 1e-14 for s in stops]
+        for v in out_times:
+            out[bisect.bisect_left(stops, v)] = True
         self.out = out
 
 
-def _segment_ends(run: Any, i_stop: int, last: float) -> tuple[np.ndarray, np.ndarray]:
+def _segment_ends(run: Any, i_stop: int, last: float) -> tuple[list[float], list[bool]]:
     """Return the ends of the next segments from ``run.t`` (at most ``SEGMENTS_PER_CALL``, the
     last at most ``last``) and whether each is a recorded time: the run's next stops, skipping
-    stops within 1e-14 of the segment's start, as the Python loop does."""
+    stops within 1e-14 of the segment's start, as the Python loop does (lists: a few tens)."""
     C, stops, t_end, t = SEGMENTS_PER_CALL, run.stops, run.t_end, run.t
     tab = run.stop_table
     if tab is None:
@@ -286,8 +287,8 @@ def _segment_ends(run: Any, i_stop: int, last: float) -> tuple[np.ndarray, np.nd
         e = min(bisect.bisect_left(stops, t_end - 1e-14, j0, hi), bisect.bisect_left(tab.plus, last, j0, hi))
         if e < hi or m == C:
             n = e - j0 + 1 if e < hi else m
-            ends = np.array(stops[j0:j0 + n])
-            rec = tab.out[j0:j0 + n].copy()
+            ends = stops[j0:j0 + n]
+            rec = tab.out[j0:j0 + n]
             if ends[-1] > last:
                 ends[-1] = last
                 rec[-1] = last in run.out_set or abs(last - t_end) < 1e-14
@@ -301,8 +302,7 @@ def _segment_ends(run: Any, i_stop: int, last: float) -> tuple[np.ndarray, np.nd
         out.append(cur)
         if cur >= last:
             break
-    rec_l = [tk in run.out_set or abs(tk - t_end) < 1e-14 for tk in out]
-    return np.array(out), np.array(rec_l, dtype=bool)
+    return out, [tk in run.out_set or abs(tk - t_end) < 1e-14 for tk in out]
 
 
 def run_segments(run: Any, it: Any, i_stop: int, t_sched: float,
@@ -324,10 +324,7 @@ def run_segments(run: Any, it: Any, i_stop: int, t_sched: float,
     z0[:nx] = run.x
     z0[nx:] = (run.t, h_try, RUNNING, 0.0, 0.0, h_try, 0.0)
     if planned:
-        starts = np.empty(n)
-        starts[0] = run.t
-        starts[1:] = ends_a[:-1]
-        Dbuf[:, :n] = inputs.segment_data(starts, ends_a, run.phase, run.mode)
+        Dbuf[:, :n] = inputs.segment_data([run.t, *ends_a[:-1]], ends_a, run.phase, run.mode)
     else:  # constant inputs: every column [t_b; 0; 1; 0; 1; u] (as segment_columns)
         Dbuf[0, :n] = ends_a
         Dbuf[1:5, :n] = _CONSTANT_ROWS
@@ -339,16 +336,16 @@ def run_segments(run: Any, it: Any, i_stop: int, t_sched: float,
     Z = F.res[0].reshape(nx + 7, -1, order="F")  # a view of the chunk's buffer: read before the next call
     last = Z[nx:, -1].tolist()  # the packed state after the last trial: [t; h_try; status; trials; seg; ...]
     t_new, h_next, status, trials, done = last[0], last[1], last[2], int(last[3]), int(last[4])
-    if done:
-        seg = Z[nx + 4]
-        ended = np.empty(seg.size, dtype=bool)  # the trials that finish a segment
-        ended[0] = seg[0] != 0.0
-        np.not_equal(seg[1:], seg[:-1], out=ended[1:])
-        cols = np.flatnonzero(ended)
-        which = seg[cols].astype(np.int64) - 1  # the segments they finish
-        kept = rec[which]
-        if kept.any():
-            run.record_many(ends_a[which[kept]].tolist(), Z[:nx, cols[kept]])
+    if done:  # the trials that finish a recorded segment (the segment count steps up)
+        cols, times, before = [], [], 0.0
+        for col, seg in enumerate(Z[nx + 4].tolist()):
+            if seg != before:
+                before = seg
+                if rec[int(seg) - 1]:
+                    cols.append(col)
+                    times.append(ends_a[int(seg) - 1])
+        if cols:
+            run.record_many(times, Z[:nx, cols])
     at = None
     if status == CROSSING:
         at = _crossing(run, it, F.res[1], float(ends_a[done - 1]) if done else run.t, t_new)

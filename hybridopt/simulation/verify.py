@@ -164,7 +164,8 @@ def _replay(model: HybridModel, plan: Plan, opt: VerifyOptions,
     schedule = plan.schedule(model)
     all_t = np.concatenate([ph.points_t for ph in plan.phases])
     times = unique_sorted(all_t)
-    sim_opt = SimOptions(**{**opt.sim.__dict__, "output_times": tuple(times.tolist()), "record_inputs": False})
+    sim_opt = SimOptions(**{**opt.sim.__dict__, "output_times": tuple(times.tolist()),
+                            "record_inputs": False})
     traj = simulate_hybrid(model, plan.x0, plan.phases[0].mode, plan.t1 - plan.t0,
                            inputs=inputs or plan.inputs(), schedule=schedule, options=sim_opt, t0=plan.t0)
 
