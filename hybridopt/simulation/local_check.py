@@ -310,6 +310,22 @@ def _max_real_eig(model: HybridModel, A: np.ndarray) -> float:
     return math.nan if any(r != r for r in rates) else max(rates)
 
 
+def _constant_jacobian(model: HybridModel, mode: str) -> np.ndarray | None:
+    """Return ∂f/∂x of ``mode`` when it depends on neither x nor u (affine dynamics, a free
+    flight), else None (decided once a model)."""
+    def build() -> np.ndarray | None:
+        J = ca.jacobian(model.dynamics_function(mode)(model.x, model.u), model.x)
+        if ca.depends_on(J, ca.vertcat(model.x, model.u)):
+            return None
+        return np.array(ca.Function("A", [model.x, model.u], [ca.densify(J)])(
+            np.zeros(model.nx), np.zeros(model.nu)), dtype=float).reshape(model.nx, model.nx)
+    store = _CACHE.setdefault(model, {})
+    key = ("constant A", mode)
+    if key not in store:
+        store[key] = build()
+    return store[key]
+
+
 def linear_growth_rate(model: HybridModel, plan: Plan) -> float:
     """Return max over the knots of the largest real part of eig(∂f/∂x): the linearization's
     fastest local growth rate (positive where the dynamics are unstable, 0 for a free flight)."""
@@ -320,10 +336,14 @@ def linear_growth_rate(model: HybridModel, plan: Plan) -> float:
         U = ph.points_U if ph.points_U.size else np.zeros((model.nu, len(ph.points_t)))
         knots.setdefault(ph.mode, []).append((ph.points_X[:, ::s], U[:, ::s]))
     for mode, parts in knots.items():
-        X, U = np.hstack([p[0] for p in parts]), np.hstack([p[1] for p in parts])
-        n = X.shape[1]
+        n = sum(p[0].shape[1] for p in parts)
         if n == 0 or nx == 0:
             continue
+        A0 = _constant_jacobian(model, mode)
+        if A0 is not None:  # the same matrix at every knot
+            best = max(best, _max_real_eig(model, A0[None]))
+            continue
+        X, U = np.hstack([p[0] for p in parts]), np.hstack([p[1] for p in parts])
         fn = _cached(model, ("A", mode, n), lambda m=mode, n=n: _jacobian(model, m, n))
         # one call for every knot of the mode (mapped over the columns), one batched eig of
         # the distinct matrices not seen before

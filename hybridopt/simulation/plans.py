@@ -258,7 +258,7 @@ class PlanInput:
             pp = self._phases[p]
             t = np.minimum(np.maximum(times[cols], pp.kt[0]), pp.kt[-1])  # np.clip, without its overhead
             k = np.minimum(np.maximum(np.searchsorted(pp.kt, t, side="right") - 1, 0), pp.n - 1)
-            tt, UU, w = pp.tt[k], pp.UU[k], pp.w[k]  # (n, q), (n, nu, q), (n, q)
+            tt, UU, w = pp.tt[k], pp.UU[k], pp.weights()[k]  # (n, q), (n, nu, q), (n, q)
             if tt.shape[1] == 1:
                 out[:, cols] = UU[:, :, 0].T
                 continue
@@ -321,7 +321,7 @@ class _PhasePieces:
     kt: np.ndarray  # knots (N + 1,)
     tt: np.ndarray  # (n, q) the interpolated points' times
     UU: np.ndarray  # (n, nu, q) their inputs
-    w: np.ndarray  # (n, q) barycentric weights
+    w: np.ndarray | None  # (n, q) barycentric weights (None: made at their first use, weights())
     tk: np.ndarray  # (n,) interval starts
     ih: np.ndarray  # (n,) 1 / interval lengths
     coef: np.ndarray  # (n, nu, q) monomial coefficients in s = (t - t_k) * ih
@@ -331,6 +331,13 @@ class _PhasePieces:
     @property
     def n(self) -> int:
         return len(self.tk)
+
+    def weights(self) -> np.ndarray:
+        """Return the barycentric weights (n, q), made at their first use (the fast stepper
+        needs only the monomial coefficients)."""
+        if self.w is None:
+            self.w = _barycentric_weights(self.tt)
+        return self.w
 
     def knot_list(self) -> list[float]:
         """Return the knots as a list of floats (made once)."""
@@ -379,39 +386,43 @@ def _plan_pieces(scheme_name: str, phases: list[PlannedPhase]) -> list[_PhasePie
         tk = all_t[first]
         h = all_t[first + s] - tk  # np.diff of the knots
         if UU.shape[1]:
-            w, ih, coef = _interval_polynomials(tt, UU, tk, h)
+            ih, coef = _interval_polynomials(tt, UU, tk, h)
         else:  # no inputs: only the intervals are used
-            w, ih = np.ones(tt.shape), 1.0 / np.where(h > 0, h, 1.0)
+            ih = 1.0 / np.where(h > 0, h, 1.0)
             coef = np.zeros((len(tt), 0, tt.shape[1]))
         lo = 0
         for i, kt in zip(members, kts):
             hi = lo + len(kt) - 1
-            out[i] = _PhasePieces(kt, tt[lo:hi], UU[lo:hi], w[lo:hi], tk[lo:hi], ih[lo:hi], coef[lo:hi])
+            out[i] = _PhasePieces(kt, tt[lo:hi], UU[lo:hi], None, tk[lo:hi], ih[lo:hi], coef[lo:hi])
             lo = hi
     return out  # type: ignore[return-value]
 
 
 def _interval_polynomials(tt: np.ndarray, UU: np.ndarray, tk: np.ndarray,
-                          h: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Return the intervals' barycentric weights, 1/h and monomial coefficients in their own
-    time s = (t − t_k)/h_k, from the points' times ``tt`` (n, q) and inputs ``UU`` (n, nu, q)."""
+                          h: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Return the intervals' 1/h and monomial coefficients in their own time s = (t − t_k)/h_k,
+    from the points' times ``tt`` (n, q) and inputs ``UU`` (n, nu, q)."""
     q = tt.shape[1]
     ih = 1.0 / np.where(h > 0, h, 1.0)
-    if q > 1:
-        diff = tt[:, :, None] - tt[:, None, :]
-        diff[:, np.arange(q), np.arange(q)] = 1.0
-        w = 1.0 / np.prod(diff, axis=2)
-    else:
-        w = np.ones((len(tt), 1))
     sn = (tt - tk[:, None]) * ih[:, None]  # the points in the interval's own time
     V = sn[:, :, None] ** np.arange(q)[None, None, :]  # (N, q, q)
     coef = np.linalg.solve(V, UU.transpose(0, 2, 1)).transpose(0, 2, 1)
-    return w, ih, coef
+    return ih, coef
+
+
+def _barycentric_weights(tt: np.ndarray) -> np.ndarray:
+    """Return the barycentric weights 1 / Π_{m≠j} (t_j − t_m) of each row's points ``tt`` (n, q)."""
+    q = tt.shape[1]
+    if q == 1:
+        return np.ones((len(tt), 1))
+    diff = tt[:, :, None] - tt[:, None, :]
+    diff[:, np.arange(q), np.arange(q)] = 1.0
+    return 1.0 / np.prod(diff, axis=2)
 
 
 def _barycentric(pp: _PhasePieces, k: int, t: np.ndarray) -> np.ndarray:
     """Return interval k's interpolant at times ``t`` (nu × n), exact at its points."""
-    tt, UU, w = pp.tt[k], pp.UU[k], pp.w[k]
+    tt, UU, w = pp.tt[k], pp.UU[k], pp.weights()[k]
     if len(tt) == 1:
         return np.repeat(UU[:, :1], t.size, axis=1)
     d = t[:, None] - tt[None, :]
