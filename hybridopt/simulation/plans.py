@@ -285,23 +285,27 @@ class PlanInput:
         return _barycentric(pp, k, t)
 
     def segment_data(self, starts: np.ndarray, ends: np.ndarray, phase: int | None = None,
-                     mode: str | None = None) -> np.ndarray:
+                     mode: str | None = None, out: np.ndarray | None = None) -> np.ndarray:
         """Return the fast stepper's data of the segments [starts_j, ends_j] (columns
         ``[t_b; t_k; 1/h_k; lo; hi; coefficients]``, see :mod:`~hybridopt.simulation.step_chunks`):
-        each segment's polynomial is that of the interval its start lies in."""
+        each segment's polynomial is that of the interval its start lies in (written into
+        ``out``, (5 + nu·q) × n, when given)."""
         n = len(starts)
-        D = np.empty((5 + self.nu * self.q, n))
+        D = np.empty((5 + self.nu * self.q, n)) if out is None else out
         D[0] = ends
         if not n:
             return D
         phases = self.plan.phases
         if phase is not None and 0 <= phase < len(phases) and (mode is None or phases[phase].mode == mode):
-            # all in the run's own phase: each start's interval by bisection (a few tens)
+            # all in the run's own phase: each start's interval by bisection (a few tens), the
+            # index clipped to the intervals (as t to the knots)
             pp = self._phases[phase]
             kt, last = pp.knot_list(), pp.n - 1
-            k = [min(max(bisect.bisect_right(kt, t) - 1, 0), last)
-                 for t in np.asarray(starts, float).tolist()]
-            D[1:] = pp.columns(self.nu, self.q)[:, k]
+            ts = starts.tolist() if isinstance(starts, np.ndarray) else list(starts)
+            k = [bisect.bisect_right(kt, t) - 1 for t in ts]
+            if min(k) < 0 or max(k) > last:
+                k = [min(max(j, 0), last) for j in k]
+            np.take(pp.columns(self.nu, self.q), k, axis=1, out=D[1:])
             return D
         starts = np.asarray(starts, float)
         which = self._phases_of(starts, phase, mode)

@@ -324,7 +324,7 @@ def run_segments(run: Any, it: Any, i_stop: int, t_sched: float,
     z0[:nx] = run.x
     z0[nx:] = (run.t, h_try, RUNNING, 0.0, 0.0, h_try, 0.0)
     if planned:
-        Dbuf[:, :n] = inputs.segment_data([run.t, *ends_a[:-1]], ends_a, run.phase, run.mode)
+        inputs.segment_data([run.t, *ends_a[:-1]], ends_a, run.phase, run.mode, out=Dbuf[:, :n])
     else:  # constant inputs: every column [t_b; 0; 1; 0; 1; u] (as segment_columns)
         Dbuf[0, :n] = ends_a
         Dbuf[1:5, :n] = _CONSTANT_ROWS
