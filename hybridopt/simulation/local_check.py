@@ -222,6 +222,7 @@ def phase_replays(model: HybridModel, plan: Plan, sim: SimOptions,
     ``single``: for a plan of one phase, the global replay, which is that phase's replay (the
     same start, mode, inputs and horizon; only its output times differ)."""
     inputs = inputs or plan.inputs()
+    base = {**sim.__dict__, "record_inputs": False}  # each phase's options: these, its own end
     results = []
     for p, ph in enumerate(plan.phases):
         duration = ph.t1 - ph.t0
@@ -238,7 +239,7 @@ def phase_replays(model: HybridModel, plan: Plan, sim: SimOptions,
             continue
         schedule = [ScheduledSwitch(ph.t1, ph.mode, nxt.mode)] if nxt is not None and not guarded else []
         span = duration + (spacing if guarded else 0.0)
-        opts = SimOptions(**{**sim.__dict__, "output_times": (ph.t0 + span,), "record_inputs": False})
+        opts = SimOptions(**{**base, "output_times": (ph.t0 + span,)})
         if single is not None and len(plan.phases) == 1:
             traj = single
         else:

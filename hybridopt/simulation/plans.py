@@ -75,8 +75,8 @@ class PlannedPhase:
     def knot_spacing(self) -> float:
         """The largest distance between adjacent knots of the phase (computed once: a planned
         phase's points are not changed after it is built)."""
-        kt = self.knot_t
-        return float(np.max(np.diff(kt))) if len(kt) > 1 else self.t1 - self.t0
+        kt = self.knot_t.tolist()  # a few tens: in Python (np.max(np.diff(kt)), the same number)
+        return max(b - a for a, b in zip(kt, kt[1:])) if len(kt) > 1 else self.t1 - self.t0
 
 
 @dataclass
