@@ -371,12 +371,16 @@ def growth_rate(t: np.ndarray, dev: np.ndarray, floor: float = 1e-6) -> float:
     # the five windows' masks at once (the same comparisons as window by window)
     lo, hi = starts - 1e-12 * T, starts + 0.25 * T + 1e-12 * T
     wins = (t[None, :] >= lo[:, None]) & (t[None, :] <= hi[:, None]) & (dev > floor)[None, :]
+    logs = None
     for win, count in zip(wins, np.count_nonzero(wins, axis=1).tolist()):
         if count < 3:
             continue
         tw = t[win]
-        if tw.max() > tw.min():  # np.ptp(tw) > 0
-            yw = np.log(dev[win])
+        span = tw.tolist()
+        if max(span) > min(span):  # np.ptp(tw) > 0
+            if logs is None:  # ln dev once (elementwise: the windows' values are the same numbers)
+                logs = np.log(np.maximum(dev, floor))
+            yw = logs[win]
             tw = tw - tw.mean()  # the least-squares slope (np.polyfit's, in closed form)
             best = max(best, float(np.dot(tw, yw - yw.mean()) / np.dot(tw, tw)))
     return best if np.isfinite(best) else 0.0

@@ -28,6 +28,7 @@ global part of the ``verification`` block (its top-level keys) reports:
 
 from __future__ import annotations
 
+import bisect
 import functools
 import os
 import traceback
@@ -72,28 +73,46 @@ def _stretch_states(traj: Trajectory, times: list[np.ndarray]) -> np.ndarray:
     # are in time order and the stretch index never decreases)
     keep = np.ones(len(t), dtype=bool)
     keep[:-1] = (t[1:] > t[:-1]) | (phases[1:] != phases[:-1])
-    bounds = np.searchsorted(phases, np.arange(len(times) + 1)).tolist()
-    out = np.empty((sum(len(tq) for tq in times), X.shape[1]))
-    r = 0
+    rows = np.flatnonzero(keep)
+    tK, XK = t[rows], X[rows]
+    bounds = np.searchsorted(phases[rows], np.arange(len(times) + 1)).tolist()
+    # each query's row among the kept ones: those recorded at the times themselves (output
+    # times), else interpolated below (np.interp, which gives those rows exactly too)
+    ks, spans, r = [], [], 0
     for p, tq in enumerate(times):
         lo, hi = bounds[p], bounds[p + 1]
-        if lo == hi:  # never reached: every row
-            k_all = np.r_[np.diff(t) > 0, True]
-            tt, Xs = t[k_all], X[k_all]
+        if lo == hi:  # never reached: every row (by time)
+            ks.append(np.zeros(len(tq), dtype=np.int64))
         else:
-            sel = keep[lo:hi]
-            tt, Xs = t[lo:hi][sel], X[lo:hi][sel]
-        # the rows recorded at the times themselves (output times), else interpolated
-        # (np.interp, which gives those rows exactly too)
-        k = np.searchsorted(tt, tq)
-        np.minimum(k, len(tt) - 1, out=k)
-        row = out[r:r + len(tq)]
-        np.take(Xs, k, axis=0, out=row)
-        miss = tt[k] != tq
-        if miss.any():
-            for j in range(Xs.shape[1]):
-                row[miss, j] = np.interp(tq[miss], tt, Xs[:, j])
+            k = np.searchsorted(tK[lo:hi], tq)
+            np.minimum(k, hi - lo - 1, out=k)
+            k += lo
+            ks.append(k)
+        spans.append((r, r + len(tq), lo, hi))
         r += len(tq)
+    k_all = np.concatenate(ks) if ks else np.zeros(0, dtype=np.int64)
+    out = XK[k_all]
+    tq_all = np.concatenate(times) if times else np.zeros(0)
+    miss = np.flatnonzero(tK[k_all] != tq_all) if len(tK) else np.arange(len(tq_all))
+    if miss.size or any(lo == hi for _, _, lo, hi in spans):
+        pos = miss.tolist()
+        for (a, b, lo, hi), tq in zip(spans, times):
+            if lo == hi:  # every row, duplicate times dropped
+                k_any = np.r_[np.diff(t) > 0, True]
+                tt, Xs = t[k_any], X[k_any]
+                k = np.minimum(np.searchsorted(tt, tq), len(tt) - 1)
+                row = Xs[k]
+                m = tt[k] != tq
+                if m.any():
+                    for j in range(Xs.shape[1]):
+                        row[m, j] = np.interp(tq[m], tt, Xs[:, j])
+                out[a:b] = row
+                continue
+            sel = [i - a for i in pos[bisect.bisect_left(pos, a):bisect.bisect_left(pos, b)]]
+            if sel:
+                tt, Xs = tK[lo:hi], XK[lo:hi]
+                for j in range(Xs.shape[1]):
+                    out[a:b][sel, j] = np.interp(tq[sel], tt, Xs[:, j])
     return out
 
 
