@@ -313,14 +313,13 @@ def run_segments(run: Any, it: Any, i_stop: int, t_sched: float,
     trial steps taken, status: DONE, FROZEN or UNFINISHED). The segments start at ``run.t``
     and end at the run's next stops (skipping stops within 1e-14, as the Python loop does), at
     most at ``t_sched``."""
-    C = SEGMENTS_PER_CALL
     ends_a, rec = _segment_ends(run, i_stop, min(t_sched, run.t_end))
     n = len(ends_a)
     nx, nu, inputs = run.model.nx, run.model.nu, run.inputs
     planned = nu and hasattr(inputs, "segment_data")
     q = int(inputs.q) if planned else 1
     F = _chunk(run, it, q)
-    z0, Dbuf = F.args[0], F.args[1].reshape(-1, C, order="F")  # views of the bound buffers
+    z0, Dbuf = F.args[0], F.segment_columns  # views of the bound buffers
     z0[:nx] = run.x
     z0[nx:] = (run.t, h_try, RUNNING, 0.0, 0.0, h_try, 0.0)
     if planned:
@@ -382,6 +381,7 @@ def _chunk(run: Any, it: Any, q: int) -> Buffered:
         F = run.integrators[key] = Buffered(chunk_function(
             it.step, it.phi, it.c, run.model.nx, run.model.nu, q, opt.atol, opt.rtol, opt.max_step,
             opt.event_tol, TRIALS_PER_CALL, SEGMENTS_PER_CALL))
+        F.segment_columns = F.args[1].reshape(-1, SEGMENTS_PER_CALL, order="F")  # a view of D's buffer
     return F
 
 
@@ -397,7 +397,7 @@ def _crossing(run: Any, it: Any, E: np.ndarray, start: float,
     bps = run.stop_table.breakpoints
     if bps and bisect.bisect_right(bps, start) != bisect.bisect_right(bps, t):
         return None
-    k = int(np.argmax(E[9 + nx + ng:]))
+    k = 0 if ng == 1 else int(np.argmax(E[9 + nx + ng:]))  # the one-hot crossing guard
     return float(E[7]), it.guard_names[k], (E[9:9 + nx].copy(), E[9 + nx:9 + nx + ng].copy())
 
 
