@@ -138,7 +138,7 @@ def simulate_hybrid(
         raise ValueError(f"unknown mode {mode!r}; the model's modes are: {', '.join(model.modes)}")
     if duration <= 0:
         raise ValueError(f"duration must be positive, found {duration}")
-    x = np.asarray(x0, dtype=float).ravel().copy()
+    x = np.array(x0, dtype=float).ravel()  # a copy
     if x.size != model.nx:
         raise ValueError(f"initial state has {x.size} entries, the model has {model.nx} states")
     return _HybridRun(model, x, mode, t0, duration, inputs or ZeroInput(model.nu), schedule,
@@ -222,7 +222,9 @@ class _HybridRun:
         out_times = _output_times(opt, t0, duration)
         bps = getattr(inputs, "breakpoints", None)
         t_end = self.t_end
-        inside = [] if bps is None else [b for b in np.asarray(bps, dtype=float).tolist() if t0 < b < t_end]
+        #: the inputs' breakpoints as floats (a list: bisected by the fast path)
+        self.breakpoint_list = [] if bps is None else np.asarray(bps, dtype=float).ravel().tolist()
+        inside = [b for b in self.breakpoint_list if t0 < b < t_end]
         #: the times no step crosses, ascending (a list: read one at a time by the loops)
         self.stops = distinct_ascending(out_times + inside)
         self.out_set = set(out_times)

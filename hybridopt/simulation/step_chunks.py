@@ -276,8 +276,7 @@ def _segment_ends(run: Any, i_stop: int, last: float) -> tuple[list[float], list
     C, stops, t_end, t = SEGMENTS_PER_CALL, run.stops, run.t_end, run.t
     tab = run.stop_table
     if tab is None:
-        bps = getattr(run.inputs, "breakpoints", None)
-        tab = run.stop_table = StopTable(stops, run.out_times, t_end, [] if bps is None else list(bps))
+        tab = run.stop_table = StopTable(stops, run.out_times, t_end, run.breakpoint_list)
     n_stops = len(stops)
     j0 = max(i_stop, bisect.bisect_right(stops, t + 1e-14))
     m = min(C, n_stops - j0)
