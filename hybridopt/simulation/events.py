@@ -32,6 +32,7 @@ after every step) until the free dynamics would move the state off the surface (
 
 from __future__ import annotations
 
+import bisect
 import math
 from collections.abc import Callable, Sequence
 
@@ -498,8 +499,7 @@ class _HybridRun:
             t_sched = self.scheduled_limit(it)
             if t_sched is None:
                 continue
-            while i_stop < len(self.stops) and self.stops[i_stop] <= self.t + 1e-14:
-                i_stop += 1
+            i_stop = bisect.bisect_right(self.stops, self.t + 1e-14, i_stop)  # past the stops reached
             t_next_stop = self.stops[i_stop] if i_stop < len(self.stops) else self.t_end
             t_limit = min(t_next_stop, t_sched, self.t_end)
             budget = step_chunks.TRIALS_PER_CALL + 8  # the call's trial columns, at most

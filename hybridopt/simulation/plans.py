@@ -376,12 +376,15 @@ def _plan_pieces(scheme_name: str, phases: list[PlannedPhase]) -> list[_PhasePie
         else:
             groups.setdefault(ph.stride, []).append(i)
     for s, members in groups.items():
-        offsets = scheme_of_points(scheme_name, s).input_points(0)  # the same in every interval
+        offsets = _input_offsets(scheme_name, s)  # the same in every interval
         kts = [phases[i].points_t[::s] for i in members]
         # the members' points end to end, indexed at once: interval k of a member starts at its
         # point k·s (its knot k) and interpolates the points k·s + offsets
-        base = np.cumsum([0] + [len(phases[i].points_t) for i in members[:-1]])
-        first = np.concatenate([b + s * np.arange(len(kt) - 1) for b, kt in zip(base.tolist(), kts)])
+        starts, b = [], 0
+        for i, kt in zip(members, kts):
+            starts.extend(range(b, b + s * (len(kt) - 1), s))
+            b += len(phases[i].points_t)
+        first = np.array(starts, dtype=np.int64)
         all_t = np.concatenate([phases[i].points_t for i in members])
         idx = first[:, None] + offsets[None, :]
         tt = all_t[idx]  # (n, q)
@@ -400,6 +403,14 @@ def _plan_pieces(scheme_name: str, phases: list[PlannedPhase]) -> list[_PhasePie
             out[i] = _PhasePieces(kt, tt[lo:hi], UU[lo:hi], None, tk[lo:hi], ih[lo:hi], coef[lo:hi])
             lo = hi
     return out  # type: ignore[return-value]
+
+
+@functools.lru_cache(maxsize=32)
+def _input_offsets(scheme_name: str, stride: int) -> np.ndarray:
+    """Return the point offsets in an interval that the scheme's input interpolant passes through."""
+    offsets = scheme_of_points(scheme_name, stride).input_points(0)
+    offsets.flags.writeable = False  # shared
+    return offsets
 
 
 def _interval_polynomials(tt: np.ndarray, UU: np.ndarray, tk: np.ndarray,
