@@ -3,6 +3,7 @@ event root finding in CasADi) and of the plan interpolant it evaluates."""
 
 from __future__ import annotations
 
+import bisect
 import math
 
 import numpy as np
@@ -10,9 +11,9 @@ import pytest
 from test_simulation import H0, E, G, ball, brick  # the ball and the friction brick of the simulators' tests
 
 from hybridopt.models import HybridModel
-from hybridopt.simulation import events, time_stepping
+from hybridopt.simulation import events, step_chunks, time_stepping
 from hybridopt.simulation.events import SimOptions, simulate_hybrid
-from hybridopt.simulation.local_check import linear_growth_rate, phase_replays
+from hybridopt.simulation.local_check import growth_rate, linear_growth_rate, phase_replays
 from hybridopt.simulation.plans import Plan, PlanInput, PlannedPhase
 from hybridopt.simulation.time_stepping import QPOptions, TimeStepper
 from hybridopt.simulation.verify import VerifyOptions, _replay
@@ -318,3 +319,117 @@ def test_steps_in_sequence_are_the_steps_one_by_one(monkeypatch, block):
     steps = math.floor(v0 / a)
     assert X[0, -1] == pytest.approx(0.01 * (steps * v0 - a * steps * (steps + 1) / 2), abs=1e-9)
     assert imp[0, 0] == pytest.approx(2.0 * G * 0.01, abs=1e-9)  # m g h: the weight's impulse
+
+
+# -- the replay's bookkeeping in Python lists: the same numbers as the array versions -----------
+
+
+def _unique_reference(a: np.ndarray) -> np.ndarray:
+    s = np.sort(np.ravel(a))
+    keep = np.ones(s.size, dtype=bool)
+    keep[1:] = s[1:] != s[:-1]
+    return s[keep]
+
+
+@pytest.mark.parametrize("size", [0, 1, 7, 60, events.SMALL_SORT + 50])
+def test_unique_sorted_is_sort_and_dedupe(size):
+    """``unique_sorted`` (Python's sort up to SMALL_SORT, NaN or larger by np.sort) and
+    ``distinct_ascending`` give the sorted distinct values, dtype kept, NaN last."""
+    rng = np.random.default_rng(size)
+    a = np.round(rng.uniform(-2.0, 2.0, size), 1)  # many duplicates
+    for arr in (a, a.astype(np.int64), np.r_[a, np.nan, np.nan]):
+        got, ref = events.unique_sorted(arr), _unique_reference(arr)
+        assert got.dtype == arr.dtype and np.array_equal(got, ref, equal_nan=True)
+    assert events.distinct_ascending(a.tolist()) == _unique_reference(a).tolist()
+    nan = events.distinct_ascending([1.0, math.nan, 0.5, 1.0])
+    assert nan[:2] == [0.5, 1.0] and math.isnan(nan[2])
+
+
+class _Run:
+    """The attributes of an event simulator's run that ``_segment_ends`` reads."""
+
+    def __init__(self, stops, out_times, t, t_end):
+        self.stops, self.out_times, self.out_set = stops, out_times, set(out_times)
+        self.t, self.t_end, self.inputs, self.stop_table, self.breakpoint_list = t, t_end, None, None, []
+
+
+def _ends_reference(run, i_stop, last):
+    """The Python loop's segment ends, stop by stop (step_chunks' own slow path)."""
+    out, cur, j, stops = [], run.t, i_stop, run.stops
+    while len(out) < step_chunks.SEGMENTS_PER_CALL and cur < run.t_end - 1e-14 and (not out or last > cur + 1e-14):
+        while j < len(stops) and stops[j] <= cur + 1e-14:
+            j += 1
+        cur = min(stops[j] if j < len(stops) else run.t_end, last)
+        out.append(cur)
+        if cur >= last:
+            break
+    return out, [tk in run.out_set or abs(tk - run.t_end) < 1e-14 for tk in out]
+
+
+def test_segment_ends_by_bisection_are_the_loops():
+    """The fast window of stops (bisection in the stop table) gives the loop's segment ends and
+    recorded flags: from any start, with ``last`` between, on or within 1e-14 of a stop, with
+    stops closer than 1e-14 (read stop by stop) and more stops than a call takes."""
+    knots = np.linspace(0.0, 2.0, 81)[1:-1].tolist()
+    out_times = np.linspace(0.0, 2.0, 31)[1:].tolist()
+    stops = events.distinct_ascending(knots + out_times + [0.5 + 5e-15])  # one pair within 1e-14
+    for t in (0.0, 0.26, 0.5, 1.0, 1.97):
+        for last in (2.0, 0.7, 0.75, 0.75 + 5e-15, 1.98, 0.5 + 5e-15):
+            run = _Run(stops, out_times, t, 2.0)
+            i_stop = bisect.bisect_right(stops, t + 1e-14)
+            ends, rec = step_chunks._segment_ends(run, i_stop, last)
+            assert (ends, rec) == _ends_reference(run, i_stop, last), (t, last)
+
+
+def test_segment_data_of_a_phase_by_bisection_is_the_general_one():
+    """Within the run's own phase (bisected, into a given buffer) the segment columns are those
+    found by phase lookup, starts past the last knot (a phase replay's overrun) included."""
+    t = np.linspace(0.0, 1.0, 11)
+    plan = Plan(["x", "v"], ["u"], "trapezoidal",
+                [PlannedPhase(0, "free", t, np.zeros((2, 11)), np.sin(3 * t)[None, :]),
+                 PlannedPhase(1, "free", 1 + t, np.zeros((2, 11)), np.cos(3 * t)[None, :])])
+    inputs = PlanInput(plan)
+    starts = [1.0, 1.05, 1.3, 1.999, 2.0, 2.04]
+    out = np.full((5 + inputs.q, len(starts)), np.nan)
+    D = inputs.segment_data(starts, [s + 0.01 for s in starts], 1, "free", out=out)
+    assert D is out
+    assert np.array_equal(D, inputs.segment_data(np.array(starts), np.array(starts) + 0.01, 1, None))
+
+
+def _growth_reference(t, dev, floor=1e-6):
+    """growth_rate window by window, as first written."""
+    T = t[-1] - t[0]
+    best = -np.inf
+    for start in t[0] + T * np.linspace(0.5, 0.75, 5):
+        win = (t >= start - 1e-12 * T) & (t <= start + 0.25 * T + 1e-12 * T) & (dev > floor)
+        if np.count_nonzero(win) >= 3 and np.ptp(t[win]) > 0:
+            tw, yw = t[win], np.log(dev[win])
+            tw = tw - tw.mean()
+            best = max(best, float(np.dot(tw, yw - yw.mean()) / np.dot(tw, tw)))
+    return best if np.isfinite(best) else 0.0
+
+
+def test_growth_rate_is_the_window_by_window_slope_bit_for_bit():
+    """The windows' masks at once and ln dev once give the same float as window by window,
+    with values under the floor (and zeros) left out."""
+    rng = np.random.default_rng(3)
+    for n in (5, 40, 97):
+        t = np.sort(rng.uniform(0.0, 3.0, n))
+        dev = np.exp(rng.normal(0.0, 2.0, n) + 1.3 * t)
+        dev[rng.integers(0, n, n // 4)] = 0.0
+        assert growth_rate(t, dev) == _growth_reference(t, dev)
+
+
+def test_eigenvalue_maxima_are_cached_per_matrix():
+    """Distinct Jacobians are eigen-decomposed once a model (the cache emptied at its bound);
+    the maximum is that of np.linalg.eigvals over the stack."""
+    from hybridopt.simulation import local_check
+
+    model = oscillator().bind()
+    A = np.array([[[0.0, 1.0], [-1.0, 0.0]], [[0.0, 1.0], [2.0, 0.0]], [[0.0, 1.0], [-1.0, 0.0]]])
+    ref = float(np.max(np.linalg.eigvals(A).real))
+    assert local_check._max_real_eig(model, A) == ref == pytest.approx(math.sqrt(2.0), rel=1e-12)
+    store = local_check._CACHE[model][("max Re eig",)]
+    assert len(store) == 2
+    assert local_check._max_real_eig(model, A[:1]) == 0.0  # a centre: eig ±i
+    assert len(store) == 2

@@ -440,3 +440,69 @@ def test_simulate_inputs_from_a_header_only_csv_is_exit_2(ball_dir, tmp_path, ca
     assert main(["simulate", str(BALL), "--inputs", str(csv), "--out", str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err
     assert "row" in err and "internal failure" not in err
+
+
+# -- the global replay's bookkeeping ------------------------------------------------------------
+
+
+def _stretch_reference(traj, times):
+    """_stretch_states stretch by stretch, as first written (one array a stretch)."""
+    t, X, phases = traj.t, traj.x, traj.phases
+    keep = np.ones(len(t), dtype=bool)
+    keep[:-1] = (t[1:] > t[:-1]) | (phases[1:] != phases[:-1])
+    bounds = np.searchsorted(phases, np.arange(len(times) + 1))
+    out = []
+    for p, tq in enumerate(times):
+        lo, hi = bounds[p], bounds[p + 1]
+        if lo == hi:
+            k_all = np.r_[np.diff(t) > 0, True]
+            tt, Xs = t[k_all], X[k_all]
+        else:
+            tt, Xs = t[lo:hi][keep[lo:hi]], X[lo:hi][keep[lo:hi]]
+        k = np.minimum(np.searchsorted(tt, tq), len(tt) - 1)
+        row = Xs[k]
+        miss = tt[k] != tq
+        for j in range(Xs.shape[1]):
+            row[miss, j] = np.interp(tq[miss], tt, Xs[:, j])
+        out.append(row)
+    return np.vstack(out)
+
+
+@pytest.mark.unit
+def test_stretch_states_gathered_at_once_are_stretch_by_stretch():
+    """The stacked states of every stretch (one gather, interpolation where a planned time is
+    not a recorded row, the last row at an event's duplicate time, a stretch never reached
+    compared by time, times beyond a stretch held at its end) are those stretch by stretch."""
+    from hybridopt.simulation.records import Trajectory
+    from hybridopt.simulation.verify import _stretch_states
+
+    t = np.array([0.0, 0.1, 0.2, 0.3, 0.3, 0.4, 0.5, 0.6, 0.6, 0.7])
+    phases = np.array([0, 0, 0, 0, 1, 1, 1, 1, 2, 2])
+    X = np.column_stack([np.sin(3 * t), t**2, np.arange(10.0)])
+    traj = Trajectory(["a", "b", "c"], [], t, ["m"] * 10, phases, X, np.zeros((10, 0)), [])
+    times = [np.array([0.0, 0.1, 0.15, 0.3]), np.array([0.3, 0.45, 0.5, 0.62]),
+             np.array([0.6, 0.65, 0.7, 0.8]), np.array([0.25, 0.35])]  # stretch 3: never reached
+    got = _stretch_states(traj, times)
+    assert got.shape == (14, 3) and np.array_equal(got, _stretch_reference(traj, times))
+    assert got[3, 2] == 3.0 and got[4, 2] == 4.0  # each side of the event at 0.3: its own stretch's row
+
+
+@pytest.mark.unit
+def test_recorded_source_is_the_resolved_path(tmp_path, monkeypatch):
+    """The problem file's path in the summary is Path.resolve()'s, relative to the directory
+    the solution is verified from (resolved once a path and directory)."""
+    from types import SimpleNamespace
+
+    from hybridopt.simulation.verify import record_source
+
+    (tmp_path / "sub").mkdir()
+    (tmp_path / "sub" / "p.yaml").write_text("name: p\n")
+    (tmp_path / "link").symlink_to(tmp_path / "sub")
+    monkeypatch.chdir(tmp_path)
+    for source in ("link/p.yaml", Path("sub/../sub/p.yaml"), tmp_path / "link" / "p.yaml"):
+        sol = SimpleNamespace(problem=SimpleNamespace(source=source), summary={})
+        record_source(sol)
+        assert sol.summary["source"] == str(Path(source).resolve()) == str((tmp_path / "sub" / "p.yaml").resolve())
+    sol = SimpleNamespace(problem=SimpleNamespace(source="sub/p.yaml"), summary={"source": "kept"})
+    record_source(sol)
+    assert sol.summary["source"] == "kept"
