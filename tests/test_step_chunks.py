@@ -356,7 +356,8 @@ class _Run:
 def _ends_reference(run, i_stop, last):
     """The Python loop's segment ends, stop by stop (step_chunks' own slow path)."""
     out, cur, j, stops = [], run.t, i_stop, run.stops
-    while len(out) < step_chunks.SEGMENTS_PER_CALL and cur < run.t_end - 1e-14 and (not out or last > cur + 1e-14):
+    C = step_chunks.SEGMENTS_PER_CALL
+    while len(out) < C and cur < run.t_end - 1e-14 and (not out or last > cur + 1e-14):
         while j < len(stops) and stops[j] <= cur + 1e-14:
             j += 1
         cur = min(stops[j] if j < len(stops) else run.t_end, last)

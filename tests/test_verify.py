@@ -502,7 +502,8 @@ def test_recorded_source_is_the_resolved_path(tmp_path, monkeypatch):
     for source in ("link/p.yaml", Path("sub/../sub/p.yaml"), tmp_path / "link" / "p.yaml"):
         sol = SimpleNamespace(problem=SimpleNamespace(source=source), summary={})
         record_source(sol)
-        assert sol.summary["source"] == str(Path(source).resolve()) == str((tmp_path / "sub" / "p.yaml").resolve())
+        target = (tmp_path / "sub" / "p.yaml").resolve()
+        assert sol.summary["source"] == str(Path(source).resolve()) == str(target)
     sol = SimpleNamespace(problem=SimpleNamespace(source="sub/p.yaml"), summary={"source": "kept"})
     record_source(sol)
     assert sol.summary["source"] == "kept"
