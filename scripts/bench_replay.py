@@ -7,7 +7,7 @@ the CLI, and the phase replays; for a contact-implicit one the QP-step replay), 
 median of ``--repeat`` runs in one process (the first run builds the CasADi Functions);
 the share is verify / (solve + verify). A cProfile of the verification of one config
 (``--profile NAME``: a warm one, after a first that builds the Functions; ``--cold``: that
-first) shows where it goes.
+first; ``BENCH_SORT=tottime``: sorted by own time) shows where it goes.
 
     python scripts/bench_replay.py [--repeat 3] [--only hopper,ball] [--profile hopper [--cold]]
 """
@@ -67,7 +67,7 @@ def main() -> None:
         prof.enable()
         attach_verification(solution, verify_options(problem))
         prof.disable()
-        pstats.Stats(prof).sort_stats("cumulative").print_stats(25)
+        pstats.Stats(prof).sort_stats(os.environ.get("BENCH_SORT", "cumulative")).print_stats(25)
         return
     print(f"# load average {os.getloadavg()[0]:.1f}, median of {args.repeat}")
     print(f"{'config':26s} {'solve s':>8s} {'verify ms':>9s} {'share':>6s}  ok")
