@@ -159,7 +159,7 @@ def unique_sorted(a: np.ndarray) -> np.ndarray:
     a = np.ravel(a)
     if a.size <= SMALL_SORT:
         values = sorted(a.tolist())
-        if not any(v != v for v in values):  # no NaN (np.sort puts those last)
+        if not any(map(math.isnan, values)):  # no NaN (np.sort puts those last)
             return np.array([v for v, before in zip(values, [None, *values]) if v != before], dtype=a.dtype)
     s = np.sort(a)
     if s.size < 2:
