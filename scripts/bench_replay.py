@@ -7,7 +7,7 @@ the CLI, and the phase replays; for a contact-implicit one the QP-step replay), 
 median of ``--repeat`` runs in one process (the first run builds the CasADi Functions);
 the share is verify / (solve + verify). A cProfile of the verification of one config
 (``--profile NAME``: a warm one, after a first that builds the Functions; ``--cold``: that
-first) shows where it goes.
+first; ``BENCH_SORT=tottime``: sorted by own time) shows where it goes.
 
     python scripts/bench_replay.py [--repeat 3] [--only hopper,ball] [--profile hopper [--cold]]
 """

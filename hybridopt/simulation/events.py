@@ -32,6 +32,7 @@ after every step) until the free dynamics would move the state off the surface (
 
 from __future__ import annotations
 
+import bisect
 import math
 from collections.abc import Callable, Sequence
 
@@ -138,23 +139,35 @@ def simulate_hybrid(
         raise ValueError(f"unknown mode {mode!r}; the model's modes are: {', '.join(model.modes)}")
     if duration <= 0:
         raise ValueError(f"duration must be positive, found {duration}")
-    x = np.asarray(x0, dtype=float).ravel().copy()
+    x = np.array(x0, dtype=float).ravel()  # a copy
     if x.size != model.nx:
         raise ValueError(f"initial state has {x.size} entries, the model has {model.nx} states")
     return _HybridRun(model, x, mode, t0, duration, inputs or ZeroInput(model.nu), schedule,
                       options or SimOptions(), _integrators(model) if cache is None else cache).run()
 
 
+#: arrays up to this size are sorted by Python's list sort in :func:`unique_sorted`
+SMALL_SORT = 256
+
+
 def unique_sorted(a: np.ndarray) -> np.ndarray:
-    """Return the distinct values of ``a`` ascending (``np.unique`` without its first-call
-    import of ``numpy.ma``, 15–20 ms in a fresh process)."""
-    a = np.sort(np.ravel(a))
-    if a.size < 2:
-        return a
-    keep = np.empty(a.size, dtype=bool)
+    """Return the distinct values of ``a`` ascending, as ``np.unique`` (of the same dtype).
+
+    Without ``np.unique`` (its first call imports ``numpy.ma``, 15–20 ms in a fresh process);
+    a small array (a phase's knots, a plan's times) by Python's list sort, as ``np.sort``
+    costs 10–20 µs a call between the solver's work against a few µs."""
+    a = np.ravel(a)
+    if a.size <= SMALL_SORT:
+        values = sorted(a.tolist())
+        if not any(map(math.isnan, values)):  # no NaN (np.sort puts those last)
+            return np.array([v for v, before in zip(values, [None, *values]) if v != before], dtype=a.dtype)
+    s = np.sort(a)
+    if s.size < 2:
+        return s
+    keep = np.empty(s.size, dtype=bool)
     keep[0] = True
-    np.not_equal(a[1:], a[:-1], out=keep[1:])
-    return a[keep]
+    np.not_equal(s[1:], s[:-1], out=keep[1:])
+    return s[keep]
 
 
 def _integrators(model: HybridModel) -> dict:
@@ -163,21 +176,30 @@ def _integrators(model: HybridModel) -> dict:
     return model._functions.setdefault(("simulation integrators",), {})
 
 
-def _output_times(opt: SimOptions, t0: float, duration: float) -> np.ndarray:
-    """Return the times a trajectory records (besides events), ending exactly at t0 + duration."""
+def distinct_ascending(values: list[float]) -> list[float]:
+    """Return the distinct values of a list of floats ascending (:func:`unique_sorted` of a
+    list, in Python: the simulator's stops are read one at a time)."""
+    values = sorted(values)
+    if any(map(math.isnan, values)):  # np.sort's order (NaN last)
+        return unique_sorted(np.array(values, dtype=float)).tolist()
+    return [v for v, before in zip(values, [None, *values]) if v != before]
+
+
+def _output_times(opt: SimOptions, t0: float, duration: float) -> list[float]:
+    """Return the times a trajectory records (besides events), ending exactly at t0 + duration
+    (ascending, a list)."""
     t_end = t0 + duration
     if opt.output_times is not None and len(opt.output_times) == 1:  # one (a phase replay's end)
         v = float(opt.output_times[0])
-        out_times = np.array([v] if t0 < v < t_end else [], dtype=float)
-    elif opt.output_times is not None:
-        out_times = unique_sorted(np.asarray(opt.output_times, dtype=float))
-        out_times = out_times[(out_times > t0) & (out_times < t_end)]
+        out_times = [v] if t0 < v < t_end else []
+    elif opt.output_times is not None:  # those inside (t0, t_end), distinct (no NaN: not inside)
+        out_times = distinct_ascending([v for v in map(float, opt.output_times) if t0 < v < t_end])
     else:
         dt_out = opt.output_dt or duration / 200
         n_out = max(1, int(math.floor(duration / dt_out + 1e-9)))
-        out_times = t0 + dt_out * np.arange(1, n_out + 1)
-    if out_times.size == 0 or out_times[-1] < t_end - 1e-12:
-        out_times = np.append(out_times, t_end)
+        out_times = (t0 + dt_out * np.arange(1, n_out + 1)).tolist()
+    if not out_times or out_times[-1] < t_end - 1e-12:
+        out_times.append(t_end)
     out_times[-1] = min(out_times[-1], t_end)
     return out_times
 
@@ -199,11 +221,15 @@ class _HybridRun:
         self.x, self.mode, self.t, self.phase = x, mode, t0, 0
         self.t_end = t0 + duration
         out_times = _output_times(opt, t0, duration)
-        bps = np.asarray(getattr(inputs, "breakpoints", np.zeros(0)), dtype=float)
+        bps = getattr(inputs, "breakpoints", None)
+        t_end = self.t_end
+        #: the inputs' breakpoints as floats (a list: bisected by the fast path)
+        self.breakpoint_list = [] if bps is None else np.asarray(bps, dtype=float).ravel().tolist()
+        inside = [b for b in self.breakpoint_list if t0 < b < t_end]
         #: the times no step crosses, ascending (a list: read one at a time by the loops)
-        self.stops = unique_sorted(np.concatenate([out_times, bps[(bps > t0) & (bps < self.t_end)]])).tolist()
-        self.out_set = set(out_times.tolist())
-        self.out_times = out_times
+        self.stops = distinct_ascending(out_times + inside)
+        self.out_set = set(out_times)
+        self.out_times = out_times  # ascending, distinct: a list
         self.stop_table: step_chunks.StopTable | None = None  # the fast path's, built at its first call
         self.pending = list(schedule)
         self.integrators = integrators  # by (mode, method); may outlive this run
@@ -473,8 +499,7 @@ class _HybridRun:
             t_sched = self.scheduled_limit(it)
             if t_sched is None:
                 continue
-            while i_stop < len(self.stops) and self.stops[i_stop] <= self.t + 1e-14:
-                i_stop += 1
+            i_stop = bisect.bisect_right(self.stops, self.t + 1e-14, i_stop)  # past the stops reached
             t_next_stop = self.stops[i_stop] if i_stop < len(self.stops) else self.t_end
             t_limit = min(t_next_stop, t_sched, self.t_end)
             budget = step_chunks.TRIALS_PER_CALL + 8  # the call's trial columns, at most

@@ -26,6 +26,7 @@ end on a guard within one knot spacing of the end (``terminal``), but no guard m
 
 from __future__ import annotations
 
+import math
 import weakref
 from dataclasses import dataclass
 from typing import Any
@@ -154,16 +155,21 @@ def state_scale(plan: Plan) -> np.ndarray:
 
 def estimate_block(model: HybridModel, errors: list[PhaseLocalError]) -> dict[str, Any]:
     """Return summary.json's per-phase discretization error estimate from the local errors."""
+    return _estimate(model, errors, [np.abs(pe.errors) for pe in errors])
+
+
+def _estimate(model: HybridModel, errors: list[PhaseLocalError],
+              abs_errors: list[np.ndarray]) -> dict[str, Any]:
+    """:func:`estimate_block` from the errors' magnitudes ``abs_errors`` (one array a phase)."""
     phases = []
-    for pe in errors:
+    for pe, a in zip(errors, abs_errors):
         if pe.intervals == 0:
             phases.append({"phase": pe.index, "mode": pe.mode, "intervals": 0, "max_local_error": 0.0})
             continue
-        a = np.abs(pe.errors)
-        j, k = np.unravel_index(int(np.argmax(a)), a.shape)
+        j, k = divmod(int(np.argmax(a)), a.shape[1])
         phases.append({"phase": pe.index, "mode": pe.mode, "intervals": pe.intervals,
                        "max_local_error": float(a[j, k]), "state": model.state_names[j],
-                       "interval": int(k), "t": [float(pe.knot_t[k]), float(pe.knot_t[k + 1])],
+                       "interval": k, "t": [float(pe.knot_t[k]), float(pe.knot_t[k + 1])],
                        "summed_local_error": float(np.max(np.sum(a, axis=1)))})
     return {"estimator": ESTIMATOR, "phases": phases,
             "max_local_error": max((p["max_local_error"] for p in phases), default=0.0)}
@@ -175,10 +181,10 @@ def local_check(model: HybridModel, plan: Plan, errors: list[PhaseLocalError], a
     names = model.state_names
     tol = atol + rtol * state_scale(plan)
     failures = []
-    for pe in errors:
+    abs_errors = [np.abs(pe.errors) for pe in errors]
+    for pe, a in zip(errors, abs_errors):
         if pe.intervals == 0:
             continue
-        a = np.abs(pe.errors)
         summed = np.sum(a, axis=1)
         for j in np.flatnonzero(summed > tol):
             k = int(np.argmax(a[j]))
@@ -189,7 +195,7 @@ def local_check(model: HybridModel, plan: Plan, errors: list[PhaseLocalError], a
                 "interval_error": float(pe.errors[j, k]),
                 "ratio": float(summed[j] / tol[j])})
     failures.sort(key=lambda f: -f["ratio"])
-    est = estimate_block(model, errors)
+    est = _estimate(model, errors, abs_errors)
     ok = not failures
     if ok:
         worst = max(est["phases"], key=lambda p: p["max_local_error"], default=None)
@@ -216,6 +222,7 @@ def phase_replays(model: HybridModel, plan: Plan, sim: SimOptions,
     ``single``: for a plan of one phase, the global replay, which is that phase's replay (the
     same start, mode, inputs and horizon; only its output times differ)."""
     inputs = inputs or plan.inputs()
+    base = {**sim.__dict__, "record_inputs": False}  # each phase's options: these, its own end
     results = []
     for p, ph in enumerate(plan.phases):
         duration = ph.t1 - ph.t0
@@ -232,7 +239,7 @@ def phase_replays(model: HybridModel, plan: Plan, sim: SimOptions,
             continue
         schedule = [ScheduledSwitch(ph.t1, ph.mode, nxt.mode)] if nxt is not None and not guarded else []
         span = duration + (spacing if guarded else 0.0)
-        opts = SimOptions(**{**sim.__dict__, "output_times": (ph.t0 + span,), "record_inputs": False})
+        opts = SimOptions(**{**base, "output_times": (ph.t0 + span,)})
         if single is not None and len(plan.phases) == 1:
             traj = single
         else:
@@ -284,13 +291,40 @@ def _jacobian(model: HybridModel, mode: str, n: int) -> Buffered:
     return Buffered(ca.Function("A", [x, u], [ca.densify(ca.jacobian(f(x, u), x))]).map(n))
 
 
-def _distinct(A: np.ndarray) -> np.ndarray:
-    """Return the distinct matrices of the stack ``A`` (n, r, c), in sorted order."""
-    flat = A.reshape(len(A), -1)
-    s = flat[np.lexsort(flat.T[::-1])]
-    keep = np.ones(len(s), dtype=bool)
-    keep[1:] = np.any(s[1:] != s[:-1], axis=1)
-    return s[keep].reshape(-1, *A.shape[1:])
+#: entries of a model's cache of eigenvalue maxima before it is emptied (a bound on its memory)
+EIG_CACHE_SIZE = 4096
+
+
+def _max_real_eig(model: HybridModel, A: np.ndarray) -> float:
+    """Return max over the stack ``A`` (n, nx, nx) of the largest real part of each matrix's
+    eigenvalues (NaN when one is); each distinct matrix's eigenvalues computed once a model
+    (a free flight's Jacobian is the same at every knot of every plan)."""
+    store = _CACHE.setdefault(model, {}).setdefault(("max Re eig",), {})
+    keys = [a.tobytes() for a in A]
+    new = {k: a for k, a in zip(keys, A) if k not in store}
+    if new:
+        if len(store) + len(new) > EIG_CACHE_SIZE:
+            store.clear()
+        ev = np.linalg.eigvals(np.array(list(new.values()))).real  # one batched eig
+        store.update(zip(new, np.max(ev, axis=1).tolist()))
+    rates = [store[k] for k in dict.fromkeys(keys)]
+    return math.nan if any(r != r for r in rates) else max(rates)
+
+
+def _constant_jacobian(model: HybridModel, mode: str) -> np.ndarray | None:
+    """Return ∂f/∂x of ``mode`` when it depends on neither x nor u (affine dynamics, a free
+    flight), else None (decided once a model)."""
+    def build() -> np.ndarray | None:
+        J = ca.jacobian(model.dynamics_function(mode)(model.x, model.u), model.x)
+        if ca.depends_on(J, ca.vertcat(model.x, model.u)):
+            return None
+        return np.array(ca.Function("A", [model.x, model.u], [ca.densify(J)])(
+            np.zeros(model.nx), np.zeros(model.nu)), dtype=float).reshape(model.nx, model.nx)
+    store = _CACHE.setdefault(model, {})
+    key = ("constant A", mode)
+    if key not in store:
+        store[key] = build()
+    return store[key]
 
 
 def linear_growth_rate(model: HybridModel, plan: Plan) -> float:
@@ -303,15 +337,19 @@ def linear_growth_rate(model: HybridModel, plan: Plan) -> float:
         U = ph.points_U if ph.points_U.size else np.zeros((model.nu, len(ph.points_t)))
         knots.setdefault(ph.mode, []).append((ph.points_X[:, ::s], U[:, ::s]))
     for mode, parts in knots.items():
-        X, U = np.hstack([p[0] for p in parts]), np.hstack([p[1] for p in parts])
-        n = X.shape[1]
+        n = sum(p[0].shape[1] for p in parts)
         if n == 0 or nx == 0:
             continue
+        A0 = _constant_jacobian(model, mode)
+        if A0 is not None:  # the same matrix at every knot
+            best = max(best, _max_real_eig(model, A0[None]))
+            continue
+        X, U = np.hstack([p[0] for p in parts]), np.hstack([p[1] for p in parts])
         fn = _cached(model, ("A", mode, n), lambda m=mode, n=n: _jacobian(model, m, n))
         # one call for every knot of the mode (mapped over the columns), one batched eig of
-        # the distinct matrices (a free flight's is the same at every knot)
+        # the distinct matrices not seen before
         A = fn.first(X, U).reshape(nx, n, nx).transpose(1, 0, 2)
-        best = max(best, float(np.max(np.linalg.eigvals(_distinct(A)).real)))
+        best = max(best, _max_real_eig(model, A))
     return best if np.isfinite(best) else 0.0
 
 
@@ -329,10 +367,20 @@ def growth_rate(t: np.ndarray, dev: np.ndarray, floor: float = 1e-6) -> float:
         return 0.0
     T = t[-1] - t[0]
     best = -np.inf
-    for start in t[0] + T * np.linspace(0.5, 0.75, 5):
-        win = (t >= start - 1e-12 * T) & (t <= start + 0.25 * T + 1e-12 * T) & (dev > floor)
-        if np.count_nonzero(win) >= 3 and np.ptp(t[win]) > 0:
-            tw, yw = t[win], np.log(dev[win])
+    starts = t[0] + T * np.linspace(0.5, 0.75, 5)
+    # the five windows' masks at once (the same comparisons as window by window)
+    lo, hi = starts - 1e-12 * T, starts + 0.25 * T + 1e-12 * T
+    wins = (t[None, :] >= lo[:, None]) & (t[None, :] <= hi[:, None]) & (dev > floor)[None, :]
+    logs = None
+    for win, count in zip(wins, np.count_nonzero(wins, axis=1).tolist()):
+        if count < 3:
+            continue
+        tw = t[win]
+        span = tw.tolist()
+        if max(span) > min(span):  # np.ptp(tw) > 0
+            if logs is None:  # ln dev once (elementwise: the windows' values are the same numbers)
+                logs = np.log(np.maximum(dev, floor))
+            yw = logs[win]
             tw = tw - tw.mean()  # the least-squares slope (np.polyfit's, in closed form)
             best = max(best, float(np.dot(tw, yw - yw.mean()) / np.dot(tw, tw)))
     return best if np.isfinite(best) else 0.0

@@ -18,6 +18,7 @@ runs, is beside it.)
 
 from __future__ import annotations
 
+import bisect
 import functools
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -74,8 +75,8 @@ class PlannedPhase:
     def knot_spacing(self) -> float:
         """The largest distance between adjacent knots of the phase (computed once: a planned
         phase's points are not changed after it is built)."""
-        kt = self.knot_t
-        return float(np.max(np.diff(kt))) if len(kt) > 1 else self.t1 - self.t0
+        kt = self.knot_t.tolist()  # a few tens: in Python (np.max(np.diff(kt)), the same number)
+        return max(b - a for a, b in zip(kt, kt[1:])) if len(kt) > 1 else self.t1 - self.t0
 
 
 @dataclass
@@ -257,7 +258,7 @@ class PlanInput:
             pp = self._phases[p]
             t = np.minimum(np.maximum(times[cols], pp.kt[0]), pp.kt[-1])  # np.clip, without its overhead
             k = np.minimum(np.maximum(np.searchsorted(pp.kt, t, side="right") - 1, 0), pp.n - 1)
-            tt, UU, w = pp.tt[k], pp.UU[k], pp.w[k]  # (n, q), (n, nu, q), (n, q)
+            tt, UU, w = pp.tt[k], pp.UU[k], pp.weights()[k]  # (n, q), (n, nu, q), (n, q)
             if tt.shape[1] == 1:
                 out[:, cols] = UU[:, :, 0].T
                 continue
@@ -284,23 +285,32 @@ class PlanInput:
         return _barycentric(pp, k, t)
 
     def segment_data(self, starts: np.ndarray, ends: np.ndarray, phase: int | None = None,
-                     mode: str | None = None) -> np.ndarray:
+                     mode: str | None = None, out: np.ndarray | None = None) -> np.ndarray:
         """Return the fast stepper's data of the segments [starts_j, ends_j] (columns
         ``[t_b; t_k; 1/h_k; lo; hi; coefficients]``, see :mod:`~hybridopt.simulation.step_chunks`):
-        each segment's polynomial is that of the interval its start lies in."""
-        starts = np.asarray(starts, float)
-        n = starts.size
-        D = np.empty((5 + self.nu * self.q, n))
+        each segment's polynomial is that of the interval its start lies in (written into
+        ``out``, (5 + nu·q) × n, when given)."""
+        n = len(starts)
+        D = np.empty((5 + self.nu * self.q, n)) if out is None else out
         D[0] = ends
         if not n:
             return D
         phases = self.plan.phases
         if phase is not None and 0 <= phase < len(phases) and (mode is None or phases[phase].mode == mode):
-            parts: Any = ((phase, slice(None)),)  # all in the run's own phase
-        else:
-            which = self._phases_of(starts, phase, mode)
-            parts = ((p, np.flatnonzero(which == p)) for p in unique_sorted(which).tolist())
-        for p, cols in parts:
+            # all in the run's own phase: each start's interval by bisection (a few tens), the
+            # index clipped to the intervals (as t to the knots)
+            pp = self._phases[phase]
+            kt, last = pp.knot_list(), pp.n - 1
+            ts = starts.tolist() if isinstance(starts, np.ndarray) else list(starts)
+            k = [bisect.bisect_right(kt, t) - 1 for t in ts]
+            if min(k) < 0 or max(k) > last:
+                k = [min(max(j, 0), last) for j in k]
+            np.take(pp.columns(self.nu, self.q), k, axis=1, out=D[1:])
+            return D
+        starts = np.asarray(starts, float)
+        which = self._phases_of(starts, phase, mode)
+        for p in unique_sorted(which).tolist():
+            cols = np.flatnonzero(which == p)
             pp = self._phases[p]
             k = np.searchsorted(pp.kt, starts[cols], side="right") - 1  # clipping t to the knots
             np.minimum(np.maximum(k, 0, out=k), pp.n - 1, out=k)  # and k to the intervals: the same k
@@ -315,15 +325,29 @@ class _PhasePieces:
     kt: np.ndarray  # knots (N + 1,)
     tt: np.ndarray  # (n, q) the interpolated points' times
     UU: np.ndarray  # (n, nu, q) their inputs
-    w: np.ndarray  # (n, q) barycentric weights
+    w: np.ndarray | None  # (n, q) barycentric weights (None: made at their first use, weights())
     tk: np.ndarray  # (n,) interval starts
     ih: np.ndarray  # (n,) 1 / interval lengths
     coef: np.ndarray  # (n, nu, q) monomial coefficients in s = (t - t_k) * ih
     _columns: dict = field(default_factory=dict)  # by q: the segment columns' rows 1.. per interval
+    _knots: list[float] | None = None  # kt as a list (bisected by segment_data)
 
     @property
     def n(self) -> int:
         return len(self.tk)
+
+    def weights(self) -> np.ndarray:
+        """Return the barycentric weights (n, q), made at their first use (the fast stepper
+        needs only the monomial coefficients)."""
+        if self.w is None:
+            self.w = _barycentric_weights(self.tt)
+        return self.w
+
+    def knot_list(self) -> list[float]:
+        """Return the knots as a list of floats (made once)."""
+        if self._knots is None:
+            self._knots = self.kt.tolist()
+        return self._knots
 
     def columns(self, nu: int, q: int) -> np.ndarray:
         """Return rows 1.. of every interval's segment column, ``[t_k; 1/h_k; lo; hi; C]`` with C
@@ -352,48 +376,68 @@ def _plan_pieces(scheme_name: str, phases: list[PlannedPhase]) -> list[_PhasePie
         else:
             groups.setdefault(ph.stride, []).append(i)
     for s, members in groups.items():
-        offsets = scheme_of_points(scheme_name, s).input_points(0)  # the same in every interval
+        offsets = _input_offsets(scheme_name, s)  # the same in every interval
         kts = [phases[i].points_t[::s] for i in members]
-        idxs = [np.arange(len(kt) - 1)[:, None] * s + offsets[None, :] for kt in kts]
-        tt = np.concatenate([phases[i].points_t[idx] for i, idx in zip(members, idxs)])  # (n, q)
-        UU = np.concatenate([phases[i].points_U[:, idx].transpose(1, 0, 2)  # (n, nu, q)
-                             for i, idx in zip(members, idxs)])
-        tk = np.concatenate([kt[:-1] for kt in kts])
-        h = np.concatenate([np.diff(kt) for kt in kts])
+        # the members' points end to end, indexed at once: interval k of a member starts at its
+        # point k·s (its knot k) and interpolates the points k·s + offsets
+        starts, b = [], 0
+        for i, kt in zip(members, kts):
+            starts.extend(range(b, b + s * (len(kt) - 1), s))
+            b += len(phases[i].points_t)
+        first = np.array(starts, dtype=np.int64)
+        all_t = np.concatenate([phases[i].points_t for i in members])
+        idx = first[:, None] + offsets[None, :]
+        tt = all_t[idx]  # (n, q)
+        UU = np.ascontiguousarray(np.concatenate([phases[i].points_U for i in members], axis=1)[:, idx]
+                                  .transpose(1, 0, 2))  # (n, nu, q)
+        tk = all_t[first]
+        h = all_t[first + s] - tk  # np.diff of the knots
         if UU.shape[1]:
-            w, ih, coef = _interval_polynomials(tt, UU, tk, h)
+            ih, coef = _interval_polynomials(tt, UU, tk, h)
         else:  # no inputs: only the intervals are used
-            w, ih = np.ones(tt.shape), 1.0 / np.where(h > 0, h, 1.0)
+            ih = 1.0 / np.where(h > 0, h, 1.0)
             coef = np.zeros((len(tt), 0, tt.shape[1]))
         lo = 0
         for i, kt in zip(members, kts):
             hi = lo + len(kt) - 1
-            out[i] = _PhasePieces(kt, tt[lo:hi], UU[lo:hi], w[lo:hi], tk[lo:hi], ih[lo:hi], coef[lo:hi])
+            out[i] = _PhasePieces(kt, tt[lo:hi], UU[lo:hi], None, tk[lo:hi], ih[lo:hi], coef[lo:hi])
             lo = hi
     return out  # type: ignore[return-value]
 
 
+@functools.lru_cache(maxsize=32)
+def _input_offsets(scheme_name: str, stride: int) -> np.ndarray:
+    """Return the point offsets in an interval that the scheme's input interpolant passes through."""
+    offsets = scheme_of_points(scheme_name, stride).input_points(0)
+    offsets.flags.writeable = False  # shared
+    return offsets
+
+
 def _interval_polynomials(tt: np.ndarray, UU: np.ndarray, tk: np.ndarray,
-                          h: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Return the intervals' barycentric weights, 1/h and monomial coefficients in their own
-    time s = (t − t_k)/h_k, from the points' times ``tt`` (n, q) and inputs ``UU`` (n, nu, q)."""
+                          h: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Return the intervals' 1/h and monomial coefficients in their own time s = (t − t_k)/h_k,
+    from the points' times ``tt`` (n, q) and inputs ``UU`` (n, nu, q)."""
     q = tt.shape[1]
     ih = 1.0 / np.where(h > 0, h, 1.0)
-    if q > 1:
-        diff = tt[:, :, None] - tt[:, None, :]
-        diff[:, np.arange(q), np.arange(q)] = 1.0
-        w = 1.0 / np.prod(diff, axis=2)
-    else:
-        w = np.ones((len(tt), 1))
     sn = (tt - tk[:, None]) * ih[:, None]  # the points in the interval's own time
     V = sn[:, :, None] ** np.arange(q)[None, None, :]  # (N, q, q)
     coef = np.linalg.solve(V, UU.transpose(0, 2, 1)).transpose(0, 2, 1)
-    return w, ih, coef
+    return ih, coef
+
+
+def _barycentric_weights(tt: np.ndarray) -> np.ndarray:
+    """Return the barycentric weights 1 / Π_{m≠j} (t_j − t_m) of each row's points ``tt`` (n, q)."""
+    q = tt.shape[1]
+    if q == 1:
+        return np.ones((len(tt), 1))
+    diff = tt[:, :, None] - tt[:, None, :]
+    diff[:, np.arange(q), np.arange(q)] = 1.0
+    return 1.0 / np.prod(diff, axis=2)
 
 
 def _barycentric(pp: _PhasePieces, k: int, t: np.ndarray) -> np.ndarray:
     """Return interval k's interpolant at times ``t`` (nu × n), exact at its points."""
-    tt, UU, w = pp.tt[k], pp.UU[k], pp.w[k]
+    tt, UU, w = pp.tt[k], pp.UU[k], pp.weights()[k]
     if len(tt) == 1:
         return np.repeat(UU[:, :1], t.size, axis=1)
     d = t[:, None] - tt[None, :]

@@ -246,42 +246,48 @@ def segment_columns(run: Any, starts: np.ndarray, ends: np.ndarray) -> tuple[np.
 
 
 class StopTable:
-    """A run's stops as arrays, built once a run: the stops, the running count of stops within
-    1e-14 of the one before (a window without any is read as it is), and which are recorded
-    (output times and the end)."""
+    """A run's stops, built once a run: the stops and each plus 1e-14 (ascending lists, searched
+    by bisection), the running count of stops within 1e-14 of the one before (a window without
+    any is read as it is), and which are recorded (output times and the end)."""
 
-    __slots__ = ("breakpoints", "close", "out", "stops")
+    __slots__ = ("breakpoints", "close", "out", "plus", "stops")
 
-    def __init__(self, stops: list[float], out_times: np.ndarray, t_end: float, breakpoints: list[float]):
+    def __init__(self, stops: list[float], out_times: list[float], t_end: float, breakpoints: list[float]):
         self.breakpoints = breakpoints  # the inputs' (a plan's knots), ascending
-        self.stops = np.array(stops, dtype=float)
-        close = np.zeros(len(stops), dtype=np.int64)
-        close[1:] = ~(self.stops[1:] > self.stops[:-1] + 1e-14)
-        self.close = np.cumsum(close)
+        self.stops = stops
+        self.plus = [s + 1e-14 for s in stops]  # ascending too (rounding is monotone)
+        close, c = [0], 0
+        for before, s in zip(stops, stops[1:]):
+            if not s > before + 1e-14:
+                c += 1
+            close.append(c)
+        self.close = close
         # the stops equal to an output time (every output time is one of the stops), or the end
-        self.out = np.abs(self.stops - t_end) < 1e-14
-        self.out[np.searchsorted(self.stops, out_times)] = True
+        out = [abs(s - t_end) < 1e-14 for s in stops]
+        for v in out_times:
+            out[bisect.bisect_left(stops, v)] = True
+        self.out = out
 
 
-def _segment_ends(run: Any, i_stop: int, last: float) -> tuple[np.ndarray, np.ndarray]:
+def _segment_ends(run: Any, i_stop: int, last: float) -> tuple[list[float], list[bool]]:
     """Return the ends of the next segments from ``run.t`` (at most ``SEGMENTS_PER_CALL``, the
     last at most ``last``) and whether each is a recorded time: the run's next stops, skipping
-    stops within 1e-14 of the segment's start, as the Python loop does."""
+    stops within 1e-14 of the segment's start, as the Python loop does (lists: a few tens)."""
     C, stops, t_end, t = SEGMENTS_PER_CALL, run.stops, run.t_end, run.t
     tab = run.stop_table
     if tab is None:
-        bps = getattr(run.inputs, "breakpoints", None)
-        tab = run.stop_table = StopTable(stops, run.out_times, t_end, [] if bps is None else list(bps))
+        tab = run.stop_table = StopTable(stops, run.out_times, t_end, run.breakpoint_list)
     n_stops = len(stops)
     j0 = max(i_stop, bisect.bisect_right(stops, t + 1e-14))
     m = min(C, n_stops - j0)
     if m > 0 and tab.close[j0 + m - 1] == tab.close[j0]:  # consecutive stops, none within 1e-14
-        w = tab.stops[j0:j0 + m]
-        stop = np.flatnonzero((w >= t_end - 1e-14) | (w + 1e-14 >= last))  # the loop's exits
-        if stop.size or m == C:
-            n = int(stop[0]) + 1 if stop.size else m
-            ends = w[:n].copy()
-            rec = tab.out[j0:j0 + n].copy()
+        hi = j0 + m
+        # the loop's exits: the first stop at the end, or within 1e-14 of ``last``
+        e = min(bisect.bisect_left(stops, t_end - 1e-14, j0, hi), bisect.bisect_left(tab.plus, last, j0, hi))
+        if e < hi or m == C:
+            n = e - j0 + 1 if e < hi else m
+            ends = stops[j0:j0 + n]
+            rec = tab.out[j0:j0 + n]
             if ends[-1] > last:
                 ends[-1] = last
                 rec[-1] = last in run.out_set or abs(last - t_end) < 1e-14
@@ -295,8 +301,7 @@ def _segment_ends(run: Any, i_stop: int, last: float) -> tuple[np.ndarray, np.nd
         out.append(cur)
         if cur >= last:
             break
-    rec_l = [tk in run.out_set or abs(tk - t_end) < 1e-14 for tk in out]
-    return np.array(out), np.array(rec_l, dtype=bool)
+    return out, [tk in run.out_set or abs(tk - t_end) < 1e-14 for tk in out]
 
 
 def run_segments(run: Any, it: Any, i_stop: int, t_sched: float,
@@ -307,56 +312,51 @@ def run_segments(run: Any, it: Any, i_stop: int, t_sched: float,
     trial steps taken, status: DONE, FROZEN or UNFINISHED). The segments start at ``run.t``
     and end at the run's next stops (skipping stops within 1e-14, as the Python loop does), at
     most at ``t_sched``."""
-    opt, C = run.opt, SEGMENTS_PER_CALL
     ends_a, rec = _segment_ends(run, i_stop, min(t_sched, run.t_end))
     n = len(ends_a)
-    starts = np.empty(n)
-    starts[0] = run.t
-    starts[1:] = ends_a[:-1]
-    D, q = segment_columns(run, starts, ends_a)
-    nx = run.model.nx
-    key = ("rk45 chunk", run.mode, q, opt.atol, opt.rtol, opt.max_step, opt.event_tol,
-           TRIALS_PER_CALL, C)
-    F = run.integrators.get(key)
-    if F is None:
-        F = run.integrators[key] = Buffered(chunk_function(
-            it.step, it.phi, it.c, nx, run.model.nu, q, opt.atol, opt.rtol, opt.max_step,
-            opt.event_tol, TRIALS_PER_CALL, C))
-    z0, Dbuf = F.args[0], F.args[1].reshape(D.shape[0], C, order="F")  # views of the bound buffers
+    nx, nu, inputs = run.model.nx, run.model.nu, run.inputs
+    planned = nu and hasattr(inputs, "segment_data")
+    q = int(inputs.q) if planned else 1
+    F = _chunk(run, it, q)
+    z0, Dbuf = F.args[0], F.segment_columns  # views of the bound buffers
     z0[:nx] = run.x
     z0[nx:] = (run.t, h_try, RUNNING, 0.0, 0.0, h_try, 0.0)
-    Dbuf[:, :n] = D
-    Dbuf[:, n:] = D[:, -1:]  # padding, never reached
+    if planned:
+        inputs.segment_data([run.t, *ends_a[:-1]], ends_a, run.phase, run.mode, out=Dbuf[:, :n])
+    else:  # constant inputs: every column [t_b; 0; 1; 0; 1; u] (as segment_columns)
+        Dbuf[0, :n] = ends_a
+        Dbuf[1:5, :n] = _CONSTANT_ROWS
+        if nu:
+            Dbuf[5:, :n] = np.asarray(inputs(float(run.t)), dtype=float).reshape(nu, 1)
+    Dbuf[:, n:] = Dbuf[:, n - 1:n]  # padding, never reached
     F.args[2][0] = n
     F.run()
     Z = F.res[0].reshape(nx + 7, -1, order="F")  # a view of the chunk's buffer: read before the next call
-    z = Z[:, -1]
-    done = int(z[nx + 4])  # segments finished
-    if done:
-        seg = Z[nx + 4]
-        ended = np.empty(seg.size, dtype=bool)  # the trials that finish a segment
-        ended[0] = seg[0] != 0.0
-        np.not_equal(seg[1:], seg[:-1], out=ended[1:])
-        cols = np.flatnonzero(ended)
-        which = seg[cols].astype(np.int64) - 1  # the segments they finish
-        kept = rec[which]
-        if kept.any():
-            run.record_many(ends_a[which[kept]].tolist(), Z[:nx, cols[kept]])
-    trials = int(z[nx + 3])
-    h_next = float(z[nx + 1])
-    status = float(z[nx + 2])
+    last = Z[nx:, -1].tolist()  # the packed state after the last trial: [t; h_try; status; trials; seg; ...]
+    t_new, h_next, status, trials, done = last[0], last[1], last[2], int(last[3]), int(last[4])
+    if done:  # the trials that finish a recorded segment (the segment count steps up)
+        cols, times, before = [], [], 0.0
+        for col, seg in enumerate(Z[nx + 4].tolist()):
+            if seg != before:
+                before = seg
+                if rec[int(seg) - 1]:
+                    cols.append(col)
+                    times.append(ends_a[int(seg) - 1])
+        if cols:
+            run.record_many(times, Z[:nx, cols])
     at = None
     if status == CROSSING:
-        at = _crossing(run, it, F.res[1], float(starts[done]), float(z[nx]))
+        at = _crossing(run, it, F.res[1], float(ends_a[done - 1]) if done else run.t, t_new)
         if at is None:  # the Python loop takes that step, from the same state and trial step
-            trials, status, h_next = trials - 1, FROZEN, float(z[nx + 5])
+            trials, status, h_next = trials - 1, FROZEN, last[5]
     if trials:
-        run.x, run.t = z[:nx].copy(), float(z[nx])
+        run.x, run.t = Z[:nx, -1].copy(), t_new
         run._phi_cache = None
         # every accepted step ended with the guards positive; so did the crossing step, but for
         # its own guard, whose level the event sets
-        for g in it.guard_names:
-            run.surface.pop(g, None)
+        if run.surface:
+            for g in it.guard_names:
+                run.surface.pop(g, None)
     if at is not None:
         run.fire(it, *at)
     if status == FROZEN:  # its next step is the Python loop's
@@ -364,6 +364,24 @@ def run_segments(run: Any, it: Any, i_stop: int, t_sched: float,
     elif status == RUNNING:
         status = UNFINISHED
     return h_next, trials, status
+
+
+#: rows 1-4 of a constant input's segment column (t_k = 0, 1/h = 1, lo = 0, hi = 1)
+_CONSTANT_ROWS = np.array([[0.0], [1.0], [0.0], [1.0]])
+
+
+def _chunk(run: Any, it: Any, q: int) -> Buffered:
+    """Return the run's buffered :func:`chunk_function` of its mode (built once a model)."""
+    opt = run.opt
+    key = ("rk45 chunk", run.mode, q, opt.atol, opt.rtol, opt.max_step, opt.event_tol,
+           TRIALS_PER_CALL, SEGMENTS_PER_CALL)
+    F = run.integrators.get(key)
+    if F is None:
+        F = run.integrators[key] = Buffered(chunk_function(
+            it.step, it.phi, it.c, run.model.nx, run.model.nu, q, opt.atol, opt.rtol, opt.max_step,
+            opt.event_tol, TRIALS_PER_CALL, SEGMENTS_PER_CALL))
+        F.segment_columns = F.args[1].reshape(-1, SEGMENTS_PER_CALL, order="F")  # a view of D's buffer
+    return F
 
 
 def _crossing(run: Any, it: Any, E: np.ndarray, start: float,
@@ -378,7 +396,7 @@ def _crossing(run: Any, it: Any, E: np.ndarray, start: float,
     bps = run.stop_table.breakpoints
     if bps and bisect.bisect_right(bps, start) != bisect.bisect_right(bps, t):
         return None
-    k = int(np.argmax(E[9 + nx + ng:]))
+    k = 0 if ng == 1 else int(np.argmax(E[9 + nx + ng:]))  # the one-hot crossing guard
     return float(E[7]), it.guard_names[k], (E[9:9 + nx].copy(), E[9 + nx:9 + nx + ng].copy())
 
 

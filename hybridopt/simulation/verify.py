@@ -28,6 +28,9 @@ global part of the ``verification`` block (its top-level keys) reports:
 
 from __future__ import annotations
 
+import bisect
+import functools
+import os
 import traceback
 import weakref
 from dataclasses import dataclass, field
@@ -61,34 +64,55 @@ class VerifyOptions:
     sim: SimOptions = field(default_factory=lambda: SimOptions(rtol=1e-9, atol=1e-11))
 
 
-def _stretch_states(traj: Trajectory, times: list[np.ndarray]) -> list[np.ndarray]:
+def _stretch_states(traj: Trajectory, times: list[np.ndarray]) -> np.ndarray:
     """States of the simulation's p-th mode stretch at ``times[p]`` (held at its ends), for
-    every p; a stretch the simulation never reached is compared by time."""
+    every p, stacked (Σ_p len(times[p]) × nx); a stretch the simulation never reached is
+    compared by time."""
     t, X, phases = traj.t, traj.x, traj.phases
     # duplicate times (event rows) inside a stretch: keep the last row at each time (the rows
     # are in time order and the stretch index never decreases)
     keep = np.ones(len(t), dtype=bool)
     keep[:-1] = (t[1:] > t[:-1]) | (phases[1:] != phases[:-1])
-    bounds = np.searchsorted(phases, np.arange(len(times) + 1))
-    out = []
+    rows = np.flatnonzero(keep)
+    tK, XK = t[rows], X[rows]
+    bounds = np.searchsorted(phases[rows], np.arange(len(times) + 1)).tolist()
+    # each query's row among the kept ones: those recorded at the times themselves (output
+    # times), else interpolated below (np.interp, which gives those rows exactly too)
+    ks, spans, r = [], [], 0
     for p, tq in enumerate(times):
         lo, hi = bounds[p], bounds[p + 1]
-        if lo == hi:  # never reached: every row
-            tt, Xs = t, X
-            k_all = np.r_[np.diff(tt) > 0, True]
-            tt, Xs = tt[k_all], Xs[k_all]
+        if lo == hi:  # never reached: every row (by time)
+            ks.append(np.zeros(len(tq), dtype=np.int64))
         else:
-            sel = keep[lo:hi]
-            tt, Xs = t[lo:hi][sel], X[lo:hi][sel]
-        # the rows recorded at the times themselves (output times), else interpolated
-        # (np.interp, which gives those rows exactly too)
-        k = np.minimum(np.searchsorted(tt, tq), len(tt) - 1)
-        row = Xs[k]
-        miss = tt[k] != tq
-        if miss.any():
-            for j in range(Xs.shape[1]):
-                row[miss, j] = np.interp(tq[miss], tt, Xs[:, j])
-        out.append(row)
+            k = np.searchsorted(tK[lo:hi], tq)
+            np.minimum(k, hi - lo - 1, out=k)
+            k += lo
+            ks.append(k)
+        spans.append((r, r + len(tq), lo, hi))
+        r += len(tq)
+    k_all = np.concatenate(ks) if ks else np.zeros(0, dtype=np.int64)
+    out = XK[k_all]
+    tq_all = np.concatenate(times) if times else np.zeros(0)
+    miss = np.flatnonzero(tK[k_all] != tq_all) if len(tK) else np.arange(len(tq_all))
+    if miss.size or any(lo == hi for _, _, lo, hi in spans):
+        pos = miss.tolist()
+        for (a, b, lo, hi), tq in zip(spans, times):
+            if lo == hi:  # every row, duplicate times dropped
+                k_any = np.r_[np.diff(t) > 0, True]
+                tt, Xs = t[k_any], X[k_any]
+                k = np.minimum(np.searchsorted(tt, tq), len(tt) - 1)
+                row = Xs[k]
+                m = tt[k] != tq
+                if m.any():
+                    for j in range(Xs.shape[1]):
+                        row[m, j] = np.interp(tq[m], tt, Xs[:, j])
+                out[a:b] = row
+                continue
+            sel = [i - a for i in pos[bisect.bisect_left(pos, a):bisect.bisect_left(pos, b)]]
+            if sel:
+                tt, Xs = tK[lo:hi], XK[lo:hi]
+                for j in range(Xs.shape[1]):
+                    out[a:b][sel, j] = np.interp(tq[sel], tt, Xs[:, j])
     return out
 
 
@@ -157,8 +181,10 @@ def _replay(model: HybridModel, plan: Plan, opt: VerifyOptions,
         raise PlanError("the plan's states do not match the model's: "
                         f"{', '.join(plan.state_names)} vs {', '.join(model.state_names)}")
     schedule = plan.schedule(model)
-    times = unique_sorted(np.concatenate([ph.points_t for ph in plan.phases]))
-    sim_opt = SimOptions(**{**opt.sim.__dict__, "output_times": tuple(times), "record_inputs": False})
+    all_t = np.concatenate([ph.points_t for ph in plan.phases])
+    times = unique_sorted(all_t)
+    sim_opt = SimOptions(**{**opt.sim.__dict__, "output_times": tuple(times.tolist()),
+                            "record_inputs": False})
     traj = simulate_hybrid(model, plan.x0, plan.phases[0].mode, plan.t1 - plan.t0,
                            inputs=inputs or plan.inputs(), schedule=schedule, options=sim_opt, t0=plan.t0)
 
@@ -187,25 +213,24 @@ def _replay(model: HybridModel, plan: Plan, opt: VerifyOptions,
 
     # state deviation phase against phase, at every collocation point
     names = model.state_names
-    scale = np.max(np.abs(np.hstack([ph.points_X for ph in plan.phases])), axis=1)
+    X_plan = np.hstack([ph.points_X for ph in plan.phases])  # (nx, Σ P)
+    scale = np.max(np.abs(X_plan), axis=1)
     tol = opt.atol + opt.rtol * scale
-    devs = [np.abs(S - ph.points_X.T)  # (P, nx) each
-            for S, ph in zip(_stretch_states(traj, [ph.points_t for ph in plan.phases]), plan.phases)]
-    all_dev = np.vstack(devs)
-    all_t = np.concatenate([ph.points_t for ph in plan.phases])
+    all_dev = np.abs(_stretch_states(traj, [ph.points_t for ph in plan.phases]) - X_plan.T)  # (Σ P, nx)
+    nx = all_dev.shape[1]
     per_state = dict(zip(names, np.max(all_dev, axis=0).tolist())) if all_dev.size else \
         dict.fromkeys(names, 0.0)
     worst, worst_t, worst_state = 0.0, plan.t0, names[0]
     if all_dev.size:  # the first largest, phase by phase (as np.argmax over each, then the phases)
-        k, j = np.unravel_index(int(np.argmax(all_dev)), all_dev.shape)
+        k, j = divmod(int(np.argmax(all_dev)), nx)
         if all_dev[k, j] > 0.0:
             worst, worst_t, worst_state = float(all_dev[k, j]), float(all_t[k]), names[j]
-    bad = np.argwhere(all_dev > tol[None, :])
+    bad = np.flatnonzero(all_dev > tol[None, :])
     first_exceeded: tuple[float, str, float] | None = None
     if bad.size:
-        k, j = bad[0]
+        k, j = divmod(int(bad[0]), nx)
         first_exceeded = (float(all_t[k]), names[j], float(all_dev[k, j]))
-    final_dev = dict(zip(names, devs[-1][-1].tolist()))
+    final_dev = dict(zip(names, all_dev[-1].tolist()))
     drift = np.max(all_dev / tol[None, :], axis=1)
     switches_ok = all(s["within_tolerance"] for s in switches)
     ok = bool(matches and switches_ok and first_exceeded is None and traj.stopped is None)
@@ -401,8 +426,16 @@ def attach_verification(solution: Any, options: VerifyOptions | None = None,
 def record_source(solution: Any) -> None:
     """Put the solution's problem file in its summary (``source``) unless one is there."""
     problem = getattr(solution, "problem", None)
-    if problem is not None and getattr(problem, "source", None) is not None:
-        solution.summary.setdefault("source", str(Path(problem.source).resolve()))
+    if problem is not None and getattr(problem, "source", None) is not None and \
+            "source" not in solution.summary:
+        solution.summary["source"] = _resolved(str(problem.source), os.getcwd())
+
+
+@functools.lru_cache(maxsize=64)
+def _resolved(source: str, cwd: str) -> str:
+    """Return the absolute, resolved path of ``source`` (relative to ``cwd``); a problem file is
+    verified after every solve, the resolution (a few lstat calls) is done once a path."""
+    return str((Path(cwd) / source).resolve())
 
 
 def verification_block(solution: Any, options: VerifyOptions | None = None,
