@@ -35,7 +35,7 @@ import traceback
 import weakref
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -51,8 +51,10 @@ from hybridopt.simulation.local_check import (
 )
 from hybridopt.simulation.plans import Plan, PlanError, PlanInput
 from hybridopt.simulation.records import SimOptions, Trajectory
-from hybridopt.simulation.time_stepping import QPOptions, TimeStepper
 from hybridopt.transcription.base import label_runs
+
+if TYPE_CHECKING:
+    from hybridopt.simulation.time_stepping import TimeStepper
 
 
 @dataclass
@@ -398,6 +400,8 @@ _STEPPERS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
 def _stepper(model: ContactModel, h: float) -> TimeStepper:
+    from hybridopt.simulation.time_stepping import QPOptions, TimeStepper  # contact models only
+
     store = _STEPPERS.setdefault(model, {})
     if h not in store:
         store[h] = TimeStepper(model, QPOptions(h=h, implicit=True))
