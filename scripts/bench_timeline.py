@@ -86,11 +86,19 @@ def main() -> None:
         if i:
             runs.append(stamps)
     print(f"# load average {os.getloadavg()[0]:.1f}; {args.runs} runs; {args.file}")
-    keys = list(runs[0])
-    for prev, key in zip(keys, keys[1:]):
-        step = statistics.median(r[key] - r[prev] for r in runs)
-        end = statistics.median(r[key] - r["start"] for r in runs)
-        print(f"{key:14s} +{step:.3f}  at {end:.3f}")
+    # the stages in the order first seen; a stage some runs lack (the measurements made inline
+    # in some, answered by the copy in others) is the median over the runs that have it, its
+    # increment from the run's stamp before it
+    keys = list(dict.fromkeys(k for r in runs for k in r))
+    for key in keys[1:]:
+        have = [r for r in runs if key in r]
+        steps = []
+        for r in have:
+            order = list(r)
+            steps.append(r[key] - r[order[order.index(key) - 1]])
+        end = statistics.median(r[key] - r["start"] for r in have)
+        share = "" if len(have) == len(runs) else f"  ({len(have)} of {len(runs)} runs)"
+        print(f"{key:15s} +{statistics.median(steps):.3f}  at {end:.3f}{share}")
 
 
 if __name__ == "__main__":
