@@ -148,3 +148,12 @@ def test_solve_with_templates_equals_solve_without():
     assert a.success and b.success
     assert a.objective == b.objective and a.iterations == b.iterations
     assert np.array_equal(a.w, b.w)
+
+
+@pytest.mark.unit
+def test_check_names_the_kinds_of_phase():
+    tr = hybridopt.load(ROOT / "configs" / "hopper.yaml").transcribe()
+    assert tr.size_lines()[1].split() == ["7", "phases", "of", "3", "kinds:", "derivatives", "built",
+                                          "once", "a", "kind"]
+    tr = hybridopt.load(ROOT / "configs" / "cartpole.yaml").transcribe()
+    assert len(tr.size_lines()) == 1

@@ -526,7 +526,12 @@ class HybridTranscription:
                               self.final, self.periodic, self.cycle, trajs.offsets).as_dict()
 
     def size_lines(self) -> list[str]:
-        return [f"NLP       {self.n_variables} variables, {self.n_constraints} constraints"]
+        lines = [f"NLP       {self.n_variables} variables, {self.n_constraints} constraints"]
+        kinds = len({b.key for b in self.phase_blocks})
+        if kinds < len(self.phase_blocks):
+            lines.append(f"          {len(self.phase_blocks)} phases of {kinds} kinds: derivatives "
+                         "built once a kind")
+        return lines
 
     def summary_fields(self, trajs: Phases) -> dict[str, Any]:
         out = {"phases": [{"phase": t.index, "mode": t.mode, "t0": float(t.t[0]),
