@@ -67,6 +67,21 @@ def test_ball_impact_times(method):
 
 
 @pytest.mark.unit
+@pytest.mark.parametrize("method", ["rk45", "rk4"])
+def test_stop_at_event_ends_the_run_at_the_first_switch(method):
+    """A phase replay's run (``stop_at_event``) ends at its first impact, at the same time and
+    state as the full run's first impact."""
+    opts = dict(method=method, step=1e-2, output_times=(3.0,))
+    full = simulate_hybrid(ball().bind(), [H0, 0.0], "flight", 3.0, options=SimOptions(**opts))
+    first = simulate_hybrid(ball().bind(), [H0, 0.0], "flight", 3.0,
+                            options=SimOptions(**opts, stop_at_event=True))
+    assert [e.kind for e in first.events] == ["guard"] and len(full.events) >= 5
+    assert first.events[0].t == full.events[0].t == pytest.approx(impact_times(1)[0], abs=1e-8)
+    assert first.stopped is None and first.t[-1] == full.events[0].t
+    np.testing.assert_array_equal(first.x[-1], full.x[list(full.t).index(full.events[0].t) + 1])
+
+
+@pytest.mark.unit
 def test_ball_apex_heights():
     tr = simulate_hybrid(ball_two_modes().bind(), [H0, 0.0], "falling", 3.0)
     apex = [tr.x[i, 0] for i in range(len(tr.t) - 1)

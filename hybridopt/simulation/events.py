@@ -204,6 +204,10 @@ def _output_times(opt: SimOptions, t0: float, duration: float) -> list[float]:
     return out_times
 
 
+#: the events that end a run with ``stop_at_event`` (a release does not)
+_SWITCHES = ("guard", "scheduled", "settle")
+
+
 class _HybridRun:
     """The state of one event-based simulation: integrate, detect guards, jump, record.
 
@@ -488,6 +492,8 @@ class _HybridRun:
         h_try = opt.step
         i_stop = steps = 0
         while self.t < self.t_end - 1e-14:
+            if opt.stop_at_event and any(e.kind in _SWITCHES for e in self.events):
+                break
             if len(self.events) >= opt.max_events:
                 self.stopped = f"more than {opt.max_events} events by t = {self.t:.6g}"
                 break

@@ -22,6 +22,7 @@ knot in its own mode. A phase that ends at a guarded switch must find that guard
 planned transition) within the phase's knot spacing of the planned time, and no other event
 before; an unguarded switch (a decision) is released at its planned time and a last phase may
 end on a guard within one knot spacing of the end (``terminal``), but no guard may fire earlier.
+Only the first switch is checked, so a phase's replay ends there (``SimOptions.stop_at_event``).
 """
 
 from __future__ import annotations
@@ -239,7 +240,8 @@ def phase_replays(model: HybridModel, plan: Plan, sim: SimOptions,
             continue
         schedule = [ScheduledSwitch(ph.t1, ph.mode, nxt.mode)] if nxt is not None and not guarded else []
         span = duration + (spacing if guarded else 0.0)
-        opts = SimOptions(**{**base, "output_times": (ph.t0 + span,)})
+        # only the first switch is checked: the replay ends there
+        opts = SimOptions(**{**base, "output_times": (ph.t0 + span,), "stop_at_event": True})
         if single is not None and len(plan.phases) == 1:
             traj = single
         else:

@@ -84,6 +84,8 @@ class SimOptions:
     max_events: int = 10_000
     max_steps: int = 200_000  # integrator steps (accepted or not) before the run stops
     record_inputs: bool = True  # False: the rows' inputs are not evaluated (Trajectory.u all NaN)
+    #: end the run at its first guard, scheduled or settle event (a phase replay checks no more)
+    stop_at_event: bool = False
 
 
 @dataclass
