@@ -37,7 +37,8 @@ def _form_derivatives(form) -> ca.Function:
 
 @pytest.mark.unit
 @pytest.mark.parametrize("name,templates", [("hopper", 3), ("slip_mech", 2), ("ball", 1),
-                                            ("hopper_track_lqr", 3), ("hopper_track", 3)])
+                                            ("hopper_track_lqr", 3), ("hopper_track", 3),
+                                            ("compass_gait_mech", 1)])
 def test_derivatives_equal_casadis_own(name, templates):
     tr = hybridopt.load(ROOT / "configs" / f"{name}.yaml").transcribe()
     form = solver_form(tr)
@@ -157,3 +158,18 @@ def test_check_names_the_kinds_of_phase():
                                           "once", "a", "kind"]
     tr = hybridopt.load(ROOT / "configs" / "cartpole.yaml").transcribe()
     assert len(tr.size_lines()) == 1
+
+
+@pytest.mark.unit
+def test_expensive_dynamics_are_differentiated_at_the_points():
+    """compass_gait_mech (one phase, a mass-matrix solve of 406 instructions in f and in its
+    contact-force constraints): its template goes through the points' own derivatives."""
+    from hybridopt.transcription import point_derivatives
+    from hybridopt.transcription.phase_templates import _template
+
+    tr = hybridopt.load(ROOT / "configs" / "compass_gait_mech.yaml").transcribe()
+    assert point_derivatives.heavy(tr, 0)
+    t = _template(tr, 0)
+    assert t.hessian.name() == "phase_h" and t.hessian.class_name() == "MXFunction"
+    tr = hybridopt.load(ROOT / "configs" / "hopper.yaml").transcribe()
+    assert not point_derivatives.heavy(tr, 0) and _template(tr, 0).hessian.class_name() == "SXFunction"

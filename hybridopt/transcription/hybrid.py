@@ -269,9 +269,12 @@ class HybridTranscription:
         T = z[lay.T - o] if lay.T is not None else ca.SX(float(ph.duration))
         return X, U, T
 
-    def _phase_rows(self, p: int, add, X: ca.SX, U: ca.SX, T: ca.SX, t0: ca.SX) -> ca.SX:
+    def _phase_rows(self, p: int, add, X: ca.SX, U: ca.SX, T: ca.SX, t0: ca.SX,
+                    F: ca.SX | None = None, path: ca.SX | None = None) -> ca.SX:
         """Add phase ``p``'s own rows (defects, guards, path constraints) on its states ``X``,
-        inputs ``U`` and duration ``T`` starting at time ``t0``; return its running cost."""
+        inputs ``U`` and duration ``T`` starting at time ``t0``; return its running cost.
+        ``F``, ``path``: the dynamics' values at the points and the path constraints' at the
+        knots, as given (symbols of a template), instead of computed from X and U."""
         model, scheme, s = self.model, self.scheme, self.scheme.stride
         ph, lay = self.phases[p], self.layouts[p]
         M, N = lay.points, ph.knots
@@ -287,8 +290,8 @@ class HybridTranscription:
         tpts = t0 + T * ca.DM(self.fractions(ph)).T if needs_t else None  # 1 × M
 
         # dynamics: one Function mapped over all points of the phase
-        f = model.mapped(model.dynamics_function(ph.mode), M)
-        F = f(X, U)
+        if F is None:
+            F = model.mapped(model.dynamics_function(ph.mode), M)(X, U)
         names_x, intervals = list(model.state_names), np.arange(N)
         rows_p = self.row_plan[p] if self.row_plan else None
         for k, d in enumerate(scheme.defects(h, point_blocks(X, s, N), point_blocks(F, s, N))):
@@ -338,7 +341,7 @@ class HybridTranscription:
         cons = model.constraints_for(ph.mode, self.constraints)
         if cons:
             cf, lo, hi = model.path_function(cons)
-            vals = cf.map(N + 1)(knots, U[:, ::s], tpts[:, ::s])
+            vals = cf.map(N + 1)(knots, U[:, ::s], tpts[:, ::s]) if path is None else path
             add(f"phase {ph.index} ({ph.mode}) path", vals, np.tile(lo, N + 1), np.tile(hi, N + 1),
                 np.arange(N + 1), [c.label or "constraint" for c in cons])
 

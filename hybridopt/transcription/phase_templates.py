@@ -32,6 +32,7 @@ from typing import Any
 
 import casadi as ca
 
+from hybridopt.transcription.point_derivatives import heavy, point_template
 from hybridopt.transcription.rows import Rows
 
 
@@ -58,7 +59,11 @@ class _Template:
 
 
 def _template(tr: Any, p: int) -> _Template:
-    """Return phase ``p``'s template."""
+    """Return phase ``p``'s template (through its points where its dynamics are expensive)."""
+    if heavy(tr, p):
+        fns = point_template(tr, p)
+        if fns is not None:
+            return _Template(False, *fns)
     block = tr.phase_blocks[p]
     z = ca.SX.sym("z", block.stop - block.start)
     t0 = ca.SX.sym("t0")
@@ -115,8 +120,8 @@ def solver_form(tr: Any) -> SolverForm | None:
         return None
     blocks = tr.phase_blocks
     keys = [b.key for b in blocks]
-    if len(set(keys)) == len(keys):
-        return None
+    if len(set(keys)) == len(keys) and not any(heavy(tr, p) for p in range(len(blocks))):
+        return None  # nothing shared, nothing differentiated at the points
     nw, ng = tr.n_variables, tr.n_constraints
     end, R = blocks[-1].stop, blocks[-1].end
     tiled = all(a.stop == b.start and a.end == b.first for a, b in zip(blocks, blocks[1:]))
