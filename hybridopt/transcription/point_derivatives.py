@@ -20,6 +20,7 @@ from __future__ import annotations
 from typing import Any
 
 import casadi as ca
+import numpy as np
 
 from hybridopt.transcription.rows import Rows
 
@@ -79,23 +80,24 @@ def point_template(tr: Any, p: int) -> tuple[ca.Function, ...] | None:
         PJ, PH = ca.SX.sym(f"PJ{i}", Jp.nnz(), len(at)), ca.SX.sym(f"PH{i}", Hp.nnz(), len(at))
         PJs.append(PJ)
         PHs.append(PH)
-        jr, jc = Jp.sparsity().get_triplet()
-        hr, hc = Hp.sparsity().get_triplet()
-        rows_H, cols_H, vals_H = [], [], []
-        for n, j in enumerate(at):
-            where = [xo + j * nx + k for k in range(nx)] + [uo + j * nu + k for k in range(nu)]
-            for k, (r, col) in enumerate(zip(jr, jc)):
-                rows_J.append(offset + n * m + r)
-                cols_J.append(where[col])
-                vals_J.append(PJ[k, n])
-            for k, (r, col) in enumerate(zip(hr, hc)):
-                rows_H.append(where[r])
-                cols_H.append(where[col])
-                vals_H.append(PH[k, n])
-        if vals_H:
-            HV = HV + ca.SX.triplet(rows_H, cols_H, ca.vertcat(*vals_H), nz, nz)
+        # point n's (x, u) in z, and each nonzero's row and column there: in vec(PJ)'s order
+        pts = np.asarray(at)[:, None]
+        where = np.hstack([xo + pts * nx + np.arange(nx), uo + pts * nu + np.arange(nu)])  # (n, nx+nu)
+        jr, jc = (np.asarray(a, int) for a in Jp.sparsity().get_triplet())
+        hr, hc = (np.asarray(a, int) for a in Hp.sparsity().get_triplet())
+        n = np.arange(len(at))[:, None]
+        rows_J.append((offset + n * m + jr[None, :]).ravel())
+        cols_J.append(where[:, jc].ravel())
+        vals_J.append(ca.vec(PJ))
+        if Hp.nnz():
+            HV = HV + ca.SX.triplet(where[:, hr].ravel().tolist(), where[:, hc].ravel().tolist(),
+                                    ca.vec(PH), nz, nz)
         offset += m * len(at)
-    JV = ca.SX.triplet(rows_J, cols_J, ca.vertcat(*vals_J), V.numel(), nz) if vals_J else ca.SX(V.numel(), nz)
+    if any(r.size for r in rows_J):
+        JV = ca.SX.triplet(np.concatenate(rows_J).tolist(), np.concatenate(cols_J).tolist(),
+                           ca.vertcat(*vals_J), V.numel(), nz)
+    else:
+        JV = ca.SX(V.numel(), nz)
 
     # the rest's graph differentiated whole, the points' values its own symbols
     sigma, lam = ca.SX.sym("sigma"), ca.SX.sym("lam", G.numel())
