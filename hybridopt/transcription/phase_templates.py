@@ -154,16 +154,20 @@ def solver_form(tr: Any) -> SolverForm | None:
         g1, dg = t.jacobian(y)
         gs_d.append(g1)
         h = t.hessian(y, lam_f, lam)
-        if t.timed:
+        if t.timed:  # its rows reach the earlier durations: placed over all of w
             S = _embedding(tr, i)
             grads.append(ca.mtimes(S.T, dc))
             jacs.append(ca.mtimes(dg, S))
             spread = spread + ca.mtimes(S.T, ca.mtimes(h, S))
             hessians.append(ca.MX(b.stop - b.start, b.stop - b.start))
-        else:
-            grads.append(dc)
-            jacs.append(dg)
-            hessians.append(h)
+            continue
+        if timed:  # beside a timed phase's, this one's placed over all of w too
+            n = dg.size1()
+            dc = ca.vertcat(ca.MX(b.start, 1), dc, ca.MX(nw - b.stop, 1))
+            dg = ca.horzcat(ca.MX(n, b.start), dg, ca.MX(n, nw - b.stop))
+        grads.append(dc)
+        jacs.append(dg)
+        hessians.append(h)
     f, g_r = rest.value(x, _sum(costs))
     f1, dc_r = rest.gradient(x, _sum(costs_d))
     g_r1, dg_r = rest.jacobian(x)
@@ -171,9 +175,8 @@ def solver_form(tr: Any) -> SolverForm | None:
     g = ca.vertcat(*gs, g_r)
     hess = ca.diagcat(*hessians, ca.MX(pad, pad)) + rest.hessian(x, lam_f, lam_g[R:])
     if timed:
-        grad = _sum([ca.vertcat(d, ca.MX(nw - d.numel(), 1)) if d.numel() < nw else d
-                     for d in _placed(blocks, grads, templates, nw)]) + dc_r
-        jac = ca.vertcat(*_placed_rows(blocks, jacs, templates, nw), dg_r)
+        grad = _sum(grads) + dc_r
+        jac = ca.vertcat(*jacs, dg_r)
         hess = hess + ca.triu(spread)
     else:
         grad = ca.vertcat(*grads, ca.MX(pad, 1)) + dc_r
@@ -185,28 +188,6 @@ def solver_form(tr: Any) -> SolverForm | None:
                                 ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"]),
     }
     return SolverForm(x, f, g, functions)
-
-
-def _placed(blocks, grads, templates, nw: int) -> list[ca.MX]:
-    """Return each phase's gradient as a vector over w (a timed one's is already)."""
-    out = []
-    for b, d in zip(blocks, grads):
-        if templates[b.key].timed:
-            out.append(d)
-        else:
-            out.append(ca.vertcat(ca.MX(b.start, 1), d, ca.MX(nw - b.stop, 1)))
-    return out
-
-
-def _placed_rows(blocks, jacs, templates, nw: int) -> list[ca.MX]:
-    """Return each phase's Jacobian rows over all of w (a timed one's are already)."""
-    out = []
-    for b, d in zip(blocks, jacs):
-        if templates[b.key].timed:
-            out.append(d)
-        else:
-            out.append(ca.horzcat(ca.MX(d.size1(), b.start), d, ca.MX(d.size1(), nw - b.stop)))
-    return out
 
 
 def _sum(terms: list[ca.MX]) -> ca.MX:
