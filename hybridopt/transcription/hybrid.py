@@ -174,6 +174,8 @@ class HybridTranscription:
         Xs, Us = [], []
         t0 = ca.SX(0)
         phase_cost = ca.SX(0)
+        #: per phase: its running cost (the NLP's cost is their sum, then ``cost_tail``)
+        self.phase_costs: list[ca.SX] = []
         self._running_fns: dict[str, ca.Function] = {}  # per mode: named outputs take the mode's values
         #: per phase: the variables it owns (a range of w), its groups, and what makes two alike
         self.phase_blocks: list[PhaseBlock] = []
@@ -189,7 +191,8 @@ class HybridTranscription:
             Xs.append(X)
             Us.append(U)
             first_call, first = len(rows.calls), rows.count
-            phase_cost = phase_cost + self._phase_rows(p, add, X, U, T, t0)
+            self.phase_costs.append(self._phase_rows(p, add, X, U, T, t0))
+            phase_cost = phase_cost + self.phase_costs[-1]
             prefix = f"phase {ph.index} ({ph.mode}) "
             key = (ph.mode, ph.knots, ph.mesh, None if lay.T is not None else float(ph.duration),
                    rows.signature(first_call, prefix))

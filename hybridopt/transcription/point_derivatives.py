@@ -58,9 +58,8 @@ def point_template(tr: Any, p: int) -> tuple[ca.Function, ...] | None:
     V = ca.vertcat(*[ca.vec(v) for v in syms])
     if ca.depends_on(ca.vertcat(c, G), t0) or ca.depends_on(c, V):
         return None
-    own = Rows()  # the phase's own graph: its values are the NLP's
-    c_own = tr._phase_rows(p, own.add, X, U, T, t0)
-    g_own = own.g()
+    # the phase's own graph, as the NLP has it (its rows depend on nothing outside z: no t0)
+    z_own, c_own, g_own = tr.w[b.start:b.stop], tr.phase_costs[p], tr.g[b.first:b.end]
 
     # each point function once: ∂v/∂(x, u) and ∇²(μᵀv), their nonzeros as columns; J and
     # Σ_j ∇²(μ_jᵀ v_j) in z with those entries as symbols (the points' values, given at a call)
@@ -117,8 +116,8 @@ def point_template(tr: Any, p: int) -> tuple[ca.Function, ...] | None:
     outer_hess = ca.Function("phase_outer_h", [z, *syms, *PJs, *PHs, sigma, lam], [ca.triu(hess)])
 
     # the points' values by mapped calls, in MX
-    value = ca.Function("phase_f", [z], [c_own, g_own])
-    gradient = ca.Function("phase_df", [z], [c_own, ca.gradient(c_own, z)])
+    value = ca.Function("phase_f", [z_own], [c_own, g_own])
+    gradient = ca.Function("phase_df", [z_own], [c_own, ca.gradient(c_own, z_own)])
     zm, sm, lm = ca.MX.sym("z", nz), ca.MX.sym("sigma"), ca.MX.sym("lam", G.numel())
     Xm = ca.reshape(zm[xo:xo + nx * M], nx, M)
     Um = ca.reshape(zm[uo:uo + nu * M], nu, M)
