@@ -160,7 +160,7 @@ def unique_sorted(a: np.ndarray) -> np.ndarray:
     if a.size <= SMALL_SORT:
         values = sorted(a.tolist())
         if not any(map(math.isnan, values)):  # no NaN (np.sort puts those last)
-            return np.array([v for v, before in zip(values, [None, *values]) if v != before], dtype=a.dtype)
+            return np.array(_without_repeats(values), dtype=a.dtype)
     s = np.sort(a)
     if s.size < 2:
         return s
@@ -182,7 +182,12 @@ def distinct_ascending(values: list[float]) -> list[float]:
     values = sorted(values)
     if any(map(math.isnan, values)):  # np.sort's order (NaN last)
         return unique_sorted(np.array(values, dtype=float)).tolist()
-    return [v for v, before in zip(values, [None, *values]) if v != before]
+    return _without_repeats(values)
+
+
+def _without_repeats(ascending: list[float]) -> list[float]:
+    """Return an ascending list without its repeated values."""
+    return [v for v, before in zip(ascending, [None, *ascending]) if v != before]
 
 
 def _output_times(opt: SimOptions, t0: float, duration: float) -> list[float]:
