@@ -87,7 +87,7 @@ def _lagrange(tau: ca.SX, nodes: np.ndarray) -> list[ca.SX]:
 _CACHE: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
-def _cached(model: HybridModel, key: tuple, build) -> ca.Function:
+def _cached(model: HybridModel, key: tuple, build) -> Any:
     store = _CACHE.setdefault(model, {})
     if key not in store:
         store[key] = build()
@@ -301,7 +301,7 @@ def _max_real_eig(model: HybridModel, A: np.ndarray) -> float:
     """Return max over the stack ``A`` (n, nx, nx) of the largest real part of each matrix's
     eigenvalues (NaN when one is); each distinct matrix's eigenvalues computed once a model
     (a free flight's Jacobian is the same at every knot of every plan)."""
-    store = _CACHE.setdefault(model, {}).setdefault(("max Re eig",), {})
+    store = _cached(model, ("max Re eig",), dict)
     keys = [a.tobytes() for a in A]
     new = {k: a for k, a in zip(keys, A) if k not in store}
     if new:
@@ -322,11 +322,7 @@ def _constant_jacobian(model: HybridModel, mode: str) -> np.ndarray | None:
             return None
         return np.array(ca.Function("A", [model.x, model.u], [ca.densify(J)])(
             np.zeros(model.nx), np.zeros(model.nu)), dtype=float).reshape(model.nx, model.nx)
-    store = _CACHE.setdefault(model, {})
-    key = ("constant A", mode)
-    if key not in store:
-        store[key] = build()
-    return store[key]
+    return _cached(model, ("constant A", mode), build)
 
 
 def linear_growth_rate(model: HybridModel, plan: Plan) -> float:
