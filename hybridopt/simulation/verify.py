@@ -100,21 +100,31 @@ def _stretch_states(traj: Trajectory, times: list[np.ndarray]) -> np.ndarray:
         pos = miss.tolist()
         for (a, b, lo, hi), tq in zip(spans, times):
             if lo == hi:  # every row, duplicate times dropped
-                k_any = np.r_[np.diff(t) > 0, True]
-                tt, Xs = t[k_any], X[k_any]
-                k = np.minimum(np.searchsorted(tt, tq), len(tt) - 1)
-                row = Xs[k]
-                m = tt[k] != tq
-                if m.any():
-                    for j in range(Xs.shape[1]):
-                        row[m, j] = np.interp(tq[m], tt, Xs[:, j])
-                out[a:b] = row
+                last = np.r_[np.diff(t) > 0, True]
+                out[a:b] = _at_times(t[last], X[last], tq)
                 continue
             sel = [i - a for i in pos[bisect.bisect_left(pos, a):bisect.bisect_left(pos, b)]]
             if sel:
-                tt, Xs = tK[lo:hi], XK[lo:hi]
-                for j in range(Xs.shape[1]):
-                    out[a:b][sel, j] = np.interp(tq[sel], tt, Xs[:, j])
+                out[a:b][sel] = _interpolated(tq[sel], tK[lo:hi], XK[lo:hi])
+    return out
+
+
+def _at_times(tt: np.ndarray, X: np.ndarray, tq: np.ndarray) -> np.ndarray:
+    """Return the rows of ``X`` (at ascending times ``tt``) at ``tq``: those recorded there,
+    else interpolated (held at the ends)."""
+    k = np.minimum(np.searchsorted(tt, tq), len(tt) - 1)
+    rows = X[k]
+    m = tt[k] != tq
+    if m.any():
+        rows[m] = _interpolated(tq[m], tt, X)
+    return rows
+
+
+def _interpolated(tq: np.ndarray, tt: np.ndarray, X: np.ndarray) -> np.ndarray:
+    """Return each column of ``X`` (at ascending times ``tt``) interpolated at ``tq``."""
+    out = np.empty((len(tq), X.shape[1]))
+    for j in range(X.shape[1]):
+        out[:, j] = np.interp(tq, tt, X[:, j])
     return out
 
 
