@@ -348,6 +348,8 @@ def test_unique_sorted_is_sort_and_dedupe(size):
 class _Run:
     """The attributes of an event simulator's run that ``_segment_ends`` reads."""
 
+    recorded = events._HybridRun.recorded  # whether a segment's end is recorded: the run's own rule
+
     def __init__(self, stops, out_times, t, t_end):
         self.stops, self.out_times, self.out_set = stops, out_times, set(out_times)
         self.t, self.t_end, self.inputs, self.stop_table, self.breakpoint_list = t, t_end, None, None, []

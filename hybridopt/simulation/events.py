@@ -277,6 +277,10 @@ class _HybridRun:
     def u_at(self, tt: float) -> np.ndarray:
         return np.asarray(self.inputs(tt, self.phase, self.mode), dtype=float).ravel()
 
+    def recorded(self, tt: float) -> bool:
+        """Return whether a step ending at ``tt`` is recorded: an output time, or the end."""
+        return tt in self.out_set or abs(tt - self.t_end) < 1e-14
+
     def record(self, tt: float, xx: np.ndarray) -> None:
         # a plan's inputs (``at``) are evaluated for all rows at once when the run ends
         u = None if self._rows_u_later or not self.model.nu else self.u_at(tt)
@@ -540,7 +544,7 @@ class _HybridRun:
                 continue
             self.t = self.t + h if self.t + h < t_limit - 1e-14 else t_limit
             self.x = x_new
-            if self.t in self.out_set or abs(self.t - self.t_end) < 1e-14:
+            if self.recorded(self.t):
                 self.record(self.t, self.x)
         rows_t, rows_p, rows_m, rows_x, _ = self.rows
         model = self.model

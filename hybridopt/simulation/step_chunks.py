@@ -290,7 +290,7 @@ def _segment_ends(run: Any, i_stop: int, last: float) -> tuple[list[float], list
             rec = tab.out[j0:j0 + n]
             if ends[-1] > last:
                 ends[-1] = last
-                rec[-1] = last in run.out_set or abs(last - t_end) < 1e-14
+                rec[-1] = run.recorded(last)
             return ends, rec
     out: list[float] = []  # the loop itself, stop by stop
     cur, j = t, i_stop
@@ -301,7 +301,7 @@ def _segment_ends(run: Any, i_stop: int, last: float) -> tuple[list[float], list
         out.append(cur)
         if cur >= last:
             break
-    return out, [tk in run.out_set or abs(tk - t_end) < 1e-14 for tk in out]
+    return out, [run.recorded(tk) for tk in out]
 
 
 def run_segments(run: Any, it: Any, i_stop: int, t_sched: float,
