@@ -57,7 +57,7 @@ def run(path: str | Path | Problem, *, out: str | None = None, force: bool = Fal
         tr = problem.transcribe()
         if show is not None:
             show(problem.describe(tr) + "\n")
-        written = dict(csv=opts.csv, plot=opts.plot, animate=opts.animate, force=force, report=opts.report)
+        outputs = dict(csv=opts.csv, plot=opts.plot, animate=opts.animate, force=force, report=opts.report)
         tables: list[Path] | None = None
 
         def solved(s: Solution) -> None:
@@ -65,13 +65,13 @@ def run(path: str | Path | Problem, *, out: str | None = None, force: bool = Fal
             if worker is not None:
                 worker.submit(solution_figure(s))
             if fork:  # the tables while a copy measures the solution
-                tables = s.write_tables(opts.dir, **written)
+                tables = s.write_tables(opts.dir, **outputs)
 
         solution = problem.solve(verbose=verbose, verify=verify, tr=tr, tolerances=tolerances,
                                  solved=solved, fork=fork)
         if overrides:
             solution.summary["overrides"] = list(overrides)
-        files = solution.write(opts.dir, **written, figure=worker, tables=tables)
+        files = solution.write(opts.dir, **outputs, figure=worker, tables=tables)
         keep_until_exit(problem, tr)
     finally:
         if worker is not None:
