@@ -175,7 +175,7 @@ def backward_euler_stop_distance(v0: float, mu: float, h: float) -> float:
 
 
 @pytest.mark.unit
-@pytest.mark.parametrize("solver", ["qpoases", "osqp"])
+@pytest.mark.parametrize("solver", ["qrqp", "qpoases", "osqp"])
 def test_brick_sliding_stop_distance(solver):
     v0, mu, h = 3.0, 0.5, 0.01
     tr = simulate_time_stepping(brick(mu).bind(), [0.0, 0.0], [v0, 0.0], 1.0,

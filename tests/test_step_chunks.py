@@ -412,15 +412,23 @@ def _growth_reference(t, dev, floor=1e-6):
     return best if np.isfinite(best) else 0.0
 
 
-def test_growth_rate_is_the_window_by_window_slope_bit_for_bit():
-    """The windows' masks at once and ln dev once give the same float as window by window,
-    with values under the floor (and zeros) left out."""
+def test_growth_rate_is_the_window_by_window_slope():
+    """The five windows fitted at once give the slope of each window fitted alone (to
+    round-off: the sums run in another order), with values under the floor (and zeros) left
+    out, a window of equal times skipped and an infinite deviation left out."""
     rng = np.random.default_rng(3)
     for n in (5, 40, 97):
         t = np.sort(rng.uniform(0.0, 3.0, n))
         dev = np.exp(rng.normal(0.0, 2.0, n) + 1.3 * t)
         dev[rng.integers(0, n, n // 4)] = 0.0
-        assert growth_rate(t, dev) == _growth_reference(t, dev)
+        ref = _growth_reference(t, dev)
+        assert (ref != 0.0) == (n > 5)  # five points: no window holds three
+        assert growth_rate(t, dev) == pytest.approx(ref, rel=1e-12, abs=1e-12)
+    t = np.linspace(0.0, 4.0, 41)
+    dev = 1e-3 * np.exp(2.0 * t)
+    dev[-1] = np.inf  # left out: the other points give the rate
+    assert growth_rate(t, dev) == pytest.approx(2.0, rel=1e-9)
+    assert growth_rate(np.r_[np.zeros(5), 1.0], np.ones(6)) == 0.0  # the windows' times all equal
 
 
 def test_eigenvalue_maxima_are_cached_per_matrix():

@@ -270,6 +270,46 @@ def test_contact_implicit_brick_drop_replays_exactly():
 
 
 @pytest.mark.solve
+def test_contact_replay_with_qrqp_is_the_qpoases_replay(monkeypatch):
+    """The replay's QP solver (qrqp, CasADi's own) gives the states, impulses and local errors
+    qpOASES gives, to round-off; and where it fails, the replay falls back to qpOASES and says
+    so."""
+    from hybridopt.simulation import verify as V
+
+    sol = _contact_solution("brick_drop")
+    block = verify_solution(sol)
+    assert block["ok"] and block["simulator"]["qp"] == "qrqp" and "qp_fallback" not in block["simulator"]
+    monkeypatch.setattr(V, "REPLAY_QP", ("qpoases",))
+    ref = verify_solution(sol)
+    assert ref["simulator"]["qp"] == "qpoases"
+    assert block["max_state_deviation"] == pytest.approx(ref["max_state_deviation"], abs=1e-14)
+    assert block["max_normal_force_deviation"]["ground.normal"] == pytest.approx(
+        ref["max_normal_force_deviation"]["ground.normal"], abs=1e-11)
+    assert block["local"]["max_local_error"] == pytest.approx(ref["local"]["max_local_error"], abs=1e-14)
+    assert block["found_sequence"] == ref["found_sequence"]
+
+    real = V._stepper
+
+    def failing_first(model, h, solver="qrqp"):
+        if solver != "failing":
+            return real(model, h, solver)
+
+        class Failing:
+
+            def run_steps(self, *args, **kwargs):
+                raise RuntimeError("Error in Function::call for 'first_step'\nconic process failed")
+
+        return Failing()
+
+    monkeypatch.setattr(V, "REPLAY_QP", ("failing", "qpoases"))
+    monkeypatch.setattr(V, "_stepper", failing_first)
+    fell = verify_solution(sol)
+    assert fell["ok"] and fell["simulator"]["qp"] == "qpoases"
+    assert fell["simulator"]["qp_fallback"].startswith("failing failed (Error in Function::call")
+    assert fell["max_state_deviation"] == ref["max_state_deviation"]
+
+
+@pytest.mark.solve
 def test_contact_implicit_corrupted_inputs_fail():
     sol = _contact_solution("brick_push")
     assert sol.summary["verification"]["ok"], sol.summary["verification"]["message"]

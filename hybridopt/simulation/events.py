@@ -235,14 +235,15 @@ class _HybridRun:
         #: the inputs' breakpoints as floats (a list: bisected by the fast path)
         self.breakpoint_list = [] if bps is None else np.asarray(bps, dtype=float).ravel().tolist()
         inside = [b for b in self.breakpoint_list if t0 < b < t_end]
-        #: the times no step crosses, ascending (a list: read one at a time by the loops)
-        self.stops = distinct_ascending(out_times + inside)
+        #: the times no step crosses, ascending (a list: read one at a time by the loops); the
+        #: output times alone are already distinct and ascending
+        self.stops = distinct_ascending(out_times + inside) if inside else list(out_times)
         self.out_set = set(out_times)
         self.out_times = out_times  # ascending, distinct: a list
         self.stop_table: step_chunks.StopTable | None = None  # the fast path's, built at its first call
         self.pending = list(schedule)
         self.integrators = integrators  # by (mode, method); may outlive this run
-        self.rows: tuple[list, ...] = ([], [], [], [], [])  # t, phase, mode, x (rows or blocks), u
+        self.rows: tuple[list, ...] = ([], [], [], [], [])  # t, phase, mode, x (1 × nx rows or blocks), u
         self.events: list[Event] = []
         self.last_fire: dict[tuple[str, str, str], float] = {}
         self.held: dict[str, ca.Function] = {}
@@ -284,7 +285,7 @@ class _HybridRun:
     def record(self, tt: float, xx: np.ndarray) -> None:
         # a plan's inputs (``at``) are evaluated for all rows at once when the run ends
         u = None if self._rows_u_later or not self.model.nu else self.u_at(tt)
-        for col, v in zip(self.rows, (tt, self.phase, self.mode, xx.copy(), u)):
+        for col, v in zip(self.rows, (tt, self.phase, self.mode, xx[None, :].copy(), u)):
             col.append(v)
 
     def record_many(self, ts: list[float], X: np.ndarray) -> None:
@@ -554,7 +555,7 @@ class _HybridRun:
             t=np.array(rows_t),
             modes=rows_m,
             phases=np.array(rows_p, dtype=int),
-            x=np.vstack(rows_x).reshape(len(rows_t), model.nx),
+            x=np.concatenate(rows_x).reshape(len(rows_t), model.nx),  # rows (1 × nx) and blocks
             u=self.rows_u(),
             events=self.events,
             settled=self.settled,

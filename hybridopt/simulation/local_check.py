@@ -23,6 +23,9 @@ planned transition) within the phase's knot spacing of the planned time, and no 
 before; an unguarded switch (a decision) is released at its planned time and a last phase may
 end on a guard within one knot spacing of the end (``terminal``), but no guard may fire earlier.
 Only the first switch is checked, so a phase's replay ends there (``SimOptions.stop_at_event``).
+The first phase's replay is the global replay up to its first switch (the same start, mode,
+inputs and dynamics; only its output times differ) whenever no scheduled switch of a later
+phase can fire inside the first phase's window.
 """
 
 from __future__ import annotations
@@ -39,7 +42,7 @@ from hybridopt.models import HybridModel
 from hybridopt.simulation.buffered import Buffered
 from hybridopt.simulation.events import simulate_hybrid
 from hybridopt.simulation.plans import Plan, PlanInput, PlannedPhase
-from hybridopt.simulation.records import ScheduledSwitch, SimOptions, Trajectory
+from hybridopt.simulation.records import Event, ScheduledSwitch, SimOptions, Trajectory
 from hybridopt.transcription.schemes import Scheme, scheme_of_points
 
 #: the integrator of the local re-integration and its tolerances
@@ -151,43 +154,57 @@ def local_errors(model: HybridModel, plan: Plan) -> list[PhaseLocalError]:
 
 def state_scale(plan: Plan) -> np.ndarray:
     """Return each state's largest magnitude along the plan (the relative tolerance's scale)."""
-    return np.max(np.abs(np.hstack([ph.points_X for ph in plan.phases])), axis=1)
+    return np.abs(np.hstack([ph.points_X for ph in plan.phases])).max(axis=1)
 
 
 def estimate_block(model: HybridModel, errors: list[PhaseLocalError]) -> dict[str, Any]:
     """Return summary.json's per-phase discretization error estimate from the local errors."""
-    return _estimate(model, errors, [np.abs(pe.errors) for pe in errors])
+    return _estimate(model, errors, [_magnitudes(pe) for pe in errors])
+
+
+def _magnitudes(pe: PhaseLocalError) -> tuple[np.ndarray, np.ndarray] | None:
+    """Return a phase's |ε| (nx × intervals) and its sums over the intervals, or None for a
+    phase without intervals."""
+    if pe.intervals == 0:
+        return None
+    a = np.abs(pe.errors)
+    return a, np.add.reduce(a, axis=1)
 
 
 def _estimate(model: HybridModel, errors: list[PhaseLocalError],
-              abs_errors: list[np.ndarray]) -> dict[str, Any]:
-    """:func:`estimate_block` from the errors' magnitudes ``abs_errors`` (one array a phase)."""
+              magnitudes: list[tuple[np.ndarray, np.ndarray] | None]) -> dict[str, Any]:
+    """:func:`estimate_block` from the errors' magnitudes and sums (:func:`_magnitudes`)."""
     phases = []
-    for pe, a in zip(errors, abs_errors):
-        if pe.intervals == 0:
+    for pe, m in zip(errors, magnitudes):
+        if m is None:
             phases.append({"phase": pe.index, "mode": pe.mode, "intervals": 0, "max_local_error": 0.0})
             continue
-        j, k = divmod(int(np.argmax(a)), a.shape[1])
+        a, summed = m
+        j, k = divmod(int(a.argmax()), a.shape[1])
         phases.append({"phase": pe.index, "mode": pe.mode, "intervals": pe.intervals,
                        "max_local_error": float(a[j, k]), "state": model.state_names[j],
                        "interval": k, "t": [float(pe.knot_t[k]), float(pe.knot_t[k + 1])],
-                       "summed_local_error": float(np.max(np.sum(a, axis=1)))})
+                       "summed_local_error": float(summed.max())})
     return {"estimator": ESTIMATOR, "phases": phases,
             "max_local_error": max((p["max_local_error"] for p in phases), default=0.0)}
 
 
 def local_check(model: HybridModel, plan: Plan, errors: list[PhaseLocalError], atol: float,
-                rtol: float) -> dict[str, Any]:
-    """Return the local check's block: per phase and state Σ_k |ε_kj| ≤ atol + rtol·max|x_j|."""
+                rtol: float, scale: np.ndarray | None = None) -> dict[str, Any]:
+    """Return the local check's block: per phase and state Σ_k |ε_kj| ≤ atol + rtol·max|x_j|
+    (``scale``: the states' largest magnitudes, :func:`state_scale`, when the caller has them)."""
     names = model.state_names
-    tol = atol + rtol * state_scale(plan)
+    tol = atol + rtol * (state_scale(plan) if scale is None else scale)
     failures = []
-    abs_errors = [np.abs(pe.errors) for pe in errors]
-    for pe, a in zip(errors, abs_errors):
-        if pe.intervals == 0:
+    magnitudes = [_magnitudes(pe) for pe in errors]
+    for pe, m in zip(errors, magnitudes):
+        if m is None:
             continue
-        summed = np.sum(a, axis=1)
-        for j in np.flatnonzero(summed > tol):
+        a, summed = m
+        over = summed > tol
+        if not over.any():
+            continue
+        for j in np.flatnonzero(over):
             k = int(np.argmax(a[j]))
             failures.append({
                 "phase": pe.index, "mode": pe.mode, "state": names[j], "summed_error": float(summed[j]),
@@ -196,7 +213,7 @@ def local_check(model: HybridModel, plan: Plan, errors: list[PhaseLocalError], a
                 "interval_error": float(pe.errors[j, k]),
                 "ratio": float(summed[j] / tol[j])})
     failures.sort(key=lambda f: -f["ratio"])
-    est = _estimate(model, errors, abs_errors)
+    est = _estimate(model, errors, magnitudes)
     ok = not failures
     if ok:
         worst = max(est["phases"], key=lambda p: p["max_local_error"], default=None)
@@ -216,14 +233,15 @@ def local_check(model: HybridModel, plan: Plan, errors: list[PhaseLocalError], a
 
 
 def phase_replays(model: HybridModel, plan: Plan, sim: SimOptions,
-                  inputs: PlanInput | None = None, single: Trajectory | None = None) -> dict[str, Any]:
+                  inputs: PlanInput | None = None, replay: Trajectory | None = None) -> dict[str, Any]:
     """Replay every phase from its own first knot; check its switch (see the module docstring).
 
     ``inputs``: the plan's own :class:`PlanInput` when the caller has built it (shared);
-    ``single``: for a plan of one phase, the global replay, which is that phase's replay (the
-    same start, mode, inputs and horizon; only its output times differ)."""
+    ``replay``: the global replay of the plan (made with ``sim``), which is the first phase's
+    replay up to its first switch (see :func:`_first_stretch`)."""
     inputs = inputs or plan.inputs()
     base = {**sim.__dict__, "record_inputs": False}  # each phase's options: these, its own end
+    schedule_all = plan.schedule(model) if replay is not None else []
     results = []
     for p, ph in enumerate(plan.phases):
         duration = ph.t1 - ph.t0
@@ -242,12 +260,16 @@ def phase_replays(model: HybridModel, plan: Plan, sim: SimOptions,
         span = duration + (spacing if guarded else 0.0)
         # only the first switch is checked: the replay ends there
         opts = SimOptions(**{**base, "output_times": (ph.t0 + span,), "stop_at_event": True})
-        if single is not None and len(plan.phases) == 1:
-            traj = single
+        shared = None
+        if p == 0 and replay is not None:
+            shared = _first_stretch(replay, ph, ph.t0 + span, schedule, schedule_all)
+        if shared is not None:
+            found, stopped = shared
         else:
             traj = simulate_hybrid(model, ph.points_X[:, 0], ph.mode, span, inputs=inputs.alone(p),
                                    schedule=schedule, options=opts, t0=ph.t0)
-        events = [e for e in traj.events if e.kind in ("guard", "scheduled", "settle")]
+            found, stopped = traj.events, traj.stopped
+        events = [e for e in found if e.kind in _SWITCHES]
         ok, reason, found_t = True, "", None
         if guarded:
             first = events[0] if events else None
@@ -272,8 +294,8 @@ def phase_replays(model: HybridModel, plan: Plan, sim: SimOptions,
                                      f"before the phase's planned end at t = {ph.t1:.6g}")
             elif nxt is not None:
                 found_t = ph.t1
-        if traj.stopped and ok:
-            ok, reason = False, f"the simulation stopped early: {traj.stopped}"
+        if stopped and ok:
+            ok, reason = False, f"the simulation stopped early: {stopped}"
         entry.update({"ok": ok, "found_t": found_t,
                       "error": None if found_t is None else found_t - ph.t1,
                       "events": [e.to_dict() for e in events[:5]]})
@@ -284,6 +306,41 @@ def phase_replays(model: HybridModel, plan: Plan, sim: SimOptions,
     message = ("each phase replayed from its first knot reaches its planned switch" if not bad else
                f"phase {bad[0]['phase']} ({bad[0]['mode']}) replayed from its first knot: {bad[0]['reason']}")
     return {"ok": not bad, "message": message, "phases": results}
+
+
+#: the events that end a phase's replay (a release does not)
+_SWITCHES = ("guard", "scheduled", "settle")
+
+
+def _first_stretch(replay: Trajectory, first: PlannedPhase, t_end: float,
+                   own: list[ScheduledSwitch], schedule: list[ScheduledSwitch]
+                   ) -> tuple[list[Event], str | None] | None:
+    """Return the first phase's replay read off the global ``replay``: its events up to the
+    first switch (inclusive) no later than ``t_end`` (the phase replay's end), and why the run
+    stopped if it stopped before either; or None when the two runs could differ.
+
+    The global replay starts at the plan's first knot in the first phase's mode, with the
+    plan's inputs (the first phase's polynomials up to its first switch), as the phase replay
+    does; they differ in their output times (the steps end at other times: the event times
+    agree to the event tolerance) and in the schedule: the global one holds every unguarded
+    switch, so it is the same run only when its first entry is the first phase's own or cannot
+    fire inside the window (another mode's, or later than ``t_end``).
+    """
+    if replay.t.size == 0 or replay.t[0] != first.t0 or replay.modes[0] != first.mode \
+            or not np.array_equal(replay.x[0], first.points_X[:, 0]):
+        return None
+    if schedule and not (own and schedule[0] == own[0]) and \
+            schedule[0].source == first.mode and schedule[0].t <= t_end:
+        return None
+    events = []
+    for e in replay.events:
+        if e.t > t_end:
+            break
+        events.append(e)
+        if e.kind in _SWITCHES:
+            return events, None
+    stopped = replay.stopped if replay.stopped and replay.t[-1] <= t_end else None
+    return events, stopped
 
 
 def _jacobian(model: HybridModel, mode: str, n: int) -> Buffered:
@@ -351,37 +408,50 @@ def linear_growth_rate(model: HybridModel, plan: Plan) -> float:
     return best if np.isfinite(best) else 0.0
 
 
+#: where the growth rate's windows start, in fractions of the horizon (exact binary fractions)
+_WINDOW_STARTS = np.array([0.5, 0.5625, 0.625, 0.6875, 0.75])
+
+
 def growth_rate(t: np.ndarray, dev: np.ndarray, floor: float = 1e-6) -> float:
     """Return the largest least-squares slope λ of ln dev(t) over windows of a quarter of the
     horizon within its second half.
 
     ``dev`` is a deviation's size (in units of its tolerance) at increasing times ``t``; values
-    below ``floor`` (integration and solver noise) are ignored. A Lyapunov-like exponent of the
-    replay's drift: about λ when errors grow like e^{λt}, at most ~1.6/T for a drift growing
-    linearly in t (a free flight started off), ≤ 0 when the drift stays or decays.
+    below ``floor`` (integration and solver noise) and infinite ones are left out. A
+    Lyapunov-like exponent of the replay's drift: about λ when errors grow like e^{λt}, at most
+    ~1.6/T for a drift growing linearly in t (a free flight started off), ≤ 0 when the drift
+    stays or decays. The five windows w (those with at least three values and times not all
+    equal) are fitted at once: λ_w = Σ_w (t − t̄_w)(y − ȳ_w) / Σ_w (t − t̄_w)², y = ln dev.
     """
     t, dev = np.asarray(t, float), np.asarray(dev, float)
     if len(t) < 3 or t[-1] <= t[0]:
         return 0.0
     T = t[-1] - t[0]
-    best = -np.inf
-    starts = t[0] + T * np.linspace(0.5, 0.75, 5)
-    # the five windows' masks at once (the same comparisons as window by window)
+    starts = t[0] + T * _WINDOW_STARTS
     lo, hi = starts - 1e-12 * T, starts + 0.25 * T + 1e-12 * T
-    wins = (t[None, :] >= lo[:, None]) & (t[None, :] <= hi[:, None]) & (dev > floor)[None, :]
-    logs = None
-    for win, count in zip(wins, np.count_nonzero(wins, axis=1).tolist()):
-        if count < 3:
-            continue
-        tw = t[win]
-        span = tw.tolist()
-        if max(span) > min(span):  # np.ptp(tw) > 0
-            if logs is None:  # ln dev once (elementwise: the windows' values are the same numbers)
-                logs = np.log(np.maximum(dev, floor))
-            yw = logs[win]
-            tw = tw - tw.mean()  # the least-squares slope (np.polyfit's, in closed form)
-            best = max(best, float(np.dot(tw, yw - yw.mean()) / np.dot(tw, tw)))
+    i0 = int(t.searchsorted(lo[0]))  # the windows lie in the second half
+    t, dev = t[i0:], dev[i0:]
+    wins = (t >= lo[:, None]) & (t <= hi[:, None]) & ((dev > floor) & (dev < np.inf))
+    count = wins.sum(axis=1)
+    fitted = count >= 3
+    if not fitted.any():
+        return 0.0
+    W = wins[fitted].astype(float)
+    n = count[fitted]
+    y = np.log(np.clip(dev, floor, _LARGEST))  # finite everywhere (0 weight outside the windows)
+    dt = (t - (W @ t / n)[:, None]) * W
+    dy = (y - (W @ y / n)[:, None]) * W
+    den = (dt * dt).sum(axis=1)
+    num = (dt * dy).sum(axis=1)
+    some = den > 0
+    if not some.any():
+        return 0.0
+    best = float((num[some] / den[some]).max())
     return best if np.isfinite(best) else 0.0
+
+
+#: the largest deviation the growth rate's logarithm takes (larger ones are not in a window)
+_LARGEST = 1e300
 
 
 __all__ = ["ESTIMATOR", "PhaseLocalError", "estimate_block", "growth_rate", "input_nodes",

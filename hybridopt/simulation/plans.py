@@ -18,7 +18,6 @@ runs, is beside it.)
 
 from __future__ import annotations
 
-import bisect
 import functools
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -191,13 +190,17 @@ class PlanInput:
     own time s = (t − t_k)/h_k as monomial coefficients (``segment_data``, the fast stepper's).
     """
 
-    def __init__(self, plan: Plan, _phases: list | None = None):
+    def __init__(self, plan: Plan, _phases: list | None = None, _breakpoints: np.ndarray | None = None):
         self.plan = plan
         self.nu = len(plan.input_names)
         self._given = _phases
-        knots_all = [ph.points_t[::ph.stride] for ph in plan.phases]
         self._ends = np.array([ph.t1 for ph in plan.phases])  # each phase's end time
-        self.breakpoints = unique_sorted(np.concatenate(knots_all)) if knots_all else np.zeros(0)
+        # the knots, where the interpolant changes polynomial; without inputs there is none
+        knots_all = [ph.points_t[::ph.stride] for ph in plan.phases] if self.nu else []
+        if _breakpoints is not None:
+            self.breakpoints = _breakpoints
+        else:
+            self.breakpoints = unique_sorted(np.concatenate(knots_all)) if knots_all else np.zeros(0)
 
     @functools.cached_property
     def _phases(self) -> list[_PhasePieces]:
@@ -214,8 +217,13 @@ class PlanInput:
     def alone(self, p: int) -> PlanInput:
         """Return phase ``p``'s inputs alone (a phase replay's), sharing this one's pieces."""
         ph = self.plan.phases[p]
-        return PlanInput(Plan(self.plan.state_names, self.plan.input_names, self.plan.scheme, [ph]),
-                         [self._phases[p]] if self.nu else None)
+        alone = Plan(self.plan.state_names, self.plan.input_names, self.plan.scheme, [ph])
+        if not self.nu:
+            return PlanInput(alone, None, np.zeros(0))
+        pieces = self._phases[p]
+        # its knots, ascending; distinct unless an interval has zero length
+        kt = pieces.kt
+        return PlanInput(alone, [pieces], kt if kt.size < 2 or (kt[1:] > kt[:-1]).all() else None)
 
     def _phase_at(self, t: float) -> int:
         for i, ph in enumerate(self.plan.phases):
@@ -297,15 +305,12 @@ class PlanInput:
             return D
         phases = self.plan.phases
         if phase is not None and 0 <= phase < len(phases) and (mode is None or phases[phase].mode == mode):
-            # all in the run's own phase: each start's interval by bisection (a few tens), the
-            # index clipped to the intervals (as t to the knots)
+            # all in the run's own phase: each start's interval, the index clipped to the
+            # intervals (as t to the knots)
             pp = self._phases[phase]
-            kt, last = pp.knot_list(), pp.n - 1
-            ts = starts.tolist() if isinstance(starts, np.ndarray) else list(starts)
-            k = [bisect.bisect_right(kt, t) - 1 for t in ts]
-            if min(k) < 0 or max(k) > last:
-                k = [min(max(j, 0), last) for j in k]
-            np.take(pp.columns(self.nu, self.q), k, axis=1, out=D[1:])
+            # the interior knots at or before t: the interval index, clipped to the intervals
+            k = pp.interior_knots().searchsorted(starts, side="right")
+            D.T[:, 1:] = pp.rows(self.nu, self.q)[k]  # D is column-major: its columns are rows of D.T
             return D
         starts = np.asarray(starts, float)
         which = self._phases_of(starts, phase, mode)
@@ -314,7 +319,7 @@ class PlanInput:
             pp = self._phases[p]
             k = np.searchsorted(pp.kt, starts[cols], side="right") - 1  # clipping t to the knots
             np.minimum(np.maximum(k, 0, out=k), pp.n - 1, out=k)  # and k to the intervals: the same k
-            D[1:, cols] = pp.columns(self.nu, self.q)[:, k]
+            D[1:, cols] = pp.rows(self.nu, self.q)[k].T
         return D
 
 
@@ -329,8 +334,7 @@ class _PhasePieces:
     tk: np.ndarray  # (n,) interval starts
     ih: np.ndarray  # (n,) 1 / interval lengths
     coef: np.ndarray  # (n, nu, q) monomial coefficients in s = (t - t_k) * ih
-    _columns: dict = field(default_factory=dict)  # by q: the segment columns' rows 1.. per interval
-    _knots: list[float] | None = None  # kt as a list (bisected by segment_data)
+    _columns: dict = field(default_factory=dict)  # by q: rows(); "interior": interior_knots()
 
     @property
     def n(self) -> int:
@@ -343,22 +347,25 @@ class _PhasePieces:
             self.w = _barycentric_weights(self.tt)
         return self.w
 
-    def knot_list(self) -> list[float]:
-        """Return the knots as a list of floats (made once)."""
-        if self._knots is None:
-            self._knots = self.kt.tolist()
-        return self._knots
-
-    def columns(self, nu: int, q: int) -> np.ndarray:
-        """Return rows 1.. of every interval's segment column, ``[t_k; 1/h_k; lo; hi; C]`` with C
-        column-major (nu, q), higher powers than the phase's own zero ((4 + nu·q) × n)."""
+    def rows(self, nu: int, q: int) -> np.ndarray:
+        """Return entries 1.. of every interval's segment column, ``[t_k; 1/h_k; lo; hi; C]``
+        with C column-major (nu, q), higher powers than the phase's own zero, one interval a
+        row (n × (4 + nu·q))."""
         out = self._columns.get(q)
         if out is None:
             n, qp = self.n, self.coef.shape[2]
-            out = np.zeros((4 + nu * q, n))
-            out[0], out[1], out[2], out[3] = self.tk, self.ih, self.kt[0], self.kt[-1]
-            out[4:4 + nu * qp] = self.coef.transpose(0, 2, 1).reshape(n, -1).T
+            out = np.zeros((n, 4 + nu * q))
+            out[:, 0], out[:, 1], out[:, 2], out[:, 3] = self.tk, self.ih, self.kt[0], self.kt[-1]
+            out[:, 4:4 + nu * qp] = self.coef.transpose(0, 2, 1).reshape(n, -1)
             self._columns[q] = out
+        return out
+
+    def interior_knots(self) -> np.ndarray:
+        """Return the knots but the first and the last (a start's interval is the count of
+        those at or before it)."""
+        out = self._columns.get("interior")
+        if out is None:
+            out = self._columns["interior"] = self.kt[1:-1]
         return out
 
 
@@ -420,9 +427,28 @@ def _interval_polynomials(tt: np.ndarray, UU: np.ndarray, tk: np.ndarray,
     q = tt.shape[1]
     ih = 1.0 / np.where(h > 0, h, 1.0)
     sn = (tt - tk[:, None]) * ih[:, None]  # the points in the interval's own time
-    V = sn[:, :, None] ** np.arange(q)[None, None, :]  # (N, q, q)
+    powers = np.arange(q)
+    # the scheme puts the points at the same fractions of every interval: one Vandermonde
+    # matrix, inverted once (the intervals' own fractions differ by round-off, ~1e-14)
+    if len(sn) and np.abs(sn - sn[0]).max() <= _SAME_FRACTIONS and (sn[0][1:] > sn[0][:-1]).all():
+        return ih, UU @ _inverse_vandermonde(tuple(sn[0].tolist())).T
+    V = sn[:, :, None] ** powers[None, None, :]  # (N, q, q)
     coef = np.linalg.solve(V, UU.transpose(0, 2, 1)).transpose(0, 2, 1)
     return ih, coef
+
+
+#: the largest difference in an interval's point fractions read as the same fractions
+_SAME_FRACTIONS = 1e-12
+
+
+@functools.lru_cache(maxsize=64)
+def _inverse_vandermonde(nodes: tuple[float, ...]) -> np.ndarray:
+    """Return the inverse of the Vandermonde matrix V_jm = s_j^m of distinct ``nodes`` (the
+    map from a polynomial's values there to its monomial coefficients); read-only, shared."""
+    s = np.array(nodes)
+    inv = np.linalg.inv(s[:, None] ** np.arange(len(s))[None, :])
+    inv.flags.writeable = False
+    return inv
 
 
 def _barycentric_weights(tt: np.ndarray) -> np.ndarray:

@@ -32,6 +32,7 @@ above zero at x). A segment's data column
 from __future__ import annotations
 
 import bisect
+import itertools
 from typing import Any
 
 import casadi as ca
@@ -124,18 +125,24 @@ def _trial(step: ca.Function, phi: ca.Function, c: tuple[float, ...], nx: int, n
            atol: float, rtol: float, max_step: float) -> ca.Function:
     """Return one RK45 trial step (z, d, n) ↦ z' in segment ``seg`` of data column d (SX).
 
-    z = [x; t; h_try; status; trials; seg; h_event; above]; an accepted step that reaches the
-    segment's end moves on to segment seg + 1, and status becomes DONE when that was the last
-    of n. An accepted step that ends with exactly one watched guard below zero, all above zero
-    at its start (``above`` = 1; the others still above zero), stops the run where the step
-    starts (CROSSING, h_try
-    the accepted step's next, h_event the trial's own h_try): :func:`crossings.crossing_stage`
-    locates it; any other step that ends with a guard at or below zero freezes the run."""
+    z = [x; t; h_try; status; trials; seg; h_event; above]; a run that is not RUNNING is left
+    as it is; a segment entered at its end (zero length) is passed without a step; an accepted
+    step that reaches the segment's end moves on to segment seg + 1, and status becomes DONE
+    when that was the last of n. An accepted step that ends with exactly one watched guard
+    below zero, all above zero at its start (``above`` = 1; the others still above zero),
+    stops the run where the step starts (CROSSING, h_try the accepted step's next, h_event the
+    trial's own h_try): :func:`crossings.crossing_stage` locates it; any other step that ends
+    with a guard at or below zero freezes the run. Each entry of z' is one selection between
+    its value in z and the step's (the three cases are exclusive), so a trial costs the step
+    and its control, not three copies of the state."""
     z = ca.SX.sym("z", nx + 7)
     d = ca.SX.sym("d", 5 + nu * q)
     n = ca.SX.sym("n")
-    x, t, h_try, trials, seg = z[:nx], z[nx], z[nx + 1], z[nx + 3], z[nx + 4]
+    x, t, h_try, status_in, trials, seg = z[:nx], z[nx], z[nx + 1], z[nx + 2], z[nx + 3], z[nx + 4]
     tb = d[0]
+    go = status_in == RUNNING
+    passing = t >= tb  # the segment entered at its end
+    stepping = ca.logic_and(go, ca.logic_not(passing))
     h = ca.fmin(h_try, tb - t)
     xn, err = step(x, _stage_inputs(d, t, h, c, nu, q), h)
     scale = atol + rtol * ca.fmax(ca.fabs(x), ca.fabs(xn))
@@ -159,21 +166,23 @@ def _trial(step: ca.Function, phi: ca.Function, c: tuple[float, ...], nx: int, n
     accept = ca.logic_and(ca.logic_and(ca.logic_not(freeze), ca.logic_not(reject)),
                           ca.logic_not(crossing))
     done = ca.logic_and(accept, ca.logic_not(t + h < tb - 1e-14))
+    moved = ca.logic_and(stepping, accept)  # the state moves to the step's end
     t_acc = ca.if_else(done, tb, t + h)
     h_acc = ca.fmin(h * factor, max_step)
-    x_out = ca.if_else(accept, xn, x)
-    t_out = ca.if_else(accept, t_acc, t)
     h_out = ca.if_else(freeze, h_try, ca.if_else(reject, h_rej, h_acc))
-    seg_out = seg + ca.if_else(done, 1, 0)
-    status = ca.if_else(freeze, FROZEN, ca.if_else(crossing, CROSSING,
-                                                   ca.if_else(seg_out >= n, DONE, RUNNING)))
-    stepped = ca.vertcat(x_out, t_out, h_out, status, trials + ca.if_else(freeze, 0, 1), seg_out,
-                         ca.if_else(crossing, h_try, z[nx + 5]),
-                         ca.if_else(accept, 1, z[nx + 6]))  # an accepted step ends above every guard
-    # a segment entered at its end (zero length) is done without a step
-    passed = ca.vertcat(x, t, h_try, ca.if_else(seg + 1 >= n, DONE, RUNNING), trials, seg + 1,
-                        z[nx + 5], z[nx + 6])
-    return ca.Function("rk45_trial", [z, d, n], [ca.if_else(t >= tb, passed, stepped)])
+    status_step = ca.if_else(freeze, FROZEN, ca.if_else(crossing, CROSSING,
+                                                        ca.if_else(seg + done >= n, DONE, RUNNING)))
+    status_pass = ca.if_else(seg + 1 >= n, DONE, RUNNING)
+    out = ca.vertcat(
+        ca.if_else(moved, xn, x),
+        ca.if_else(moved, t_acc, t),
+        ca.if_else(stepping, h_out, h_try),
+        ca.if_else(go, ca.if_else(passing, status_pass, status_step), status_in),
+        trials + ca.logic_and(stepping, ca.logic_not(freeze)),
+        seg + ca.logic_and(go, ca.logic_or(passing, done)),
+        ca.if_else(ca.logic_and(stepping, crossing), h_try, z[nx + 5]),
+        ca.if_else(moved, 1, z[nx + 6]))  # an accepted step ends above every guard
+    return ca.Function("rk45_trial", [z, d, n], [out])
 
 
 def group_size(trial: ca.Function) -> int:
@@ -199,12 +208,14 @@ def chunk_function(step: ca.Function, phi: ca.Function, c: tuple[float, ...], nx
     G = group_size(trial)
     zs, Ws, ns = ca.SX.sym("z", nx + 7), ca.SX.sym("W", rows, G + 1), ca.SX.sym("n")
     z, cols = zs, []
-    for _ in range(G):
-        local = z[nx + 4] - zs[nx + 4]  # the segment reached, counted from the window's first
-        d = Ws[:, G]
-        for i in range(G - 1, -1, -1):
+    for k in range(G):
+        # the segment reached, counted from the window's first: at most k after k trials (a
+        # trial moves on by one segment at most), so trial k reads one of columns 0 … k
+        local = z[nx + 4] - zs[nx + 4]
+        d = Ws[:, k]
+        for i in range(k - 1, -1, -1):
             d = ca.if_else(local == i, Ws[:, i], d)
-        z = ca.if_else(z[nx + 2] == RUNNING, trial(z, d, ns), z)
+        z = trial(z, d, ns)  # a run that froze or finished is left as it is
         cols.append(z)
     group = ca.Function("rk45_group", [zs, Ws, ns], [ca.horzcat(*cols)])
     # a group with its window read (the G + 1 columns it may reach, clipped, by a parametric
@@ -252,21 +263,13 @@ class StopTable:
 
     __slots__ = ("breakpoints", "close", "out", "plus", "stops")
 
-    def __init__(self, stops: list[float], out_times: list[float], t_end: float, breakpoints: list[float]):
+    def __init__(self, stops: list[float], out_times: set[float], t_end: float, breakpoints: list[float]):
         self.breakpoints = breakpoints  # the inputs' (a plan's knots), ascending
         self.stops = stops
-        self.plus = [s + 1e-14 for s in stops]  # ascending too (rounding is monotone)
-        close, c = [0], 0
-        for before, s in zip(stops, stops[1:]):
-            if not s > before + 1e-14:
-                c += 1
-            close.append(c)
-        self.close = close
+        plus = self.plus = [s + 1e-14 for s in stops]  # ascending too (rounding is monotone)
+        self.close = list(itertools.accumulate((not s > p for p, s in zip(plus, stops[1:])), initial=0))
         # the stops equal to an output time (every output time is one of the stops), or the end
-        out = [abs(s - t_end) < 1e-14 for s in stops]
-        for v in out_times:
-            out[bisect.bisect_left(stops, v)] = True
-        self.out = out
+        self.out = [s in out_times or abs(s - t_end) < 1e-14 for s in stops]
 
 
 def _segment_ends(run: Any, i_stop: int, last: float) -> tuple[list[float], list[bool]]:
@@ -276,7 +279,7 @@ def _segment_ends(run: Any, i_stop: int, last: float) -> tuple[list[float], list
     C, stops, t_end, t = SEGMENTS_PER_CALL, run.stops, run.t_end, run.t
     tab = run.stop_table
     if tab is None:
-        tab = run.stop_table = StopTable(stops, run.out_times, t_end, run.breakpoint_list)
+        tab = run.stop_table = StopTable(stops, run.out_set, t_end, run.breakpoint_list)
     n_stops = len(stops)
     j0 = max(i_stop, bisect.bisect_right(stops, t + 1e-14))
     m = min(C, n_stops - j0)
@@ -335,13 +338,12 @@ def run_segments(run: Any, it: Any, i_stop: int, t_sched: float,
     last = Z[nx:, -1].tolist()  # the packed state after the last trial: [t; h_try; status; trials; seg; ...]
     t_new, h_next, status, trials, done = last[0], last[1], last[2], int(last[3]), int(last[4])
     if done:  # the trials that finish a recorded segment (the segment count steps up)
-        cols, times, before = [], [], 0.0
-        for col, seg in enumerate(Z[nx + 4].tolist()):
-            if seg != before:
-                before = seg
-                if rec[int(seg) - 1]:
-                    cols.append(col)
-                    times.append(ends_a[int(seg) - 1])
+        # the count never decreases and steps by one: segment k ends at the first trial
+        # whose count reaches k
+        steps_up = Z[nx + 4].searchsorted(_COUNTS[1:done + 1]).tolist()
+        kept = rec[:done]
+        cols = [c for c, r in zip(steps_up, kept) if r]
+        times = [e for e, r in zip(ends_a, kept) if r]
         if cols:
             run.record_many(times, Z[:nx, cols])
     at = None
@@ -365,6 +367,8 @@ def run_segments(run: Any, it: Any, i_stop: int, t_sched: float,
         status = UNFINISHED
     return h_next, trials, status
 
+
+_COUNTS = np.arange(SEGMENTS_PER_CALL + 1, dtype=float)  # segment counts 0 … the most a call
 
 #: rows 1-4 of a constant input's segment column (t_k = 0, 1/h = 1, lo = 0, hi = 1)
 _CONSTANT_ROWS = np.array([[0.0], [1.0], [0.0], [1.0]])

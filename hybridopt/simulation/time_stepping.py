@@ -45,7 +45,10 @@ class QPOptions:
     """Step length, QP solver plugin and friction iteration controls."""
 
     h: float = 0.01
-    solver: str = "qpoases"  # any casadi conic plugin: qpoases, osqp, proxqp, qrqp, hpipm, ...
+    #: any casadi conic plugin: qrqp, qpoases, osqp, daqp, proxqp, ...; qrqp (CasADi's own dense
+    #: active-set QP) solves these small strictly convex QPs to the same impulses as qpOASES
+    #: in a third of the time (docs/benchmarks.md)
+    solver: str = "qrqp"
     friction: bool = True
     friction_iters: int = 100
     friction_tol: float = 1e-12

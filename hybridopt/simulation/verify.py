@@ -40,7 +40,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from hybridopt.models import ContactModel, HybridModel
-from hybridopt.simulation.events import simulate_hybrid, unique_sorted
+from hybridopt.simulation.events import simulate_hybrid
 from hybridopt.simulation.local_check import (
     PhaseLocalError,
     growth_rate,
@@ -142,11 +142,13 @@ def verify_plan(model: HybridModel, plan: Plan, options: VerifyOptions | None = 
     """
     opt = options or VerifyOptions()
     inputs = plan.inputs()  # one interpolant for the global and the phase replays
-    block, traj = _replay(model, plan, opt, inputs)
+    X_plan = np.concatenate([ph.points_X for ph in plan.phases], axis=1)  # (nx, Σ P)
+    scale = np.abs(X_plan).max(axis=1)  # the states' largest magnitudes (both checks' scale)
+    block, traj = _replay(model, plan, opt, inputs, X_plan, scale)
     local = local_check(model, plan, errors if errors is not None else local_errors(model, plan),
-                        opt.atol, opt.rtol)
-    # a plan of one phase: its phase replay is the global replay (same start, inputs, horizon)
-    phases = phase_replays(model, plan, opt.sim, inputs, traj if len(plan.phases) == 1 else None)
+                        opt.atol, opt.rtol, scale)
+    # the first phase's replay is the global one's first stretch (same start, inputs, dynamics)
+    phases = phase_replays(model, plan, opt.sim, inputs, traj)
     horizon = max(plan.t1 - plan.t0, 1e-12)
     rate = block["growth_rate"]
     lin_rate = linear_growth_rate(model, plan)
@@ -186,16 +188,18 @@ def replay_plan(model: HybridModel, plan: Plan, options: VerifyOptions | None = 
     return _replay(model, plan, options or VerifyOptions(), inputs)[0]
 
 
-def _replay(model: HybridModel, plan: Plan, opt: VerifyOptions,
-            inputs: PlanInput | None) -> tuple[dict[str, Any], Trajectory]:
-    """Return the global replay's block and its trajectory."""
+def _replay(model: HybridModel, plan: Plan, opt: VerifyOptions, inputs: PlanInput | None,
+            X_plan: np.ndarray | None = None, scale: np.ndarray | None = None
+            ) -> tuple[dict[str, Any], Trajectory]:
+    """Return the global replay's block and its trajectory (``X_plan``: the plan's points'
+    states side by side, ``scale``: their largest magnitudes, when the caller has them)."""
     if list(plan.state_names) != list(model.state_names):
         raise PlanError("the plan's states do not match the model's: "
                         f"{', '.join(plan.state_names)} vs {', '.join(model.state_names)}")
     schedule = plan.schedule(model)
     all_t = np.concatenate([ph.points_t for ph in plan.phases])
-    times = unique_sorted(all_t)
-    sim_opt = SimOptions(**{**opt.sim.__dict__, "output_times": tuple(times.tolist()),
+    # every point's time (the run keeps those inside its horizon, distinct, ascending)
+    sim_opt = SimOptions(**{**opt.sim.__dict__, "output_times": tuple(all_t.tolist()),
                             "record_inputs": False})
     traj = simulate_hybrid(model, plan.x0, plan.phases[0].mode, plan.t1 - plan.t0,
                            inputs=inputs or plan.inputs(), schedule=schedule, options=sim_opt, t0=plan.t0)
@@ -225,16 +229,18 @@ def _replay(model: HybridModel, plan: Plan, opt: VerifyOptions,
 
     # state deviation phase against phase, at every collocation point
     names = model.state_names
-    X_plan = np.hstack([ph.points_X for ph in plan.phases])  # (nx, Σ P)
-    scale = np.max(np.abs(X_plan), axis=1)
+    if X_plan is None:
+        X_plan = np.hstack([ph.points_X for ph in plan.phases])  # (nx, Σ P)
+    if scale is None:
+        scale = np.abs(X_plan).max(axis=1)
     tol = opt.atol + opt.rtol * scale
     all_dev = np.abs(_stretch_states(traj, [ph.points_t for ph in plan.phases]) - X_plan.T)  # (Σ P, nx)
     nx = all_dev.shape[1]
-    per_state = dict(zip(names, np.max(all_dev, axis=0).tolist())) if all_dev.size else \
+    per_state = dict(zip(names, all_dev.max(axis=0).tolist())) if all_dev.size else \
         dict.fromkeys(names, 0.0)
     worst, worst_t, worst_state = 0.0, plan.t0, names[0]
     if all_dev.size:  # the first largest, phase by phase (as np.argmax over each, then the phases)
-        k, j = divmod(int(np.argmax(all_dev)), nx)
+        k, j = divmod(int(all_dev.argmax()), nx)
         if all_dev[k, j] > 0.0:
             worst, worst_t, worst_state = float(all_dev[k, j]), float(all_t[k]), names[j]
     bad = np.flatnonzero(all_dev > tol[None, :])
@@ -243,7 +249,7 @@ def _replay(model: HybridModel, plan: Plan, opt: VerifyOptions,
         k, j = divmod(int(bad[0]), nx)
         first_exceeded = (float(all_t[k]), names[j], float(all_dev[k, j]))
     final_dev = dict(zip(names, all_dev[-1].tolist()))
-    drift = np.max(all_dev / tol[None, :], axis=1)
+    drift = (all_dev / tol[None, :]).max(axis=1)
     switches_ok = all(s["within_tolerance"] for s in switches)
     ok = bool(matches and switches_ok and first_exceeded is None and traj.stopped is None)
     if ok:
@@ -328,11 +334,8 @@ def verify_contact(model: ContactModel, t: np.ndarray, X: np.ndarray, U: np.ndar
     h = float(t[-1] - t[0]) / N
     if np.max(np.abs(np.diff(t) - h), initial=0.0) > 1e-9 * max(1.0, abs(t[-1])):
         raise PlanError("the contact-implicit plan's knots are not evenly spaced")
-    stepper = _stepper(model, h)
     nq = model.nq
-    # step after step; the replay's own state starts each step's iteration, not the plan's next
-    # knot: where a step has several fixed points, an independent replay must not be steered
-    Xs, imp = stepper.run_steps(X[:nq, 0], X[nq:, 0], U[:, :N] if U.size else np.zeros((0, N)))
+    stepper, Xs, imp, steps, fallback = _contact_steps(model, h, X, U, N)
     dev = np.abs(Xs - X)  # (nx, N+1)
     scale = np.max(np.abs(X), axis=1)
     tol = opt.atol + opt.rtol * scale
@@ -351,8 +354,6 @@ def verify_contact(model: ContactModel, t: np.ndarray, X: np.ndarray, U: np.ndar
             force_dev[key] = float(np.max(np.abs(np.asarray(forces[key])[:N] - imp[i] / h)))
     # local: every step from the plan's own knot (the NLP's step and the QP's are the same equations)
     local_err = np.empty((X.shape[0], N))
-    steps = stepper.step_many(X[:nq, :N], X[nq:, :N], U[:, :N] if U.size else np.zeros((0, N)),
-                              guess=(X[:nq, 1:], X[nq:, 1:]))  # independent: all at once
     for n, res in enumerate(steps):
         local_err[:, n] = X[:, n + 1] - np.concatenate([res.q, res.v])
     summed = np.sum(np.abs(local_err), axis=1)
@@ -386,7 +387,8 @@ def verify_contact(model: ContactModel, t: np.ndarray, X: np.ndarray, U: np.ndar
         "ok": bool(ok),
         "message": message,
         "simulator": {"method": "time-stepping", "h": h, "qp": stepper.opt.solver,
-                      "implicit": "M, forces and Jacobians at the step's end, as the NLP"},
+                      "implicit": "M, forces and Jacobians at the step's end, as the NLP",
+                      **({"qp_fallback": fallback} if fallback else {})},
         "planned_sequence": _runs(labels) if labels is not None else None,
         "found_sequence": _runs(found_labels),
         "sequence_matches": not mismatched,
@@ -405,17 +407,46 @@ def verify_contact(model: ContactModel, t: np.ndarray, X: np.ndarray, U: np.ndar
     }
 
 
-#: the implicit QP steppers of bound contact models, by step length (built once a model)
+#: the implicit QP steppers of bound contact models, by step length and QP solver (built once)
 _STEPPERS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
+#: the replay's QP solvers, in order: the time stepper's default, then qpOASES where it fails
+REPLAY_QP = ("qrqp", "qpoases")
 
-def _stepper(model: ContactModel, h: float) -> TimeStepper:
+
+def _stepper(model: ContactModel, h: float, solver: str = REPLAY_QP[0]) -> TimeStepper:
     from hybridopt.simulation.time_stepping import QPOptions, TimeStepper  # contact models only
 
     store = _STEPPERS.setdefault(model, {})
-    if h not in store:
-        store[h] = TimeStepper(model, QPOptions(h=h, implicit=True))
-    return store[h]
+    if (h, solver) not in store:
+        store[h, solver] = TimeStepper(model, QPOptions(h=h, solver=solver, implicit=True))
+    return store[h, solver]
+
+
+def _contact_steps(model: ContactModel, h: float, X: np.ndarray, U: np.ndarray, N: int
+                   ) -> tuple[TimeStepper, np.ndarray, np.ndarray, list, str | None]:
+    """Return the stepper, the replay's states and impulses, the steps from the plan's own
+    knots, and why the first QP solver was left (None when it was not): a QP that fails
+    (``error_on_fail``) is retried with the next of ``REPLAY_QP``."""
+    nq = model.nq
+    U = U[:, :N] if U.size else np.zeros((0, N))
+    fallback, solvers = None, list(REPLAY_QP)
+    while True:
+        solver = solvers.pop(0)
+        stepper = _stepper(model, h, solver)
+        try:
+            # step after step; the replay's own state starts each step's iteration, not the
+            # plan's next knot: where a step has several fixed points, an independent replay
+            # must not be steered
+            Xs, imp = stepper.run_steps(X[:nq, 0], X[nq:, 0], U)
+            steps = stepper.step_many(X[:nq, :N], X[nq:, :N], U,
+                                      guess=(X[:nq, 1:], X[nq:, 1:]))  # independent: all at once
+        except RuntimeError as exc:
+            if not solvers:
+                raise
+            fallback = f"{solver} failed ({str(exc).splitlines()[0][:200]}); replayed with {solvers[0]}"
+            continue
+        return stepper, Xs, imp, steps, fallback
 
 
 def _runs(labels: list[str]) -> list[str]:
