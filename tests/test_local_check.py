@@ -183,3 +183,39 @@ def test_integrator_chains_have_no_local_error_with_the_schemes_interpolant(tmp_
             for p in plan.phases])
         (linear,) = local_errors(problem.model, knots_only)
         assert np.max(np.abs(linear.errors)) > max(1e-7, 100 * exact)
+
+
+def test_stiff_phase_falls_back_to_bdf_with_the_same_local_errors(tmp_path, monkeypatch):
+    """x' = -k (x - u), k = 1e6: Adams' functional iteration cannot take the 0.1 s intervals
+    (it needs steps ~1/k, beyond CVODES's step budget), the phase is re-integrated by BDF; a
+    plan on the exact solution x = u + (x0 - u) e^{-kt} with one knot off by 1e-3 has that
+    local error there and none elsewhere (to the integrator's tolerance)."""
+    from hybridopt.simulation import local_check
+    from hybridopt.simulation.plans import PlannedPhase
+
+    path = tmp_path / "stiff.yaml"
+    path.write_text("name: stiff\nmodel:\n  states: [x]\n  inputs: [u]\n  params: {k: 1.0e6}\n"
+                    "  modes:\n    run:\n      dynamics: {x: \"-k*(x - u)\"}\n"
+                    "sequence:\n  - {mode: run, knots: 10, duration: 1.0}\ninitial: {x: 1}\n"
+                    "cost: {running: \"u^2\"}\n")
+    model = hybridopt.load(path).model
+    t = np.linspace(0.0, 1.0, 11)
+    X = (0.5 + 0.5 * np.exp(-1e6 * t))[None, :]
+    X[0, 4] += 1e-3
+    plan = Plan(["x"], ["u"], "trapezoidal", [PlannedPhase(0, "run", t, X, np.full((1, 11), 0.5), 1)])
+    tried = []
+    real = local_check._interval_integrator
+
+    def spy(model, mode, nodes, n, method=0):
+        tried.append(method)
+        return real(model, mode, nodes, n, method)
+
+    monkeypatch.setattr(local_check, "_interval_integrator", spy)
+    (pe,) = local_errors(model, plan)
+    assert tried == [0, 1]  # Adams failed, BDF did it
+    local_errors(model, plan)
+    assert tried == [0, 1, 1]  # and the mode's next phases go to BDF at once
+    expected = np.zeros(10)
+    expected[3] = 1e-3  # the interval into the perturbed knot
+    # the interval out of it starts 1e-3 off and decays back within 0.1 s: no error there
+    assert np.max(np.abs(pe.errors[0] - expected)) < 1e-9

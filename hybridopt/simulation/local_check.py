@@ -4,7 +4,8 @@ replayed from its own first knot.
 **Local errors.** Interval k of a phase runs from knot k (time t_k, state X_k) to knot k+1 over
 h_k. With the inputs interpolated exactly as the scheme did (the polynomial through the inputs
 at ``Scheme.input_points``, the same interpolant as :class:`~hybridopt.simulation.plans.PlanInput`),
-``x' = f_m(x, u(t))`` is integrated from X_k by CVODES (BDF, adaptive; rtol 1e-12, atol 1e-14)
+``x' = f_m(x, u(t))`` is integrated from X_k by CVODES (Adams–Moulton with functional iteration,
+adaptive; rtol 1e-12, atol 1e-14; BDF with Newton iteration for a phase where that fails)
 in the interval's own time τ = (t − t_k)/h_k ∈ [0, 1], all intervals of a phase in one mapped
 CasADi call. The local error is
 
@@ -47,6 +48,12 @@ from hybridopt.transcription.schemes import Scheme, scheme_of_points
 
 #: the integrator of the local re-integration and its tolerances
 LOCAL_INTEGRATOR = {"solver": "cvodes", "reltol": 1e-12, "abstol": 1e-14}
+#: CVODES's methods, in order: Adams–Moulton (orders to 12) without a Jacobian takes a few times
+#: fewer steps than BDF (orders to 5) on the smooth short intervals of a plan, at the same
+#: tolerance and closer to a tighter reference (docs/benchmarks.md); BDF with Newton iteration
+#: where the functional iteration fails (stiff dynamics)
+LOCAL_METHODS = ({"linear_multistep_method": "adams", "nonlinear_solver_iteration": "functional"},
+                 {"linear_multistep_method": "bdf", "nonlinear_solver_iteration": "newton"})
 ESTIMATOR = ("local re-integration: each interval integrated from its own knot by CVODES "
              "(rtol 1e-12, atol 1e-14) with the scheme's input interpolation, compared with the "
              "next knot")
@@ -97,13 +104,16 @@ def _cached(model: HybridModel, key: tuple, build) -> Any:
     return store[key]
 
 
-def _interval_integrator(model: HybridModel, mode: str, nodes: np.ndarray, n: int) -> ca.Function:
-    """Return the map over ``n`` intervals of (x0, p = [h; U_1 … U_q]) ↦ x(τ = 1)."""
-    return _cached(model, ("local", mode, tuple(np.round(nodes, 15)), n),
-                   lambda: _build_integrator(model, mode, nodes, n))
+def _interval_integrator(model: HybridModel, mode: str, nodes: np.ndarray, n: int,
+                         method: int = 0) -> ca.Function:
+    """Return the map over ``n`` intervals of (x0, p = [h; U_1 … U_q]) ↦ x(τ = 1), integrated
+    by ``LOCAL_METHODS[method]``."""
+    return _cached(model, ("local", mode, tuple(np.round(nodes, 15)), n, method),
+                   lambda: _build_integrator(model, mode, nodes, n, LOCAL_METHODS[method]))
 
 
-def _build_integrator(model: HybridModel, mode: str, nodes: np.ndarray, n: int) -> ca.Function:
+def _build_integrator(model: HybridModel, mode: str, nodes: np.ndarray, n: int,
+                      method: dict[str, str]) -> ca.Function:
     nx, nu, q = model.nx, model.nu, len(nodes)
     x = ca.SX.sym("x", nx)
     tau = ca.SX.sym("tau")
@@ -114,7 +124,7 @@ def _build_integrator(model: HybridModel, mode: str, nodes: np.ndarray, n: int) 
         u = u + ell * p[1 + nu * j: 1 + nu * (j + 1)]
     ode = h * model.dynamics_function(mode)(x, u)
     opts = {"reltol": LOCAL_INTEGRATOR["reltol"], "abstol": LOCAL_INTEGRATOR["abstol"],
-            "max_num_steps": 100_000}
+            "max_num_steps": 100_000, **method}
     F = ca.integrator(f"local_{mode}", LOCAL_INTEGRATOR["solver"],
                       {"x": x, "t": tau, "p": p, "ode": ode}, 0.0, 1.0, opts)
     return F.map(n)
@@ -142,8 +152,18 @@ def phase_local_errors(model: HybridModel, scheme_name: str, ph: PlannedPhase) -
     P = np.vstack(rows)
     X0 = ph.points_X[:, :-1:s] if s > 1 else ph.points_X[:, :-1]
     X1 = ph.points_X[:, s::s]
-    F = _interval_integrator(model, ph.mode, nodes, N)
-    xf = np.asarray(F(x0=X0, p=P)["xf"], float).reshape(model.nx, N)
+    # the first method to try in this mode: one that failed there once is not tried again
+    first = _cached(model, ("local method", ph.mode), lambda: [0])
+    last = len(LOCAL_METHODS) - 1
+    for method in range(first[0], last + 1):
+        F = _interval_integrator(model, ph.mode, nodes, N, method)
+        try:
+            xf = np.asarray(F(x0=X0, p=P)["xf"], float).reshape(model.nx, N)
+            break
+        except RuntimeError:  # the functional iteration did not converge (stiff): BDF
+            if method == last:
+                raise
+            first[0] = method + 1
     return PhaseLocalError(ph.index, ph.mode, knot_t, X1 - xf)
 
 
