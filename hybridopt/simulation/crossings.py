@@ -44,7 +44,7 @@ def step_phi_function(step: ca.Function, phi: ca.Function, c: tuple[float, ...],
     at both ends."""
     x, t, h, d = ca.SX.sym("x", nx), ca.SX.sym("t"), ca.SX.sym("h"), ca.SX.sym("d", 5 + nu * q)
     xn, err = step(x, stage_inputs(d, t, h, c, nu, q), h)
-    return ca.Function("rk45_step_phi", [x, t, h, d], [ca.vertcat(xn, err, phi(x), phi(xn))])
+    return ca.Function("rk45_step_phi", [x, t, h, d], [ca.vertcat(xn, err, phi(x), phi(xn))], {"cse": True})
 
 
 #: Illinois iterations in one call of the root function, and the most in all (as ``_find_root``)
@@ -85,7 +85,7 @@ def root_function(step: ca.Function, phi: ca.Function, c: tuple[float, ...], nx:
     stepped = ca.vertcat(a2, b2, fa2, fb2, side2, i2, ca.logic_or(hit, last),
                          ca.if_else(hit, cc, 0.5 * (a2 + b2)), level)
     finished = ca.vertcat(a, b, fa, fb, side, i, 1, 0.5 * (a + b), level)
-    it = ca.Function("illinois", [r, x, t, d, sel], [ca.if_else(conv, finished, stepped)])
+    it = ca.Function("illinois", [r, x, t, d, sel], [ca.if_else(conv, finished, stepped)], {"cse": True})
     skip = ca.Function("skip", [r, x, t, d, sel], [r])
     maybe = ca.Function.if_else("maybe_illinois", it, skip)
     rm, xm, tm = ca.MX.sym("r", 9), ca.MX.sym("x", nx), ca.MX.sym("t")

@@ -63,6 +63,10 @@ _DP_B5 = (35 / 384, 0.0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84, 0.0)
 _DP_B4 = (5179 / 57600, 0.0, 7571 / 16695, 393 / 640, -92097 / 339200, 187 / 2100, 1 / 40)
 _RK4_C = (0.0, 0.5, 1.0)
 
+#: SX Functions with their common subexpressions computed once (the same values, ~8 % fewer
+#: instructions in a trial step: repeated constants, the step's shared terms)
+CSE = {"cse": True}
+
 
 class ModeIntegrator:
     """One mode's stepping Functions (state, stage inputs, step length) and watched guards."""
@@ -79,7 +83,7 @@ class ModeIntegrator:
             k3 = f(x + h / 2 * k2, U[:, 1])
             k4 = f(x + h * k3, U[:, 2])
             xn = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-            self.step = ca.Function(f"rk4_{mode}", [x, U, h], [xn, ca.DM.zeros(model.nx)])
+            self.step = ca.Function(f"rk4_{mode}", [x, U, h], [xn, ca.DM.zeros(model.nx)], CSE)
             self.c = _RK4_C
         elif method == "rk45":
             U = ca.SX.sym("U", nu, 6)
@@ -89,7 +93,7 @@ class ModeIntegrator:
                 ks.append(f(xi, U[:, min(i, 5)]))
             x5 = x + h * sum((b * k for b, k in zip(_DP_B5, ks)), ca.SX.zeros(model.nx))
             x4 = x + h * sum((b * k for b, k in zip(_DP_B4, ks)), ca.SX.zeros(model.nx))
-            self.step = ca.Function(f"dp45_{mode}", [x, U, h], [x5, x5 - x4])
+            self.step = ca.Function(f"dp45_{mode}", [x, U, h], [x5, x5 - x4], CSE)
             self.c = _DP_C
         else:
             raise ValueError(f"unknown integration method {method!r}; use 'rk45' or 'rk4'")
@@ -182,7 +186,7 @@ def _trial(step: ca.Function, phi: ca.Function, c: tuple[float, ...], nx: int, n
         seg + ca.logic_and(go, ca.logic_or(passing, done)),
         ca.if_else(ca.logic_and(stepping, crossing), h_try, z[nx + 5]),
         ca.if_else(moved, 1, z[nx + 6]))  # an accepted step ends above every guard
-    return ca.Function("rk45_trial", [z, d, n], [out])
+    return ca.Function("rk45_trial", [z, d, n], [out], CSE)
 
 
 def group_size(trial: ca.Function) -> int:
@@ -217,7 +221,7 @@ def chunk_function(step: ca.Function, phi: ca.Function, c: tuple[float, ...], nx
             d = ca.if_else(local == i, Ws[:, i], d)
         z = trial(z, d, ns)  # a run that froze or finished is left as it is
         cols.append(z)
-    group = ca.Function("rk45_group", [zs, Ws, ns], [ca.horzcat(*cols)])
+    group = ca.Function("rk45_group", [zs, Ws, ns], [ca.horzcat(*cols)], CSE)
     # a group with its window read (the G + 1 columns it may reach, clipped, by a parametric
     # index), skipped with the read (a Switch) once the run froze or finished; a Function of
     # its own so that the chunk is one call node a group (built from Python: ~30 µs a node)
