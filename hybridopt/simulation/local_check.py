@@ -32,6 +32,7 @@ phase can fire inside the first phase's window.
 from __future__ import annotations
 
 import math
+import os
 import weakref
 from dataclasses import dataclass
 from typing import Any
@@ -54,6 +55,8 @@ LOCAL_INTEGRATOR = {"solver": "cvodes", "reltol": 1e-12, "abstol": 1e-14}
 #: where the functional iteration fails (stiff dynamics)
 LOCAL_METHODS = ({"linear_multistep_method": "adams", "nonlinear_solver_iteration": "functional"},
                  {"linear_multistep_method": "bdf", "nonlinear_solver_iteration": "newton"})
+#: threads the intervals of a phase are re-integrated on (CasADi's thread map)
+LOCAL_THREADS = min(2, os.cpu_count() or 1)
 ESTIMATOR = ("local re-integration: each interval integrated from its own knot by CVODES "
              "(rtol 1e-12, atol 1e-14) with the scheme's input interpolation, compared with the "
              "next knot")
@@ -127,7 +130,9 @@ def _build_integrator(model: HybridModel, mode: str, nodes: np.ndarray, n: int,
             "max_num_steps": 100_000, **method}
     F = ca.integrator(f"local_{mode}", LOCAL_INTEGRATOR["solver"],
                       {"x": x, "t": tau, "p": p, "ode": ode}, 0.0, 1.0, opts)
-    return F.map(n)
+    # the intervals are independent: on two threads where there are two cores (the same
+    # numbers, interval by interval)
+    return F.map(n, "thread", LOCAL_THREADS) if LOCAL_THREADS > 1 and n > 1 else F.map(n)
 
 
 def input_nodes(scheme: Scheme) -> np.ndarray:
