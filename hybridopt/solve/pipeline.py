@@ -10,7 +10,6 @@ verification. ``run(path)`` adds loading and writing around it.
 
 from __future__ import annotations
 
-import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -135,6 +134,14 @@ def solution_of(problem: Problem, tr: Transcription, outcome: Outcome, build: fl
     return traj, solution
 
 
+def _measured_solution(problem: Problem, tr: Transcription, w: np.ndarray) -> tuple[Any, Solution]:
+    """Return the unpacked trajectory of ``w`` and a solution of it for the measurements alone
+    (its phases; no residuals or summary: the solving process makes those)."""
+    traj = tr.unpack(w)
+    return traj, Solution(problem.name, list(problem.model.state_names), list(problem.model.input_names),
+                          tr.phase_arrays(traj), {}, scheme=tr.scheme_name, problem=problem)
+
+
 def _fork(problem: Problem, tr: Transcription, w0: np.ndarray,
           options: VerifyOptions | None) -> ForkedCopy | None:
     """Start the copy that measures the solution: it first measures the start point ``w0``,
@@ -148,12 +155,11 @@ def _fork(problem: Problem, tr: Transcription, w0: np.ndarray,
         return None
 
     def warm_up() -> None:
-        start = Outcome("start point", w0, math.nan, "start point", False, 0, 0.0, 0.0)
-        traj, solution = solution_of(problem, tr, start, 0.0)
+        traj, solution = _measured_solution(problem, tr, w0)
         measure(problem, tr, traj, solution, options)
 
     def measured(sent: tuple[Outcome, float]) -> Measured:
-        traj, solution = solution_of(problem, tr, *sent)
+        traj, solution = _measured_solution(problem, tr, sent[0].w)
         return measure(problem, tr, traj, solution, options)
 
     return ForkedCopy.start(measured, warm_up)
