@@ -204,18 +204,50 @@ def test_stiff_phase_falls_back_to_bdf_with_the_same_local_errors(tmp_path, monk
     X[0, 4] += 1e-3
     plan = Plan(["x"], ["u"], "trapezoidal", [PlannedPhase(0, "run", t, X, np.full((1, 11), 0.5), 1)])
     tried = []
-    real = local_check._interval_integrator
+    stacked, per_interval = local_check._stacked_integrator, local_check._interval_integrator
 
-    def spy(model, mode, nodes, n, method=0):
-        tried.append(method)
-        return real(model, mode, nodes, n, method)
+    def spy_stacked(*args):
+        tried.append("adams")
+        return stacked(*args)
 
-    monkeypatch.setattr(local_check, "_interval_integrator", spy)
+    def spy_bdf(*args):
+        tried.append("bdf")
+        return per_interval(*args)
+
+    monkeypatch.setattr(local_check, "_stacked_integrator", spy_stacked)
+    monkeypatch.setattr(local_check, "_interval_integrator", spy_bdf)
     (pe,) = local_errors(model, plan)
-    assert tried == [0, 1]  # Adams failed, BDF did it
+    assert tried == ["adams", "bdf"]  # Adams failed, BDF did it
     local_errors(model, plan)
-    assert tried == [0, 1, 1]  # and the mode's next phases go to BDF at once
+    assert tried == ["adams", "bdf", "bdf"]  # and the mode's next phases go to BDF at once
     expected = np.zeros(10)
     expected[3] = 1e-3  # the interval into the perturbed knot
     # the interval out of it starts 1e-3 off and decays back within 0.1 s: no error there
     assert np.max(np.abs(pe.errors[0] - expected)) < 1e-9
+
+
+@pytest.mark.parametrize("stack", [4, 32])
+def test_stacked_intervals_end_where_each_alone_does(tmp_path, monkeypatch, stack):
+    """Intervals integrated together (stacks of 4: three stacks, the last padded; or one stack)
+    end each at its own exact end state: x'' = -x from its own start over its own length (the
+    rotation by h_k), to the local check's tolerance."""
+    from hybridopt.simulation import local_check
+    from hybridopt.simulation.plans import PlannedPhase
+
+    path = tmp_path / "spring.yaml"
+    path.write_text("name: spring\nmodel:\n  states: [x, v]\n  modes:\n    run:\n"
+                    "      dynamics: {x: v, v: \"-x\"}\n"
+                    "sequence:\n  - {mode: run, knots: 10, duration: 1.0}\ninitial: {x: 1, v: 0}\n"
+                    "cost: {running: \"x^2\"}\n")
+    model = hybridopt.load(path).model
+    monkeypatch.setattr(local_check, "STACK", stack)
+    local_check._CACHE.pop(model, None)
+    rng = np.random.default_rng(7)
+    t = np.cumsum(np.r_[0.0, rng.uniform(0.05, 0.3, 10)])
+    X = rng.normal(size=(2, 11))  # every knot its own start: an interval read from the wrong column fails
+    plan = Plan(["x", "v"], [], "trapezoidal", [PlannedPhase(0, "run", t, X, np.zeros((0, 11)), 1)])
+    (pe,) = local_errors(model, plan)
+    h = np.diff(t)
+    exact = np.vstack([X[0, :-1] * np.cos(h) + X[1, :-1] * np.sin(h),
+                       -X[0, :-1] * np.sin(h) + X[1, :-1] * np.cos(h)])
+    assert np.max(np.abs(pe.errors - (X[:, 1:] - exact))) < 1e-11

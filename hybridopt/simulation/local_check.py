@@ -4,10 +4,14 @@ replayed from its own first knot.
 **Local errors.** Interval k of a phase runs from knot k (time t_k, state X_k) to knot k+1 over
 h_k. With the inputs interpolated exactly as the scheme did (the polynomial through the inputs
 at ``Scheme.input_points``, the same interpolant as :class:`~hybridopt.simulation.plans.PlanInput`),
-``x' = f_m(x, u(t))`` is integrated from X_k by CVODES (Adams–Moulton with functional iteration,
-adaptive; rtol 1e-12, atol 1e-14; BDF with Newton iteration for a phase where that fails)
-in the interval's own time τ = (t − t_k)/h_k ∈ [0, 1], all intervals of a phase in one mapped
-CasADi call. The local error is
+``x' = f_m(x, u(t))`` is integrated from X_k by CVODES in the interval's own time
+τ = (t − t_k)/h_k ∈ [0, 1], to rtol 1e-12 and atol 1e-14 in every state. Up to ``STACK``
+intervals of a phase are one ODE system (their states side by side, each in its own time,
+integrated together by the Adams–Moulton method with functional iteration); CVODES bounds the
+RMS over the m components of such a system, so its tolerances are those divided by √m, which
+bounds each component as a run of its own would. A mode where the functional iteration fails
+(stiff dynamics) is integrated interval by interval by BDF with Newton iteration. The local
+error is
 
     ε_k = X_{k+1} − x(t_{k+1}; t_k, X_k),
 
@@ -49,17 +53,19 @@ from hybridopt.transcription.schemes import Scheme, scheme_of_points
 
 #: the integrator of the local re-integration and its tolerances
 LOCAL_INTEGRATOR = {"solver": "cvodes", "reltol": 1e-12, "abstol": 1e-14}
-#: CVODES's methods, in order: Adams–Moulton (orders to 12) without a Jacobian takes a few times
-#: fewer steps than BDF (orders to 5) on the smooth short intervals of a plan, at the same
-#: tolerance and closer to a tighter reference (docs/benchmarks.md); BDF with Newton iteration
-#: where the functional iteration fails (stiff dynamics)
+#: CVODES's methods, in order: Adams–Moulton (orders to 12) without a Jacobian on stacks of
+#: intervals, a few times faster than BDF (orders to 5) interval by interval on the smooth short
+#: intervals of a plan and closer to a tighter reference (docs/benchmarks.md); BDF with Newton
+#: iteration, interval by interval, where the functional iteration fails (stiff dynamics)
 LOCAL_METHODS = ({"linear_multistep_method": "adams", "nonlinear_solver_iteration": "functional"},
                  {"linear_multistep_method": "bdf", "nonlinear_solver_iteration": "newton"})
-#: threads the intervals of a phase are re-integrated on (CasADi's thread map)
+#: intervals integrated together as one ODE system (the stacked method)
+STACK = 32
+#: threads the stacks (or, by BDF, the intervals) of a phase are integrated on (CasADi's thread map)
 LOCAL_THREADS = min(2, os.cpu_count() or 1)
 ESTIMATOR = ("local re-integration: each interval integrated from its own knot by CVODES "
-             "(rtol 1e-12, atol 1e-14) with the scheme's input interpolation, compared with the "
-             "next knot")
+             "(rtol 1e-12, atol 1e-14 in every state) with the scheme's input interpolation, "
+             "compared with the next knot")
 
 
 @dataclass
@@ -107,32 +113,59 @@ def _cached(model: HybridModel, key: tuple, build) -> Any:
     return store[key]
 
 
-def _interval_integrator(model: HybridModel, mode: str, nodes: np.ndarray, n: int,
-                         method: int = 0) -> ca.Function:
-    """Return the map over ``n`` intervals of (x0, p = [h; U_1 … U_q]) ↦ x(τ = 1), integrated
-    by ``LOCAL_METHODS[method]``."""
-    return _cached(model, ("local", mode, tuple(np.round(nodes, 15)), n, method),
-                   lambda: _build_integrator(model, mode, nodes, n, LOCAL_METHODS[method]))
+def _interval_integrator(model: HybridModel, mode: str, nodes: np.ndarray, n: int) -> ca.Function:
+    """Return the map over ``n`` intervals of (x0, p = [h; U_1 … U_q]) ↦ x(τ = 1), each
+    integrated alone by BDF (``LOCAL_METHODS[1]``)."""
+    return _cached(model, ("local", mode, tuple(np.round(nodes, 15)), n),
+                   lambda: _build_integrator(model, mode, nodes, n))
 
 
-def _build_integrator(model: HybridModel, mode: str, nodes: np.ndarray, n: int,
-                      method: dict[str, str]) -> ca.Function:
-    nx, nu, q = model.nx, model.nu, len(nodes)
-    x = ca.SX.sym("x", nx)
-    tau = ca.SX.sym("tau")
-    p = ca.SX.sym("p", 1 + nu * q)
-    h = p[0]
-    u = ca.SX.zeros(nu, 1)
-    for j, ell in enumerate(_lagrange(tau, nodes) if nu else []):
-        u = u + ell * p[1 + nu * j: 1 + nu * (j + 1)]
-    ode = h * model.dynamics_function(mode)(x, u)
-    opts = {"reltol": LOCAL_INTEGRATOR["reltol"], "abstol": LOCAL_INTEGRATOR["abstol"],
-            "max_num_steps": 100_000, **method}
+def _build_integrator(model: HybridModel, mode: str, nodes: np.ndarray, n: int) -> ca.Function:
+    x, tau, p = ca.SX.sym("x", model.nx), ca.SX.sym("tau"), ca.SX.sym("p", 1 + model.nu * len(nodes))
     F = ca.integrator(f"local_{mode}", LOCAL_INTEGRATOR["solver"],
-                      {"x": x, "t": tau, "p": p, "ode": ode}, 0.0, 1.0, opts)
+                      {"x": x, "t": tau, "p": p, "ode": _scaled_dynamics(model, mode, nodes, x, tau, p)},
+                      0.0, 1.0, _cvodes_options(1, LOCAL_METHODS[1]))
     # the intervals are independent: on two threads where there are two cores (the same
     # numbers, interval by interval)
     return F.map(n, "thread", LOCAL_THREADS) if LOCAL_THREADS > 1 and n > 1 else F.map(n)
+
+
+def _scaled_dynamics(model: HybridModel, mode: str, nodes: np.ndarray, x: ca.SX, tau: ca.SX,
+                     p: ca.SX) -> ca.SX:
+    """Return dx/dτ = h f(x, u(τ)) of one interval, u the polynomial through the inputs in
+    ``p = [h; U_1 … U_q]`` at ``nodes``."""
+    nu = model.nu
+    u = ca.SX.zeros(nu, 1)
+    for j, ell in enumerate(_lagrange(tau, nodes) if nu else []):
+        u = u + ell * p[1 + nu * j: 1 + nu * (j + 1)]
+    return p[0] * model.dynamics_function(mode)(x, u)
+
+
+def _cvodes_options(components: int, method: dict[str, str]) -> dict[str, Any]:
+    """Return CVODES's options for a system of ``components`` states: the local check's
+    tolerances divided by √components (CVODES bounds their RMS: each one is then bounded as
+    in a system of its own)."""
+    scale = 1.0 / math.sqrt(components)
+    return {"reltol": LOCAL_INTEGRATOR["reltol"] * scale, "abstol": LOCAL_INTEGRATOR["abstol"] * scale,
+            "max_num_steps": 100_000, **method}
+
+
+def _stacked_integrator(model: HybridModel, mode: str, nodes: np.ndarray, n: int) -> tuple[ca.Function, int]:
+    """Return (F, m): F maps (X0, P) of ⌈n/m⌉·m intervals (columns, padded) to their end states,
+    m = min(n, ``STACK``) intervals a system integrated together by Adams (``LOCAL_METHODS[0]``)."""
+    m = min(n, STACK)
+    stacks = -(-n // m)
+
+    def build() -> ca.Function:
+        nx, npar = model.nx, 1 + model.nu * len(nodes)
+        X, tau, P = ca.SX.sym("x", nx, m), ca.SX.sym("tau"), ca.SX.sym("p", npar, m)
+        ode = ca.horzcat(*[_scaled_dynamics(model, mode, nodes, X[:, k], tau, P[:, k]) for k in range(m)])
+        F = ca.integrator(f"local_{mode}_stack", LOCAL_INTEGRATOR["solver"],
+                          {"x": ca.vec(X), "t": tau, "p": ca.vec(P), "ode": ca.vec(ode)}, 0.0, 1.0,
+                          _cvodes_options(nx * m, LOCAL_METHODS[0]))
+        return F.map(stacks, "thread", LOCAL_THREADS) if LOCAL_THREADS > 1 and stacks > 1 else F.map(stacks)
+
+    return _cached(model, ("local stack", mode, tuple(np.round(nodes, 15)), n), build), m
 
 
 def input_nodes(scheme: Scheme) -> np.ndarray:
@@ -157,19 +190,37 @@ def phase_local_errors(model: HybridModel, scheme_name: str, ph: PlannedPhase) -
     P = np.vstack(rows)
     X0 = ph.points_X[:, :-1:s] if s > 1 else ph.points_X[:, :-1]
     X1 = ph.points_X[:, s::s]
-    # the first method to try in this mode: one that failed there once is not tried again
-    first = _cached(model, ("local method", ph.mode), lambda: [0])
-    last = len(LOCAL_METHODS) - 1
-    for method in range(first[0], last + 1):
-        F = _interval_integrator(model, ph.mode, nodes, N, method)
+    # a mode where the stacked Adams integration failed once goes to BDF at once
+    stiff = _cached(model, ("local stiff", ph.mode), lambda: [False])
+    xf = None
+    if not stiff[0]:
         try:
-            xf = np.asarray(F(x0=X0, p=P)["xf"], float).reshape(model.nx, N)
-            break
-        except RuntimeError:  # the functional iteration did not converge (stiff): BDF
-            if method == last:
-                raise
-            first[0] = method + 1
+            xf = _stacked_end_states(model, ph.mode, nodes, X0, P)
+        except RuntimeError:  # the functional iteration did not converge (stiff)
+            stiff[0] = True
+    if xf is None:
+        F = _interval_integrator(model, ph.mode, nodes, N)
+        xf = np.asarray(F(x0=X0, p=P)["xf"], float).reshape(model.nx, N)
     return PhaseLocalError(ph.index, ph.mode, knot_t, X1 - xf)
+
+
+def _stacked_end_states(model: HybridModel, mode: str, nodes: np.ndarray, X0: np.ndarray,
+                        P: np.ndarray) -> np.ndarray:
+    """Return the end states (nx × N) of the intervals starting at the columns of ``X0`` with
+    the parameters ``P``, integrated in stacks (:func:`_stacked_integrator`)."""
+    nx, N = X0.shape
+    F, m = _stacked_integrator(model, mode, nodes, N)
+    pad = -N % m  # the last stack filled with copies of the last interval, its result dropped
+    if pad:
+        X0 = np.hstack([X0, np.repeat(X0[:, -1:], pad, axis=1)])
+        P = np.hstack([P, np.repeat(P[:, -1:], pad, axis=1)])
+    stacks = (N + pad) // m
+    # column s of the map's inputs: stack s, its intervals' states (parameters) end to end,
+    # which is the column-major reading of the intervals' columns
+    x0 = X0.reshape(nx * m, stacks, order="F")
+    p0 = P.reshape(P.shape[0] * m, stacks, order="F")
+    xf = np.asarray(F(x0=x0, p=p0)["xf"], float)  # (nx·m, stacks)
+    return xf.reshape(nx, stacks * m, order="F")[:, :N]
 
 
 def local_errors(model: HybridModel, plan: Plan) -> list[PhaseLocalError]:
