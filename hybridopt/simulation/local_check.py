@@ -88,13 +88,13 @@ class PhaseLocalError:
         return np.max(np.abs(self.errors) / np.maximum(1.0, scale)[:, None], axis=0)
 
 
-def _lagrange(tau: ca.SX, nodes: np.ndarray) -> list[ca.SX]:
-    """Return the Lagrange basis polynomials through ``nodes`` evaluated at ``tau``."""
+def _lagrange(tau: Any, nodes: np.ndarray) -> list[Any]:
+    """Return the Lagrange basis polynomials through ``nodes`` evaluated at ``tau`` (SX or MX)."""
     if len(nodes) == 1:
-        return [ca.SX(1.0)]
+        return [1.0]
     out = []
     for j, tj in enumerate(nodes):
-        term = ca.SX(1.0)
+        term = 1.0
         for m, tm in enumerate(nodes):
             if m != j:
                 term = term * (tau - tm) / (tj - tm)
@@ -157,9 +157,15 @@ def _stacked_integrator(model: HybridModel, mode: str, nodes: np.ndarray, n: int
     stacks = -(-n // m)
 
     def build() -> ca.Function:
-        nx, npar = model.nx, 1 + model.nu * len(nodes)
-        X, tau, P = ca.SX.sym("x", nx, m), ca.SX.sym("tau"), ca.SX.sym("p", npar, m)
-        ode = ca.horzcat(*[_scaled_dynamics(model, mode, nodes, X[:, k], tau, P[:, k]) for k in range(m)])
+        nx, nu, npar = model.nx, model.nu, 1 + model.nu * len(nodes)
+        # in MX around the dynamics mapped over the stack (not m inlined copies of them: a
+        # mass-matrix model's would take a long time to build)
+        X, tau, P = ca.MX.sym("x", nx, m), ca.MX.sym("tau"), ca.MX.sym("p", npar, m)
+        U = ca.MX.zeros(nu, m)
+        for j, ell in enumerate(_lagrange(tau, nodes) if nu else []):
+            U = U + ell * P[1 + nu * j: 1 + nu * (j + 1), :]
+        f = model.dynamics_function(mode).map(m)
+        ode = ca.repmat(P[0, :], nx, 1) * f(X, U)
         F = ca.integrator(f"local_{mode}_stack", LOCAL_INTEGRATOR["solver"],
                           {"x": ca.vec(X), "t": tau, "p": ca.vec(P), "ode": ca.vec(ode)}, 0.0, 1.0,
                           _cvodes_options(nx * m, LOCAL_METHODS[0]))
