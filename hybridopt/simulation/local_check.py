@@ -59,8 +59,10 @@ LOCAL_INTEGRATOR = {"solver": "cvodes", "reltol": 1e-12, "abstol": 1e-14}
 #: iteration, interval by interval, where the functional iteration fails (stiff dynamics)
 LOCAL_METHODS = ({"linear_multistep_method": "adams", "nonlinear_solver_iteration": "functional"},
                  {"linear_multistep_method": "bdf", "nonlinear_solver_iteration": "newton"})
-#: intervals integrated together as one ODE system (the stacked method)
+#: intervals integrated together as one ODE system (the stacked method), and the most states
+#: such a system holds (its tolerances are divided by the square root of that: at least 1/23)
 STACK = 32
+STACK_STATES = 512
 #: threads the stacks (or, by BDF, the intervals) of a phase are integrated on (CasADi's thread map)
 LOCAL_THREADS = min(2, os.cpu_count() or 1)
 ESTIMATOR = ("local re-integration: each interval integrated from its own knot by CVODES "
@@ -152,8 +154,9 @@ def _cvodes_options(components: int, method: dict[str, str]) -> dict[str, Any]:
 
 def _stacked_integrator(model: HybridModel, mode: str, nodes: np.ndarray, n: int) -> tuple[ca.Function, int]:
     """Return (F, m): F maps (X0, P) of ⌈n/m⌉·m intervals (columns, padded) to their end states,
-    m = min(n, ``STACK``) intervals a system integrated together by Adams (``LOCAL_METHODS[0]``)."""
-    m = min(n, STACK)
+    m = min(n, ``STACK``, ``STACK_STATES`` / nx) intervals a system integrated together by Adams
+    (``LOCAL_METHODS[0]``)."""
+    m = max(1, min(n, STACK, STACK_STATES // max(1, model.nx)))
     stacks = -(-n // m)
 
     def build() -> ca.Function:
