@@ -185,6 +185,15 @@ def test_integrator_chains_have_no_local_error_with_the_schemes_interpolant(tmp_
         assert np.max(np.abs(linear.errors)) > max(1e-7, 100 * exact)
 
 
+def _one_mode_model(tmp_path, name: str, declarations: str, dynamics: str, initial: str, cost: str):
+    """Return the bound model of a problem file with one mode ``run`` (10 knots over 1 s)."""
+    path = tmp_path / f"{name}.yaml"
+    path.write_text(f"name: {name}\nmodel:\n{declarations}  modes:\n    run:\n      dynamics: {dynamics}\n"
+                    f"sequence:\n  - {{mode: run, knots: 10, duration: 1.0}}\ninitial: {initial}\n"
+                    f"cost: {{running: {cost}}}\n")
+    return hybridopt.load(path).model
+
+
 def test_stiff_phase_falls_back_to_bdf_with_the_same_local_errors(tmp_path, monkeypatch):
     """x' = -k (x - u), k = 1e6: Adams' functional iteration cannot take the 0.1 s intervals
     (it needs steps ~1/k, beyond CVODES's step budget), the phase is re-integrated by BDF; a
@@ -193,12 +202,8 @@ def test_stiff_phase_falls_back_to_bdf_with_the_same_local_errors(tmp_path, monk
     from hybridopt.simulation import local_check
     from hybridopt.simulation.plans import PlannedPhase
 
-    path = tmp_path / "stiff.yaml"
-    path.write_text("name: stiff\nmodel:\n  states: [x]\n  inputs: [u]\n  params: {k: 1.0e6}\n"
-                    "  modes:\n    run:\n      dynamics: {x: \"-k*(x - u)\"}\n"
-                    "sequence:\n  - {mode: run, knots: 10, duration: 1.0}\ninitial: {x: 1}\n"
-                    "cost: {running: \"u^2\"}\n")
-    model = hybridopt.load(path).model
+    model = _one_mode_model(tmp_path, "stiff", "  states: [x]\n  inputs: [u]\n  params: {k: 1.0e6}\n",
+                            '{x: "-k*(x - u)"}', "{x: 1}", '"u^2"')
     t = np.linspace(0.0, 1.0, 11)
     X = (0.5 + 0.5 * np.exp(-1e6 * t))[None, :]
     X[0, 4] += 1e-3
@@ -234,12 +239,8 @@ def test_stacked_intervals_end_where_each_alone_does(tmp_path, monkeypatch, stac
     from hybridopt.simulation import local_check
     from hybridopt.simulation.plans import PlannedPhase
 
-    path = tmp_path / "spring.yaml"
-    path.write_text("name: spring\nmodel:\n  states: [x, v]\n  modes:\n    run:\n"
-                    "      dynamics: {x: v, v: \"-x\"}\n"
-                    "sequence:\n  - {mode: run, knots: 10, duration: 1.0}\ninitial: {x: 1, v: 0}\n"
-                    "cost: {running: \"x^2\"}\n")
-    model = hybridopt.load(path).model
+    model = _one_mode_model(tmp_path, "spring", "  states: [x, v]\n", '{x: v, v: "-x"}', "{x: 1, v: 0}",
+                            '"x^2"')
     monkeypatch.setattr(local_check, "STACK", stack)
     local_check._CACHE.pop(model, None)
     rng = np.random.default_rng(7)

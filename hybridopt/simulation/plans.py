@@ -196,11 +196,10 @@ class PlanInput:
         self._given = _phases
         self._ends = np.array([ph.t1 for ph in plan.phases])  # each phase's end time
         # the knots, where the interpolant changes polynomial; without inputs there is none
-        knots_all = [ph.points_t[::ph.stride] for ph in plan.phases] if self.nu else []
-        if _breakpoints is not None:
-            self.breakpoints = _breakpoints
-        else:
-            self.breakpoints = unique_sorted(np.concatenate(knots_all)) if knots_all else np.zeros(0)
+        if _breakpoints is None:
+            knots_all = [ph.points_t[::ph.stride] for ph in plan.phases] if self.nu else []
+            _breakpoints = unique_sorted(np.concatenate(knots_all)) if knots_all else np.zeros(0)
+        self.breakpoints = _breakpoints
 
     @functools.cached_property
     def _phases(self) -> list[_PhasePieces]:
@@ -309,7 +308,7 @@ class PlanInput:
             # intervals (as t to the knots)
             pp = self._phases[phase]
             # the interior knots at or before t: the interval index, clipped to the intervals
-            k = pp.interior_knots().searchsorted(starts, side="right")
+            k = pp.kt[1:-1].searchsorted(starts, side="right")
             D.T[:, 1:] = pp.rows(self.nu, self.q)[k]  # D is column-major: its columns are rows of D.T
             return D
         starts = np.asarray(starts, float)
@@ -334,7 +333,7 @@ class _PhasePieces:
     tk: np.ndarray  # (n,) interval starts
     ih: np.ndarray  # (n,) 1 / interval lengths
     coef: np.ndarray  # (n, nu, q) monomial coefficients in s = (t - t_k) * ih
-    _columns: dict = field(default_factory=dict)  # by q: rows(); "interior": interior_knots()
+    _columns: dict = field(default_factory=dict)  # by q: rows()
 
     @property
     def n(self) -> int:
@@ -358,14 +357,6 @@ class _PhasePieces:
             out[:, 0], out[:, 1], out[:, 2], out[:, 3] = self.tk, self.ih, self.kt[0], self.kt[-1]
             out[:, 4:4 + nu * qp] = self.coef.transpose(0, 2, 1).reshape(n, -1)
             self._columns[q] = out
-        return out
-
-    def interior_knots(self) -> np.ndarray:
-        """Return the knots but the first and the last (a start's interval is the count of
-        those at or before it)."""
-        out = self._columns.get("interior")
-        if out is None:
-            out = self._columns["interior"] = self.kt[1:-1]
         return out
 
 

@@ -230,7 +230,7 @@ def _replay(model: HybridModel, plan: Plan, opt: VerifyOptions, inputs: PlanInpu
     # state deviation phase against phase, at every collocation point
     names = model.state_names
     if X_plan is None:
-        X_plan = np.hstack([ph.points_X for ph in plan.phases])  # (nx, Σ P)
+        X_plan = np.concatenate([ph.points_X for ph in plan.phases], axis=1)  # (nx, Σ P)
     if scale is None:
         scale = np.abs(X_plan).max(axis=1)
     tol = opt.atol + opt.rtol * scale

@@ -124,13 +124,10 @@ def measure(problem: Problem, tr: Transcription, traj: Any, solution: Solution,
 def solution_of(problem: Problem, tr: Transcription, outcome: Outcome, build: float,
                 refinement: list[dict[str, Any]] | None = None) -> tuple[Any, Solution]:
     """Return the unpacked trajectory of ``outcome`` and its solution (summary with residuals)."""
-    traj = tr.unpack(outcome.w)
-    residuals = tr.residuals(traj)
-    summary = _summary(problem, tr, traj, outcome, residuals, build)
+    traj, solution = _measured_solution(problem, tr, outcome.w)
+    solution.summary = _summary(problem, tr, traj, outcome, tr.residuals(traj), build)
     if refinement is not None:
-        summary["refinement"] = refinement
-    solution = Solution(problem.name, list(problem.model.state_names), list(problem.model.input_names),
-                        tr.phase_arrays(traj), summary, scheme=tr.scheme_name, problem=problem)
+        solution.summary["refinement"] = refinement
     return traj, solution
 
 
