@@ -346,7 +346,7 @@ def test_unique_sorted_is_sort_and_dedupe(size):
 
 
 class _Run:
-    """The attributes of an event simulator's run that ``_segment_ends`` reads."""
+    """The attributes of an event simulator's run that ``segment_ends`` reads."""
 
     recorded = events._HybridRun.recorded  # whether a segment's end is recorded: the run's own rule
 
@@ -380,7 +380,7 @@ def test_segment_ends_by_bisection_are_the_loops():
         for last in (2.0, 0.7, 0.75, 0.75 + 5e-15, 1.98, 0.5 + 5e-15):
             run = _Run(stops, out_times, t, 2.0)
             i_stop = bisect.bisect_right(stops, t + 1e-14)
-            ends, rec = step_chunks._segment_ends(run, i_stop, last)
+            ends, rec = step_chunks.segment_ends(run, i_stop, last)
             assert (ends, rec) == _ends_reference(run, i_stop, last), (t, last)
 
 

@@ -209,6 +209,31 @@ def _output_times(opt: SimOptions, t0: float, duration: float) -> list[float]:
     return out_times
 
 
+def run_stops(opt: SimOptions, t0: float, duration: float,
+              inputs: InputSignal) -> tuple[list[float], list[float], list[float]]:
+    """Return a run's input breakpoints (as floats), its stops (the times no step crosses:
+    the output times and the breakpoints inside the run) and its output times, each a list,
+    the last two distinct and ascending (read one at a time by the loops)."""
+    out_times = _output_times(opt, t0, duration)
+    bps = getattr(inputs, "breakpoints", None)
+    t_end = t0 + duration
+    breakpoints = [] if bps is None else np.asarray(bps, dtype=float).ravel().tolist()
+    inside = [b for b in breakpoints if t0 < b < t_end]
+    # the output times alone are already distinct and ascending
+    stops = distinct_ascending(out_times + inside) if inside else list(out_times)
+    return breakpoints, stops, out_times
+
+
+def mode_integrator(integrators: dict, model: HybridModel, mode: str, method: str) -> _ModeIntegrator:
+    """Return the stepping Functions of ``mode`` by ``method`` from the cache ``integrators``
+    (built at their first use)."""
+    key = (mode, method)
+    it = integrators.get(key)
+    if it is None:
+        it = integrators[key] = _ModeIntegrator(model, mode, method)
+    return it
+
+
 #: the events that end a run with ``stop_at_event`` (a release does not)
 _SWITCHES = ("guard", "scheduled", "settle")
 
@@ -229,15 +254,8 @@ class _HybridRun:
         self.model, self.opt, self.inputs = model, opt, inputs
         self.x, self.mode, self.t, self.phase = x, mode, t0, 0
         self.t_end = t0 + duration
-        out_times = _output_times(opt, t0, duration)
-        bps = getattr(inputs, "breakpoints", None)
-        t_end = self.t_end
-        #: the inputs' breakpoints as floats (a list: bisected by the fast path)
-        self.breakpoint_list = [] if bps is None else np.asarray(bps, dtype=float).ravel().tolist()
-        inside = [b for b in self.breakpoint_list if t0 < b < t_end]
-        #: the times no step crosses, ascending (a list: read one at a time by the loops); the
-        #: output times alone are already distinct and ascending
-        self.stops = distinct_ascending(out_times + inside) if inside else list(out_times)
+        #: the inputs' breakpoints, the times no step crosses and the output times (lists)
+        self.breakpoint_list, self.stops, out_times = run_stops(opt, t0, duration, inputs)
         self.out_set = set(out_times)
         self.out_times = out_times  # ascending, distinct: a list
         self.stop_table: step_chunks.StopTable | None = None  # the fast path's, built at its first call
@@ -262,10 +280,7 @@ class _HybridRun:
 
     # -- pieces ------------------------------------------------------------------------------
     def integ(self, m: str) -> _ModeIntegrator:
-        key = (m, self.opt.method)
-        if key not in self.integrators:
-            self.integrators[key] = _ModeIntegrator(self.model, m, self.opt.method)
-        return self.integrators[key]
+        return mode_integrator(self.integrators, self.model, m, self.opt.method)
 
     def jump(self, source: str, target: str) -> Callable[[np.ndarray], np.ndarray]:
         """Return the jump map x⁺ = g(x⁻) of ``source → target`` (a buffered call)."""

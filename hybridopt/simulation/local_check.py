@@ -47,6 +47,7 @@ import numpy as np
 from hybridopt.models import HybridModel
 from hybridopt.simulation.buffered import Buffered
 from hybridopt.simulation.events import simulate_hybrid
+from hybridopt.simulation.phase_switches import PhaseRun, first_switches
 from hybridopt.simulation.plans import Plan, PlanInput, PlannedPhase
 from hybridopt.simulation.records import Event, ScheduledSwitch, SimOptions, Trajectory
 from hybridopt.transcription.schemes import Scheme, scheme_of_points
@@ -327,12 +328,11 @@ def phase_replays(model: HybridModel, plan: Plan, sim: SimOptions,
     inputs = inputs or plan.inputs()
     base = {**sim.__dict__, "record_inputs": False}  # each phase's options: these, its own end
     schedule_all = plan.schedule(model) if replay is not None else []
+    found_by = _phase_events(model, plan, inputs, base, replay, schedule_all)
     results = []
     for p, ph in enumerate(plan.phases):
         duration = ph.t1 - ph.t0
-        nxt = plan.phases[p + 1] if p + 1 < len(plan.phases) else None
-        tr = model.transitions.get((ph.mode, nxt.mode)) if nxt is not None else None
-        guarded = tr is not None and tr.guard is not None
+        nxt, tr, guarded = _switch_after(model, plan, p)
         spacing = ph.knot_spacing
         entry: dict[str, Any] = {"phase": ph.index, "mode": ph.mode, "planned_end": ph.t1,
                                  "switch": None if nxt is None else f"{ph.mode} -> {nxt.mode}",
@@ -341,19 +341,7 @@ def phase_replays(model: HybridModel, plan: Plan, sim: SimOptions,
         if duration <= 1e-12:
             results.append({**entry, "ok": True, "note": "zero duration, not replayed"})
             continue
-        schedule = [ScheduledSwitch(ph.t1, ph.mode, nxt.mode)] if nxt is not None and not guarded else []
-        span = duration + (spacing if guarded else 0.0)
-        # only the first switch is checked: the replay ends there
-        opts = SimOptions(**{**base, "output_times": (ph.t0 + span,), "stop_at_event": True})
-        shared = None
-        if p == 0 and replay is not None:
-            shared = _first_stretch(replay, ph, ph.t0 + span, schedule, schedule_all)
-        if shared is not None:
-            found, stopped = shared
-        else:
-            traj = simulate_hybrid(model, ph.points_X[:, 0], ph.mode, span, inputs=inputs.alone(p),
-                                   schedule=schedule, options=opts, t0=ph.t0)
-            found, stopped = traj.events, traj.stopped
+        found, stopped = found_by[p]
         events = [e for e in found if e.kind in _SWITCHES]
         ok, reason, found_t = True, "", None
         if guarded:
@@ -395,6 +383,52 @@ def phase_replays(model: HybridModel, plan: Plan, sim: SimOptions,
 
 #: the events that end a phase's replay (a release does not)
 _SWITCHES = ("guard", "scheduled", "settle")
+
+
+def _switch_after(model: HybridModel, plan: Plan, p: int) -> tuple[PlannedPhase | None, Any, bool]:
+    """Return phase p's next phase, the transition to it and whether it is guarded (None,
+    None, False after the last)."""
+    nxt = plan.phases[p + 1] if p + 1 < len(plan.phases) else None
+    tr = model.transitions.get((plan.phases[p].mode, nxt.mode)) if nxt is not None else None
+    return nxt, tr, tr is not None and tr.guard is not None
+
+
+def _phase_events(model: HybridModel, plan: Plan, inputs: PlanInput, base: dict[str, Any],
+                  replay: Trajectory | None, schedule_all: list[ScheduledSwitch]
+                  ) -> dict[int, tuple[list[Event], str | None]]:
+    """Return each phase replay's events and why it stopped (None: it did not), by phase (the
+    phases of zero duration left out): the first phase's read off the global ``replay`` where
+    they are the same run, those the first fast-path call decides read off it, every phase of
+    a mode in one call (:mod:`~hybridopt.simulation.phase_switches`), the others simulated."""
+    out: dict[int, tuple[list[Event], str | None]] = {}
+    runs: dict[int, PhaseRun] = {}
+    for p, ph in enumerate(plan.phases):
+        if ph.t1 - ph.t0 <= 1e-12:
+            continue
+        nxt, _, guarded = _switch_after(model, plan, p)
+        schedule = [ScheduledSwitch(ph.t1, ph.mode, nxt.mode)] if nxt is not None and not guarded else []
+        span = (ph.t1 - ph.t0) + (ph.knot_spacing if guarded else 0.0)
+        if p == 0 and replay is not None:
+            shared = _first_stretch(replay, ph, ph.t0 + span, schedule, schedule_all)
+            if shared is not None:
+                out[p] = shared
+                continue
+        # only the first switch is checked: the replay ends there
+        opts = SimOptions(**{**base, "output_times": (ph.t0 + span,), "stop_at_event": True})
+        runs[p] = PhaseRun(ph.points_X[:, 0], ph.mode, ph.t0, span, inputs.alone(p), schedule, opts)
+    decided = first_switches(model, list(runs.values())) if FIRST_CALLS else [None] * len(runs)
+    for (p, run), result in zip(runs.items(), decided):
+        if result is None:
+            traj = simulate_hybrid(model, run.x0, run.mode, run.duration, inputs=run.inputs,
+                                   schedule=run.schedule, options=run.options, t0=run.t0)
+            result = traj.events, traj.stopped
+        out[p] = result
+    return out
+
+
+#: read the phase replays' first switches off their first fast-path calls where those decide
+#: them (:mod:`~hybridopt.simulation.phase_switches`); False: simulate every phase replay
+FIRST_CALLS = True
 
 
 def _first_stretch(replay: Trajectory, first: PlannedPhase, t_end: float,

@@ -276,7 +276,7 @@ class StopTable:
         self.out = [s in out_times or abs(s - t_end) < 1e-14 for s in stops]
 
 
-def _segment_ends(run: Any, i_stop: int, last: float) -> tuple[list[float], list[bool]]:
+def segment_ends(run: Any, i_stop: int, last: float) -> tuple[list[float], list[bool]]:
     """Return the ends of the next segments from ``run.t`` (at most ``SEGMENTS_PER_CALL``, the
     last at most ``last``) and whether each is a recorded time: the run's next stops, skipping
     stops within 1e-14 of the segment's start, as the Python loop does (lists: a few tens)."""
@@ -319,23 +319,12 @@ def run_segments(run: Any, it: Any, i_stop: int, t_sched: float,
     trial steps taken, status: DONE, FROZEN or UNFINISHED). The segments start at ``run.t``
     and end at the run's next stops (skipping stops within 1e-14, as the Python loop does), at
     most at ``t_sched``."""
-    ends_a, rec = _segment_ends(run, i_stop, min(t_sched, run.t_end))
+    ends_a, rec = segment_ends(run, i_stop, min(t_sched, run.t_end))
     n = len(ends_a)
-    nx, nu, inputs = run.model.nx, run.model.nu, run.inputs
-    planned = nu and hasattr(inputs, "segment_data")
-    q = int(inputs.q) if planned else 1
-    F = _chunk(run, it, q)
-    z0, Dbuf = F.args[0], F.segment_columns  # views of the bound buffers
-    z0[:nx] = run.x
-    z0[nx:] = (run.t, h_try, RUNNING, 0.0, 0.0, h_try, 0.0)
-    if planned:
-        inputs.segment_data([run.t, *ends_a[:-1]], ends_a, run.phase, run.mode, out=Dbuf[:, :n])
-    else:  # constant inputs: every column [t_b; 0; 1; 0; 1; u] (as segment_columns)
-        Dbuf[0, :n] = ends_a
-        Dbuf[1:5, :n] = _CONSTANT_ROWS
-        if nu:
-            Dbuf[5:, :n] = np.asarray(inputs(float(run.t)), dtype=float).reshape(nu, 1)
-    Dbuf[:, n:] = Dbuf[:, n - 1:n]  # padding, never reached
+    nx = run.model.nx
+    F = _chunk(run, it, input_degree(run.inputs, run.model.nu))
+    write_start(F.args[0], F.segment_columns, run.x, run.t, h_try, ends_a, run.inputs,
+                run.model.nu, run.phase, run.mode)
     F.args[2][0] = n
     F.run()
     Z = F.res[0].reshape(nx + 7, -1, order="F")  # a view of the chunk's buffer: read before the next call
@@ -352,7 +341,8 @@ def run_segments(run: Any, it: Any, i_stop: int, t_sched: float,
             run.record_many(times, Z[:nx, cols])
     at = None
     if status == CROSSING:
-        at = _crossing(run, it, F.res[1], float(ends_a[done - 1]) if done else run.t, t_new)
+        at = crossing_at(it, nx, run.stop_table.breakpoints, F.res[1],
+                         float(ends_a[done - 1]) if done else run.t, t_new)
         if at is None:  # the Python loop takes that step, from the same state and trial step
             trials, status, h_next = trials - 1, FROZEN, last[5]
     if trials:
@@ -378,30 +368,60 @@ _COUNTS = np.arange(SEGMENTS_PER_CALL + 1, dtype=float)  # segment counts 0 … 
 _CONSTANT_ROWS = np.array([[0.0], [1.0], [0.0], [1.0]])
 
 
-def _chunk(run: Any, it: Any, q: int) -> Buffered:
-    """Return the run's buffered :func:`chunk_function` of its mode (built once a model)."""
-    opt = run.opt
-    key = ("rk45 chunk", run.mode, q, opt.atol, opt.rtol, opt.max_step, opt.event_tol,
+def input_degree(inputs: Any, nu: int) -> int:
+    """Return q, the coefficients of a segment column's polynomial, for a run's ``inputs``:
+    a plan's most, else 1 (constant inputs)."""
+    return int(inputs.q) if nu and hasattr(inputs, "segment_data") else 1
+
+
+def write_start(z0: np.ndarray, D: np.ndarray, x: np.ndarray, t: float, h_try: float,
+                ends: list[float], inputs: Any, nu: int, phase: int, mode: str) -> None:
+    """Write a chunk call's start into its argument buffers: the packed state z0 = [x; t;
+    h_try; RUNNING; 0; 0; h_try; 0] and the columns D of the segments from t to ``ends`` (the
+    inputs' polynomials in ``phase`` and ``mode``; the columns past the last padded)."""
+    nx, n = len(x), len(ends)
+    z0[:nx] = x
+    z0[nx:] = (t, h_try, RUNNING, 0.0, 0.0, h_try, 0.0)
+    if nu and hasattr(inputs, "segment_data"):
+        inputs.segment_data([t, *ends[:-1]], ends, phase, mode, out=D[:, :n])
+    else:  # constant inputs: every column [t_b; 0; 1; 0; 1; u] (as segment_columns)
+        D[0, :n] = ends
+        D[1:5, :n] = _CONSTANT_ROWS
+        if nu:
+            D[5:, :n] = np.asarray(inputs(float(t)), dtype=float).reshape(nu, 1)
+    D[:, n:] = D[:, n - 1:n]  # padding, never reached
+
+
+def chunk_of(integrators: dict, model: HybridModel, mode: str, it: ModeIntegrator, opt: Any,
+             q: int) -> Buffered:
+    """Return the buffered :func:`chunk_function` of ``mode`` for the simulator's options
+    ``opt`` and input degree q, from the cache ``integrators`` (built once a model)."""
+    key = ("rk45 chunk", mode, q, opt.atol, opt.rtol, opt.max_step, opt.event_tol,
            TRIALS_PER_CALL, SEGMENTS_PER_CALL)
-    F = run.integrators.get(key)
+    F = integrators.get(key)
     if F is None:
-        F = run.integrators[key] = Buffered(chunk_function(
-            it.step, it.phi, it.c, run.model.nx, run.model.nu, q, opt.atol, opt.rtol, opt.max_step,
+        F = integrators[key] = Buffered(chunk_function(
+            it.step, it.phi, it.c, model.nx, model.nu, q, opt.atol, opt.rtol, opt.max_step,
             opt.event_tol, TRIALS_PER_CALL, SEGMENTS_PER_CALL))
         F.segment_columns = F.args[1].reshape(-1, SEGMENTS_PER_CALL, order="F")  # a view of D's buffer
     return F
 
 
-def _crossing(run: Any, it: Any, E: np.ndarray, start: float,
-              t: float) -> tuple[float, str, tuple[np.ndarray, np.ndarray]] | None:
+def _chunk(run: Any, it: Any, q: int) -> Buffered:
+    """Return the run's buffered :func:`chunk_function` of its mode (built once a model)."""
+    return chunk_of(run.integrators, run.model, run.mode, it, run.opt, q)
+
+
+def crossing_at(it: Any, nx: int, bps: list[float], E: np.ndarray, start: float,
+                t: float) -> tuple[float, str, tuple[np.ndarray, np.ndarray]] | None:
     """Return the crossing a chunk stopped at, (τ, guard, (x_e, φ(x_e))), from its crossing
     stage's output E, or None where the Python loop must take the step itself: the root finder
-    not done, τ = 0, or an input breakpoint in (start, t] (the segment's polynomial, that of the
-    interval its ``start`` lies in, may not be the one the Python step from t would take)."""
-    nx, ng = run.model.nx, len(it.guard_names)
+    not done, τ = 0, or one of the inputs' breakpoints ``bps`` in (start, t] (the segment's
+    polynomial, that of the interval its ``start`` lies in, may not be the one the Python step
+    from t would take)."""
+    ng = len(it.guard_names)
     if E[6] != 1.0 or not E[7] > 0.0:
         return None
-    bps = run.stop_table.breakpoints
     if bps and bisect.bisect_right(bps, start) != bisect.bisect_right(bps, t):
         return None
     k = 0 if ng == 1 else int(np.argmax(E[9 + nx + ng:]))  # the one-hot crossing guard
@@ -449,5 +469,6 @@ def locate_crossing(run: Any, it: Any, k: int, h: float, fa: float, fb: float, l
 
 
 __all__ = ["CROSSING", "DONE", "FROZEN", "ROOT_ITERATIONS", "RUNNING", "SEGMENTS_PER_CALL", "TRIALS_PER_CALL",
-           "UNFINISHED", "ModeIntegrator", "chunk_function", "locate_crossing", "root_function",
-           "run_segments", "segment_column", "segment_columns", "step_phi_function", "step_with_guards"]
+           "UNFINISHED", "ModeIntegrator", "chunk_function", "chunk_of", "crossing_at", "input_degree",
+           "locate_crossing", "root_function", "run_segments", "segment_column", "segment_columns",
+           "segment_ends", "step_phi_function", "step_with_guards", "write_start"]
