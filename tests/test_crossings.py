@@ -42,8 +42,9 @@ def _event_rows(tr) -> list[tuple[np.ndarray, np.ndarray]]:
 
 def test_bounces_are_located_in_the_chunk_call(monkeypatch):
     """Impacts at t_k = t1 + Σ 2 eʲ v1/g, with vz⁻ = −e^(k−1) v1 and the jump vz⁺ = −e vz⁻,
-    z⁺ = z⁻ exactly, every one found by the crossing stage (no root finder or step called from
-    Python), and the same times as the Python loop alone to 1e-12."""
+    z⁺ = z⁻ exactly, every one found by the crossing stage and jumped inside the call (no root
+    finder, step or jump map called from Python), and the same times as the Python loop alone
+    to 1e-12."""
     calls = _calls_by_name(monkeypatch)
     tr = simulate_hybrid(ball().bind(), [H0, 0.0], "flight", 2.5, options=SimOptions(**OPTS))
     found = [ev.t for ev in tr.events if ev.kind == "guard"]
@@ -53,8 +54,8 @@ def test_bounces_are_located_in_the_chunk_call(monkeypatch):
     for k, (xm, xp) in enumerate(_event_rows(tr)):
         assert abs(xm[0]) < 1e-9 and xm[1] == pytest.approx(-(E**k) * v1, rel=1e-9)
         assert xp[0] == xm[0] and xp[1] == -E * xm[1]  # the jump map, exact
-    assert calls.get("rk45_chunk", 0) >= 4
-    assert "illinois_chunk" not in calls and "rk45_step_phi" not in calls
+    assert calls.get("rk45_jump_chunk", 0) >= 1  # the bounces inside the chunk's calls (step_jumps)
+    assert "illinois_chunk" not in calls and "rk45_step_phi" not in calls and "g_flight_flight" not in calls
     monkeypatch.setattr(events, "FAST_PATH", False)
     slow = simulate_hybrid(ball().bind(), [H0, 0.0], "flight", 2.5, options=SimOptions(**OPTS))
     assert np.max(np.abs(np.array(found) - [ev.t for ev in slow.events if ev.kind == "guard"])) < 1e-12

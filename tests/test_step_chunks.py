@@ -11,7 +11,7 @@ import pytest
 from test_simulation import H0, E, G, ball, brick  # the ball and the friction brick of the simulators' tests
 
 from hybridopt.models import HybridModel
-from hybridopt.simulation import events, step_chunks, time_stepping
+from hybridopt.simulation import events, fast_path, step_chunks, time_stepping
 from hybridopt.simulation.events import SimOptions, simulate_hybrid
 from hybridopt.simulation.local_check import growth_rate, linear_growth_rate, phase_replays
 from hybridopt.simulation.plans import Plan, PlanInput, PlannedPhase
@@ -91,7 +91,7 @@ def test_fast_event_times_of_a_bouncing_ball(monkeypatch):
     opts = SimOptions(rtol=1e-11, atol=1e-13)
     tr = simulate_hybrid(ball().bind(), [H0, 0.0], "flight", 3.0, options=opts)
     found = [ev.t for ev in tr.events if ev.kind == "guard"][:5]
-    assert calls[0] >= 5
+    assert 1 <= calls[0] < 5  # the bounces taken inside the calls (step_jumps)
     assert np.max(np.abs(np.array(found) - exact)) < 1e-10
     monkeypatch.setattr(events, "FAST_PATH", False)
     slow = simulate_hybrid(ball().bind(), [H0, 0.0], "flight", 3.0, options=opts)
@@ -201,11 +201,13 @@ def test_fused_step_is_the_numpy_step(monkeypatch, rounds, implicit):
 
 def test_a_small_trial_budget_takes_the_same_steps(monkeypatch):
     """Calls of 3 trials through at most 2 segments (every call ends unfinished or after two
-    segments) find the bounces of the default budget, at t1 + Σ 2eʲv1/g to 1e-10."""
-    from hybridopt.simulation import step_chunks
+    segments; no jumps inside the calls) find the bounces of the default budget, at
+    t1 + Σ 2eʲv1/g to 1e-10."""
+    from hybridopt.simulation import step_chunks, step_jumps
 
     opts = SimOptions(rtol=1e-11, atol=1e-13, output_times=tuple(np.linspace(0.0, 3.0, 31)))
     wide = simulate_hybrid(ball().bind(), [H0, 0.0], "flight", 3.0, options=opts)
+    monkeypatch.setattr(step_jumps, "JUMPS_PER_CALL", 0)
     monkeypatch.setattr(step_chunks, "TRIALS_PER_CALL", 3)
     monkeypatch.setattr(step_chunks, "SEGMENTS_PER_CALL", 2)
     calls = _counted(monkeypatch)
@@ -333,11 +335,13 @@ def _unique_reference(a: np.ndarray) -> np.ndarray:
 
 @pytest.mark.parametrize("size", [0, 1, 7, 60, events.SMALL_SORT + 50])
 def test_unique_sorted_is_sort_and_dedupe(size):
-    """``unique_sorted`` (Python's sort up to SMALL_SORT, NaN or larger by np.sort) and
-    ``distinct_ascending`` give the sorted distinct values, dtype kept, NaN last."""
+    """``unique_sorted`` (Python's sort up to SMALL_SORT, NaN or larger by np.sort, an array
+    already ascending only rid of its repeats) and ``distinct_ascending`` give the sorted
+    distinct values, dtype kept, NaN last."""
     rng = np.random.default_rng(size)
     a = np.round(rng.uniform(-2.0, 2.0, size), 1)  # many duplicates
-    for arr in (a, a.astype(np.int64), np.r_[a, np.nan, np.nan]):
+    s = np.sort(a)
+    for arr in (a, a.astype(np.int64), np.r_[a, np.nan, np.nan], s, s.astype(np.int64), np.r_[s, np.nan]):
         got, ref = events.unique_sorted(arr), _unique_reference(arr)
         assert got.dtype == arr.dtype and np.array_equal(got, ref, equal_nan=True)
     assert events.distinct_ascending(a.tolist()) == _unique_reference(a).tolist()
@@ -346,7 +350,7 @@ def test_unique_sorted_is_sort_and_dedupe(size):
 
 
 class _Run:
-    """The attributes of an event simulator's run that ``segment_ends`` reads."""
+    """The attributes of an event simulator's run that ``fast_path.segment_ends`` reads."""
 
     recorded = events._HybridRun.recorded  # whether a segment's end is recorded: the run's own rule
 
@@ -380,7 +384,7 @@ def test_segment_ends_by_bisection_are_the_loops():
         for last in (2.0, 0.7, 0.75, 0.75 + 5e-15, 1.98, 0.5 + 5e-15):
             run = _Run(stops, out_times, t, 2.0)
             i_stop = bisect.bisect_right(stops, t + 1e-14)
-            ends, rec = step_chunks.segment_ends(run, i_stop, last)
+            ends, rec = fast_path.segment_ends(run, i_stop, last)
             assert (ends, rec) == _ends_reference(run, i_stop, last), (t, last)
 
 

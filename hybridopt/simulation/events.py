@@ -7,12 +7,13 @@ accepted state is the method's continuous extension), to ``event_tol`` seconds, 
 transition's jump map ``x⁺ = g(x⁻)`` is applied before integration resumes in the target mode.
 The mode sequence is found by the simulation, never prescribed.
 
-RK45 runs on a *fast path* (:mod:`~hybridopt.simulation.step_chunks`) when the inputs are a
+RK45 runs on a *fast path* (:mod:`~hybridopt.simulation.fast_path`) when the inputs are a
 plan's (or constant): the steps of up to 48 segments between stops in one CasADi call, the same
 step control, handing back to the Python loop before any step that ends with a watched guard at
 φ ≤ 0; a plain crossing (one guard from above zero to below) is located in the same call, any
-other by the Python loop with the same Illinois iteration, run in CasADi. It takes the steps
-the Python loop would take (``FAST_PATH = False`` runs that loop alone).
+other by the Python loop with the same Illinois iteration, run in CasADi; a mode's self-loop
+jumps (a bounce) are taken inside the call too (:mod:`~hybridopt.simulation.step_jumps`). It
+takes the steps the Python loop would take (``FAST_PATH = False`` runs that loop alone).
 
 Which transitions can fire from mode ``a``:
 
@@ -40,7 +41,7 @@ import casadi as ca
 import numpy as np
 
 from hybridopt.models import HybridModel
-from hybridopt.simulation import step_chunks
+from hybridopt.simulation import fast_path
 from hybridopt.simulation.buffered import Buffered
 from hybridopt.simulation.records import (
     ConstantInput,
@@ -155,15 +156,21 @@ def unique_sorted(a: np.ndarray) -> np.ndarray:
 
     Without ``np.unique`` (its first call imports ``numpy.ma``, 15–20 ms in a fresh process);
     a small array (a phase's knots, a plan's times) by Python's list sort, as ``np.sort``
-    costs 10–20 µs a call between the solver's work against a few µs."""
+    costs 10–20 µs a call between the solver's work against a few µs; an array already
+    ascending (a plan's times, phase after phase) is only rid of its repeats."""
     a = np.ravel(a)
+    if a.size > 1 and (a[1:] >= a[:-1]).all():  # False wherever a NaN is
+        return _first_of_repeats(a)
     if a.size <= SMALL_SORT:
         values = sorted(a.tolist())
         if not any(map(math.isnan, values)):  # no NaN (np.sort puts those last)
             return np.array(_without_repeats(values), dtype=a.dtype)
     s = np.sort(a)
-    if s.size < 2:
-        return s
+    return s if s.size < 2 else _first_of_repeats(s)
+
+
+def _first_of_repeats(s: np.ndarray) -> np.ndarray:
+    """Return the ascending array ``s`` without its repeated values (a new array)."""
     keep = np.empty(s.size, dtype=bool)
     keep[0] = True
     np.not_equal(s[1:], s[:-1], out=keep[1:])
@@ -210,18 +217,21 @@ def _output_times(opt: SimOptions, t0: float, duration: float) -> list[float]:
 
 
 def run_stops(opt: SimOptions, t0: float, duration: float,
-              inputs: InputSignal) -> tuple[list[float], list[float], list[float]]:
+              inputs: InputSignal) -> tuple[list[float], list[float], list[float], set[float]]:
     """Return a run's input breakpoints (as floats), its stops (the times no step crosses:
     the output times and the breakpoints inside the run) and its output times, each a list,
-    the last two distinct and ascending (read one at a time by the loops)."""
+    the last two distinct and ascending (read one at a time by the loops), and the output
+    times as a set."""
     out_times = _output_times(opt, t0, duration)
+    out_set = set(out_times)
     bps = getattr(inputs, "breakpoints", None)
     t_end = t0 + duration
     breakpoints = [] if bps is None else np.asarray(bps, dtype=float).ravel().tolist()
-    inside = [b for b in breakpoints if t0 < b < t_end]
-    # the output times alone are already distinct and ascending
+    inside = [b for b in breakpoints if t0 < b < t_end and b not in out_set]
+    # the output times alone are already distinct and ascending (a plan's replay records its
+    # points, which are its knots too)
     stops = distinct_ascending(out_times + inside) if inside else list(out_times)
-    return breakpoints, stops, out_times
+    return breakpoints, stops, out_times, out_set
 
 
 def mode_integrator(integrators: dict, model: HybridModel, mode: str, method: str) -> _ModeIntegrator:
@@ -255,10 +265,9 @@ class _HybridRun:
         self.x, self.mode, self.t, self.phase = x, mode, t0, 0
         self.t_end = t0 + duration
         #: the inputs' breakpoints, the times no step crosses and the output times (lists)
-        self.breakpoint_list, self.stops, out_times = run_stops(opt, t0, duration, inputs)
-        self.out_set = set(out_times)
+        self.breakpoint_list, self.stops, out_times, self.out_set = run_stops(opt, t0, duration, inputs)
         self.out_times = out_times  # ascending, distinct: a list
-        self.stop_table: step_chunks.StopTable | None = None  # the fast path's, built at its first call
+        self.stop_table: fast_path.StopTable | None = None  # the fast path's, built at its first call
         self.pending = list(schedule)
         self.integrators = integrators  # by (mode, method); may outlive this run
         self.rows: tuple[list, ...] = ([], [], [], [], [])  # t, phase, mode, x (1 × nx rows or blocks), u
@@ -354,15 +363,18 @@ class _HybridRun:
                     h: float) -> tuple[np.ndarray, ...]:
         """One step and the watched guards at its start and end: (x_new, err, φ(x), φ(x_new));
         on the fast path (where it is called), its stage inputs those of the fast path's trials."""
-        out = step_chunks.step_with_guards(self, it, tt, xx, h)
+        out = fast_path.step_with_guards(self, it, tt, xx, h)
         nx, ng = self.model.nx, len(it.guard_names)
         return out[:nx], out[nx:2 * nx], out[2 * nx:2 * nx + ng], out[2 * nx + ng:]
 
-    def switch(self, tt: float, x_minus: np.ndarray, target: str, guard: str | None, kind: str) -> np.ndarray:
-        """Record x⁻, jump to ``target`` (x⁺ = g(x⁻)), record x⁺; return x⁺."""
+    def switch(self, tt: float, x_minus: np.ndarray, target: str, guard: str | None, kind: str,
+               x_plus: np.ndarray | None = None) -> np.ndarray:
+        """Record x⁻, jump to ``target`` (x⁺ = g(x⁻), unless the caller computed it), record
+        x⁺; return x⁺."""
         source = self.mode
         self.record(tt, x_minus)
-        x_plus = self.jump(source, target)(x_minus)
+        if x_plus is None:
+            x_plus = self.jump(source, target)(x_minus)
         if target != source:
             self.held.clear()
         self.mode = target
@@ -467,9 +479,10 @@ class _HybridRun:
         return best
 
     def fire(self, it: _ModeIntegrator, tau: float, g: str,
-             at: tuple[np.ndarray, np.ndarray] | None = None) -> None:
+             at: tuple[np.ndarray, np.ndarray] | None = None, x_plus: np.ndarray | None = None) -> None:
         """Take the transition on guard ``g`` crossed ``tau`` into the step (or settle onto it);
-        ``at``: the state and watched guards at the crossing, when the fast path computed them."""
+        ``at``: the state and watched guards at the crossing, ``x_plus`` the state after the
+        jump (the model's jump map of that state), when the fast path computed them."""
         model = self.model
         if at is not None:
             x_e, phi_e = at[0], float(at[1][it.guard_names.index(g)])
@@ -497,18 +510,18 @@ class _HybridRun:
             self.record(t_e, self.x)
         else:
             self.last_fire[key] = t_e
-            self.x = self.switch(t_e, x_e, target, g, "guard")
+            self.x = self.switch(t_e, x_e, target, g, "guard", x_plus)
         self.t = t_e
         self._python_until = -math.inf  # after the event the fast path may resume at once
 
     def fast_steps(self, it: _ModeIntegrator, i_stop: int, t_sched: float,
                    h_try: float) -> tuple[float, int, float]:
-        """Up to 32 segments of RK45 steps in one call (:func:`step_chunks.run_segments`)."""
-        return step_chunks.run_segments(self, it, i_stop, t_sched, h_try)
+        """The next segments of RK45 steps in one call (:func:`fast_path.run_segments`)."""
+        return fast_path.run_segments(self, it, i_stop, t_sched, h_try)
 
     def fast_root(self, it: _ModeIntegrator, k: int, h: float, fa: float, fb: float, level: float) -> float:
-        """``_find_root`` in CasADi calls (:func:`step_chunks.locate_crossing`)."""
-        return step_chunks.locate_crossing(self, it, k, h, fa, fb, level)
+        """``_find_root`` in CasADi calls (:func:`fast_path.locate_crossing`)."""
+        return fast_path.locate_crossing(self, it, k, h, fa, fb, level)
 
     # -- the loop ----------------------------------------------------------------------------
     def run(self) -> Trajectory:
@@ -533,7 +546,7 @@ class _HybridRun:
             i_stop = bisect.bisect_right(self.stops, self.t + 1e-14, i_stop)  # past the stops reached
             t_next_stop = self.stops[i_stop] if i_stop < len(self.stops) else self.t_end
             t_limit = min(t_next_stop, t_sched, self.t_end)
-            budget = step_chunks.TRIALS_PER_CALL + 8  # the call's trial columns, at most
+            budget = fast_path.call_budget()  # a call's trial columns, at most
             if (self.fast and not self.held and self.t >= self._python_until
                     and steps + budget < opt.max_steps):
                 h_try, trials, status = self.fast_steps(it, i_stop, t_sched, h_try)

@@ -6,7 +6,7 @@ simulator's fast-path calls (:func:`~hybridopt.simulation.step_chunks.chunk_func
 these alone, they are made here without the rest of the run (no rows recorded, no jump, no
 trajectory):
 
-- a call stopped at a plain crossing it located (:func:`step_chunks.crossing_at`): the run
+- a call stopped at a plain crossing it located (:func:`fast_path.crossing_at`): the run
   fires that guard at t + τ, a ``guard`` event (a fresh run has fired nothing, so it cannot
   settle), and ends there (``stop_at_event``);
 - the calls passed every segment to the run's end: no event; or to its scheduled switch, which
@@ -30,7 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from hybridopt.models import HybridModel
-from hybridopt.simulation import events, step_chunks
+from hybridopt.simulation import events, fast_path, step_chunks
 from hybridopt.simulation.buffered import Buffered
 from hybridopt.simulation.records import Event, InputSignal, ScheduledSwitch, SimOptions
 
@@ -50,15 +50,14 @@ class PhaseRun:
 
 
 class _Start:
-    """What the fast path reads of a run (``step_chunks.segment_ends``): its stops and time."""
+    """What the fast path reads of a run (``fast_path.segment_ends``): its stops and time."""
 
     __slots__ = ("breakpoint_list", "out_set", "stop_table", "stops", "t", "t_end")
 
     def __init__(self, run: PhaseRun):
         self.t, self.t_end = run.t0, run.t0 + run.duration
-        self.breakpoint_list, self.stops, out_times = events.run_stops(
+        self.breakpoint_list, self.stops, _, self.out_set = events.run_stops(
             run.options, run.t0, run.duration, run.inputs)
-        self.out_set = set(out_times)
         self.stop_table = None
 
     def recorded(self, tt: float) -> bool:
@@ -117,8 +116,8 @@ def _first_call(model: HybridModel, integrators: dict, run: PhaseRun) -> _Call |
         pending = run.schedule[0]
         if pending.target not in it.unguarded:
             return None  # the simulator raises
-    F = step_chunks.chunk_of(integrators, model, run.mode, it, opt,
-                             step_chunks.input_degree(run.inputs, model.nu))
+    F = fast_path.chunk_of(integrators, model, run.mode, it, opt,
+                           fast_path.input_degree(run.inputs, model.nu))
     return _Call(run, _Start(run), it, F, pending, run.x0, opt.step)
 
 
@@ -128,7 +127,7 @@ def _next_call(model: HybridModel, call: _Call) -> tuple[list[Event], str | None
     is another such call, or None where it is the Python loop's."""
     run, start, opt = call.run, call.start, call.run.options
     steps = call.steps + 1
-    if steps > opt.max_steps or not steps + step_chunks.TRIALS_PER_CALL + 8 < opt.max_steps:
+    if steps > opt.max_steps or not steps + fast_path.call_budget() < opt.max_steps:
         return None
     t_sched = math.inf
     if call.pending is not None:
@@ -136,11 +135,11 @@ def _next_call(model: HybridModel, call: _Call) -> tuple[list[Event], str | None
             return [Event(start.t, None, run.mode, call.pending.target, "scheduled")], None
         t_sched = call.pending.t
     call.i_stop = bisect.bisect_right(start.stops, start.t + 1e-14, call.i_stop)
-    ends, _ = step_chunks.segment_ends(start, call.i_stop, min(t_sched, start.t_end))
+    ends, _ = fast_path.segment_ends(start, call.i_stop, min(t_sched, start.t_end))
     if not ends:
         return None
     F, nx = call.F, model.nx
-    step_chunks.write_start(F.args[0], F.segment_columns, call.x, start.t, call.h_try, ends,
+    fast_path.write_start(F.args[0], F.segment_columns, call.x, start.t, call.h_try, ends,
                             run.inputs, model.nu, 0, run.mode)
     F.args[2][0] = len(ends)
     F.run()
@@ -150,7 +149,7 @@ def _next_call(model: HybridModel, call: _Call) -> tuple[list[Event], str | None
         return None
     if status == step_chunks.CROSSING:
         seg_start = float(ends[int(done) - 1]) if done else start.t
-        at = step_chunks.crossing_at(call.it, nx, start.breakpoint_list, F.res[1], seg_start, t_new)
+        at = fast_path.crossing_at(call.it, nx, start.breakpoint_list, F.res[1], seg_start, t_new)
         if at is None:
             return None
         tau, g = at[0], at[1]  # fired from the crossing step's start: a fresh run cannot settle

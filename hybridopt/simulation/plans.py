@@ -208,6 +208,11 @@ class PlanInput:
         given = self._given
         return given if given is not None else _plan_pieces(self.plan.scheme, self.plan.phases)
 
+    @property
+    def phase_count(self) -> int:
+        """The plan's phases (a run's phase index beyond them finds its inputs by time)."""
+        return len(self.plan.phases)
+
     @functools.cached_property
     def q(self) -> int:
         """The most coefficients of an interval's polynomial over the phases."""

@@ -15,12 +15,12 @@ runs the simulator's RK45 step control (the same error norm, step factors and li
 
 An accepted step that ends with exactly one watched guard below zero, from a state with every
 watched guard above zero (the others still above zero), stops the run at its start too
-(*crossing*); the same
-call then locates the crossing (:func:`crossings.crossing_stage`) and the simulator fires the
-event from it, without the Python step. A frozen or unfinished segment leaves the state, time
-and trial step where the Python loop picks them up, so a run with the fast path takes the same
-steps as one without it. Skipped trials (segment done, or frozen) are not evaluated (a CasADi
-``if_else`` Switch).
+(*crossing*); the same call then locates the crossing (:func:`crossings.crossing_stage`) and
+the simulator fires the event from it, without the Python step. A frozen or unfinished segment
+leaves the state, time and trial step where the Python loop picks them up
+(:mod:`~hybridopt.simulation.fast_path` makes the calls), so a run with the fast path takes the
+same steps as one without it. Skipped trials (segment done, or frozen) are not evaluated (a
+CasADi ``if_else`` Switch).
 
 The packed state ``z = [x; t; h_try; status; trials; seg; h_event; above]``: status 0
 running, 1 segment done, 2 frozen, 3 unfinished after ``K`` trials, 4 crossing (``h_event``
@@ -31,21 +31,12 @@ above zero at x). A segment's data column
 
 from __future__ import annotations
 
-import bisect
-import itertools
-from typing import Any
-
 import casadi as ca
 import numpy as np
 
 from hybridopt.models import HybridModel
 from hybridopt.simulation.buffered import Buffered
-from hybridopt.simulation.crossings import (
-    ROOT_ITERATIONS,
-    crossing_stage,
-    root_function,
-    step_phi_function,
-)
+from hybridopt.simulation.crossings import crossing_stage
 from hybridopt.simulation.crossings import stage_inputs as _stage_inputs
 
 # Dormand–Prince 5(4) tableau
@@ -110,6 +101,8 @@ class ModeIntegrator:
             elif tr.guard not in contact:
                 self.watched.setdefault(tr.guard, []).append(dst)
         self.guard_names = list(self.watched)
+        #: a watched guard fires the mode's self-loop (the fast path may take its jumps, :mod:`.step_jumps`)
+        self.self_loop = any(self.watched[g][0] == mode for g in self.guard_names)
         phis = [model.guards[g] for g in self.guard_names]
         self.phi = ca.Function(f"phi_{mode}", [model.x], [ca.vertcat(*phis) if phis else ca.DM.zeros(0)])
         #: the same Functions called from Python through bound buffers (:mod:`.buffered`)
@@ -195,22 +188,20 @@ def group_size(trial: ca.Function) -> int:
     return int(min(8, max(1, GROUP_INSTRUCTIONS // max(1, trial.n_instructions()))))
 
 
-def chunk_function(step: ca.Function, phi: ca.Function, c: tuple[float, ...], nx: int, nu: int,
-                   q: int, atol: float, rtol: float, max_step: float, event_tol: float,
-                   trials: int = TRIALS_PER_CALL, segments: int = SEGMENTS_PER_CALL) -> ca.Function:
-    """Return F(z0, D, n) ↦ (Z, E): at most ``trials`` RK45 trial steps through the first n ≤
-    ``segments`` segments (the columns of D), stopping at a freeze or a crossing; column k of Z
-    is the packed state ``[x; t; h_try; status; trials; seg; h_event; above]`` after trial k, E the
-    crossing's (:func:`crossings.crossing_stage`, zeros when the run did not stop at one).
+def group_step(trial: ca.Function, nx: int, rows: int, segments: int, extra: int = 0,
+               legs: int = 1) -> tuple[ca.Function, int]:
+    """Return the chunk's step by a group of G trials, (z, D, n) ↦ (z after the group, its G
+    columns), and G (:func:`group_size`).
 
-    The trials run in groups of G (:func:`group_size`) evaluated unconditionally in SX (a trial
-    after a freeze or the last segment leaves the state as it is); a group is skipped (a
-    CasADi Switch) once the run froze or finished. A group reads the data columns of the G + 1
-    segments it may reach (seg … seg + G) from D by a parametric index."""
-    rows = 5 + nu * q
-    trial = _trial(step, phi, c, nx, nu, q, atol, rtol, max_step)
+    The G trials are evaluated unconditionally in SX (a trial after a freeze or the last
+    segment leaves the state as it is); the group is skipped (a CasADi Switch) once the run
+    froze or finished. It reads the data columns of the G + 1 segments it may reach
+    (seg … seg + G) from D by a parametric index. ``extra`` entries after the packed state pass
+    through the trials; with ``legs`` > 1, D holds ``legs`` blocks of ``segments`` columns and
+    the group reads block z[nx + 7] (a run's stretch between jumps, :mod:`.step_jumps`)."""
     G = group_size(trial)
-    zs, Ws, ns = ca.SX.sym("z", nx + 7), ca.SX.sym("W", rows, G + 1), ca.SX.sym("n")
+    width = nx + 7 + extra
+    zs, Ws, ns = ca.SX.sym("z", width), ca.SX.sym("W", rows, G + 1), ca.SX.sym("n")
     z, cols = zs, []
     for k in range(G):
         # the segment reached, counted from the window's first: at most k after k trials (a
@@ -219,19 +210,36 @@ def chunk_function(step: ca.Function, phi: ca.Function, c: tuple[float, ...], nx
         d = Ws[:, k]
         for i in range(k - 1, -1, -1):
             d = ca.if_else(local == i, Ws[:, i], d)
-        z = trial(z, d, ns)  # a run that froze or finished is left as it is
+        # a run that froze or finished is left as it is
+        z = ca.vertcat(trial(z[:nx + 7], d, ns), zs[nx + 7:]) if extra else trial(z, d, ns)
         cols.append(z)
     group = ca.Function("rk45_group", [zs, Ws, ns], [ca.horzcat(*cols)], CSE)
     # a group with its window read (the G + 1 columns it may reach, clipped, by a parametric
     # index), skipped with the read (a Switch) once the run froze or finished; a Function of
     # its own so that the chunk is one call node a group (built from Python: ~30 µs a node)
-    z, D, n = ca.MX.sym("z", nx + 7), ca.MX.sym("D", rows, segments), ca.MX.sym("n")
+    z, D, n = ca.MX.sym("z", width), ca.MX.sym("D", rows, segments * legs), ca.MX.sym("n")
     first = ca.fmin(z[nx + 4] + ca.DM(np.repeat(np.arange(G + 1), rows)), segments - 1)
+    if legs > 1:
+        first = first + z[nx + 7] * segments
     W = ca.reshape(D[first * rows + ca.DM(np.tile(np.arange(rows), G + 1))], rows, G + 1)
     read = ca.Function("rk45_group_read", [z, D, n], [group(z, W, n)])
     rest = ca.Function("rk45_rest", [z, D, n], [ca.repmat(z, 1, G)])
     Zg = ca.Function.if_else("maybe_rk45_group", read, rest)(z[nx + 2] == RUNNING, z, D, n)
-    step_group = ca.Function("rk45_group_step", [z, D, n], [Zg[:, G - 1], Zg])
+    return ca.Function("rk45_group_step", [z, D, n], [Zg[:, G - 1], Zg]), G
+
+
+def chunk_function(step: ca.Function, phi: ca.Function, c: tuple[float, ...], nx: int, nu: int,
+                   q: int, atol: float, rtol: float, max_step: float, event_tol: float,
+                   trials: int = TRIALS_PER_CALL, segments: int = SEGMENTS_PER_CALL) -> ca.Function:
+    """Return F(z0, D, n) ↦ (Z, E): at most ``trials`` RK45 trial steps through the first n ≤
+    ``segments`` segments (the columns of D), stopping at a freeze or a crossing; column k of Z
+    is the packed state ``[x; t; h_try; status; trials; seg; h_event; above]`` after trial k, E the
+    crossing's (:func:`crossings.crossing_stage`, zeros when the run did not stop at one).
+    The trials run in groups (:func:`group_step`)."""
+    rows = 5 + nu * q
+    trial = _trial(step, phi, c, nx, nu, q, atol, rtol, max_step)
+    step_group, G = group_step(trial, nx, rows, segments)
+    z, D, n = ca.MX.sym("z", nx + 7), ca.MX.sym("D", rows, segments), ca.MX.sym("n")
     z0 = ca.MX.sym("z0", nx + 7)
     g0 = phi(z0[:nx])  # whether every watched guard is above zero at the start
     zk, out = ca.vertcat(z0[:nx + 6], ca.mmin(g0) > 0 if g0.numel() else 0), []
@@ -247,228 +255,5 @@ def chunk_function(step: ca.Function, phi: ca.Function, c: tuple[float, ...], nx
     return ca.Function("rk45_chunk", [z0, D, n], [ca.horzcat(*out), E])
 
 
-def segment_columns(run: Any, starts: np.ndarray, ends: np.ndarray) -> tuple[np.ndarray, int]:
-    """Return the segment columns of a run's inputs (a plan's, or constant) and their q."""
-    nu, n = run.model.nu, len(starts)
-    inputs = run.inputs
-    if nu and hasattr(inputs, "segment_data"):
-        return inputs.segment_data(starts, ends, run.phase, run.mode), int(inputs.q)
-    D = np.zeros((5 + nu, n))
-    D[0], D[2], D[4] = ends, 1.0, 1.0
-    if nu:
-        D[5:] = np.asarray(inputs(float(starts[0])), dtype=float).reshape(nu, 1)
-    return D, 1
-
-
-class StopTable:
-    """A run's stops, built once a run: the stops and each plus 1e-14 (ascending lists, searched
-    by bisection), the running count of stops within 1e-14 of the one before (a window without
-    any is read as it is), and which are recorded (output times and the end)."""
-
-    __slots__ = ("breakpoints", "close", "out", "plus", "stops")
-
-    def __init__(self, stops: list[float], out_times: set[float], t_end: float, breakpoints: list[float]):
-        self.breakpoints = breakpoints  # the inputs' (a plan's knots), ascending
-        self.stops = stops
-        plus = self.plus = [s + 1e-14 for s in stops]  # ascending too (rounding is monotone)
-        self.close = list(itertools.accumulate((not s > p for p, s in zip(plus, stops[1:])), initial=0))
-        # the stops equal to an output time (every output time is one of the stops), or the end
-        self.out = [s in out_times or abs(s - t_end) < 1e-14 for s in stops]
-
-
-def segment_ends(run: Any, i_stop: int, last: float) -> tuple[list[float], list[bool]]:
-    """Return the ends of the next segments from ``run.t`` (at most ``SEGMENTS_PER_CALL``, the
-    last at most ``last``) and whether each is a recorded time: the run's next stops, skipping
-    stops within 1e-14 of the segment's start, as the Python loop does (lists: a few tens)."""
-    C, stops, t_end, t = SEGMENTS_PER_CALL, run.stops, run.t_end, run.t
-    tab = run.stop_table
-    if tab is None:
-        tab = run.stop_table = StopTable(stops, run.out_set, t_end, run.breakpoint_list)
-    n_stops = len(stops)
-    j0 = max(i_stop, bisect.bisect_right(stops, t + 1e-14))
-    m = min(C, n_stops - j0)
-    if m > 0 and tab.close[j0 + m - 1] == tab.close[j0]:  # consecutive stops, none within 1e-14
-        hi = j0 + m
-        # the loop's exits: the first stop at the end, or within 1e-14 of ``last``
-        e = min(bisect.bisect_left(stops, t_end - 1e-14, j0, hi), bisect.bisect_left(tab.plus, last, j0, hi))
-        if e < hi or m == C:
-            n = e - j0 + 1 if e < hi else m
-            ends = stops[j0:j0 + n]
-            rec = tab.out[j0:j0 + n]
-            if ends[-1] > last:
-                ends[-1] = last
-                rec[-1] = run.recorded(last)
-            return ends, rec
-    out: list[float] = []  # the loop itself, stop by stop
-    cur, j = t, i_stop
-    while len(out) < C and cur < t_end - 1e-14 and (not out or last > cur + 1e-14):
-        while j < n_stops and stops[j] <= cur + 1e-14:
-            j += 1
-        cur = min(stops[j] if j < n_stops else t_end, last)
-        out.append(cur)
-        if cur >= last:
-            break
-    return out, [run.recorded(tk) for tk in out]
-
-
-def run_segments(run: Any, it: Any, i_stop: int, t_sched: float,
-                 h_try: float) -> tuple[float, int, float]:
-    """Take the RK45 steps of up to ``SEGMENTS_PER_CALL`` segments of the event simulator's run
-    (``events._HybridRun``, in mode integrator ``it``), at most ``TRIALS_PER_CALL`` trials, in
-    one call of :func:`chunk_function`; record the outputs passed; return (next trial step,
-    trial steps taken, status: DONE, FROZEN or UNFINISHED). The segments start at ``run.t``
-    and end at the run's next stops (skipping stops within 1e-14, as the Python loop does), at
-    most at ``t_sched``."""
-    ends_a, rec = segment_ends(run, i_stop, min(t_sched, run.t_end))
-    n = len(ends_a)
-    nx = run.model.nx
-    F = _chunk(run, it, input_degree(run.inputs, run.model.nu))
-    write_start(F.args[0], F.segment_columns, run.x, run.t, h_try, ends_a, run.inputs,
-                run.model.nu, run.phase, run.mode)
-    F.args[2][0] = n
-    F.run()
-    Z = F.res[0].reshape(nx + 7, -1, order="F")  # a view of the chunk's buffer: read before the next call
-    last = Z[nx:, -1].tolist()  # the packed state after the last trial: [t; h_try; status; trials; seg; ...]
-    t_new, h_next, status, trials, done = last[0], last[1], last[2], int(last[3]), int(last[4])
-    if done:  # the trials that finish a recorded segment (the segment count steps up)
-        # the count never decreases and steps by one: segment k ends at the first trial
-        # whose count reaches k
-        steps_up = Z[nx + 4].searchsorted(_COUNTS[1:done + 1]).tolist()
-        kept = rec[:done]
-        cols = [c for c, r in zip(steps_up, kept) if r]
-        times = [e for e, r in zip(ends_a, kept) if r]
-        if cols:
-            run.record_many(times, Z[:nx, cols])
-    at = None
-    if status == CROSSING:
-        at = crossing_at(it, nx, run.stop_table.breakpoints, F.res[1],
-                         float(ends_a[done - 1]) if done else run.t, t_new)
-        if at is None:  # the Python loop takes that step, from the same state and trial step
-            trials, status, h_next = trials - 1, FROZEN, last[5]
-    if trials:
-        run.x, run.t = Z[:nx, -1].copy(), t_new
-        run._phi_cache = None
-        # every accepted step ended with the guards positive; so did the crossing step, but for
-        # its own guard, whose level the event sets
-        if run.surface:
-            for g in it.guard_names:
-                run.surface.pop(g, None)
-    if at is not None:
-        run.fire(it, *at)
-    if status == FROZEN:  # its next step is the Python loop's
-        run._python_until = float(ends_a[done])
-    elif status == RUNNING:
-        status = UNFINISHED
-    return h_next, trials, status
-
-
-_COUNTS = np.arange(SEGMENTS_PER_CALL + 1, dtype=float)  # segment counts 0 … the most a call
-
-#: rows 1-4 of a constant input's segment column (t_k = 0, 1/h = 1, lo = 0, hi = 1)
-_CONSTANT_ROWS = np.array([[0.0], [1.0], [0.0], [1.0]])
-
-
-def input_degree(inputs: Any, nu: int) -> int:
-    """Return q, the coefficients of a segment column's polynomial, for a run's ``inputs``:
-    a plan's most, else 1 (constant inputs)."""
-    return int(inputs.q) if nu and hasattr(inputs, "segment_data") else 1
-
-
-def write_start(z0: np.ndarray, D: np.ndarray, x: np.ndarray, t: float, h_try: float,
-                ends: list[float], inputs: Any, nu: int, phase: int, mode: str) -> None:
-    """Write a chunk call's start into its argument buffers: the packed state z0 = [x; t;
-    h_try; RUNNING; 0; 0; h_try; 0] and the columns D of the segments from t to ``ends`` (the
-    inputs' polynomials in ``phase`` and ``mode``; the columns past the last padded)."""
-    nx, n = len(x), len(ends)
-    z0[:nx] = x
-    z0[nx:] = (t, h_try, RUNNING, 0.0, 0.0, h_try, 0.0)
-    if nu and hasattr(inputs, "segment_data"):
-        inputs.segment_data([t, *ends[:-1]], ends, phase, mode, out=D[:, :n])
-    else:  # constant inputs: every column [t_b; 0; 1; 0; 1; u] (as segment_columns)
-        D[0, :n] = ends
-        D[1:5, :n] = _CONSTANT_ROWS
-        if nu:
-            D[5:, :n] = np.asarray(inputs(float(t)), dtype=float).reshape(nu, 1)
-    D[:, n:] = D[:, n - 1:n]  # padding, never reached
-
-
-def chunk_of(integrators: dict, model: HybridModel, mode: str, it: ModeIntegrator, opt: Any,
-             q: int) -> Buffered:
-    """Return the buffered :func:`chunk_function` of ``mode`` for the simulator's options
-    ``opt`` and input degree q, from the cache ``integrators`` (built once a model)."""
-    key = ("rk45 chunk", mode, q, opt.atol, opt.rtol, opt.max_step, opt.event_tol,
-           TRIALS_PER_CALL, SEGMENTS_PER_CALL)
-    F = integrators.get(key)
-    if F is None:
-        F = integrators[key] = Buffered(chunk_function(
-            it.step, it.phi, it.c, model.nx, model.nu, q, opt.atol, opt.rtol, opt.max_step,
-            opt.event_tol, TRIALS_PER_CALL, SEGMENTS_PER_CALL))
-        F.segment_columns = F.args[1].reshape(-1, SEGMENTS_PER_CALL, order="F")  # a view of D's buffer
-    return F
-
-
-def _chunk(run: Any, it: Any, q: int) -> Buffered:
-    """Return the run's buffered :func:`chunk_function` of its mode (built once a model)."""
-    return chunk_of(run.integrators, run.model, run.mode, it, run.opt, q)
-
-
-def crossing_at(it: Any, nx: int, bps: list[float], E: np.ndarray, start: float,
-                t: float) -> tuple[float, str, tuple[np.ndarray, np.ndarray]] | None:
-    """Return the crossing a chunk stopped at, (τ, guard, (x_e, φ(x_e))), from its crossing
-    stage's output E, or None where the Python loop must take the step itself: the root finder
-    not done, τ = 0, or one of the inputs' breakpoints ``bps`` in (start, t] (the segment's
-    polynomial, that of the interval its ``start`` lies in, may not be the one the Python step
-    from t would take)."""
-    ng = len(it.guard_names)
-    if E[6] != 1.0 or not E[7] > 0.0:
-        return None
-    if bps and bisect.bisect_right(bps, start) != bisect.bisect_right(bps, t):
-        return None
-    k = 0 if ng == 1 else int(np.argmax(E[9 + nx + ng:]))  # the one-hot crossing guard
-    return float(E[7]), it.guard_names[k], (E[9:9 + nx].copy(), E[9 + nx:9 + nx + ng].copy())
-
-
-def segment_column(run: Any, t: float) -> tuple[np.ndarray, int]:
-    """Return the segment column of the inputs' polynomial at a step from ``t`` (its interval's,
-    in the run's phase and mode) and its q; kept for the steps and root finding from one start."""
-    key = (t, run.phase, run.mode)
-    cached = run._column
-    if cached is None or cached[0] != key:
-        D, q = segment_columns(run, np.array([t]), np.array([t]))
-        cached = run._column = (key, D[:, 0].copy(), q)
-    return cached[1], cached[2]
-
-
-def step_with_guards(run: Any, it: Any, t: float, x: np.ndarray, h: float) -> np.ndarray:
-    """Return [x_new; err; φ(x); φ(x_new)] of the run's step from (t, x) of length h (one
-    buffered call of :func:`step_phi_function`)."""
-    d, q = segment_column(run, t)
-    key = ("rk45 step phi", run.mode, q)
-    fn = run.integrators.get(key)
-    if fn is None:
-        fn = run.integrators[key] = Buffered(step_phi_function(
-            it.step, it.phi, it.c, run.model.nx, run.model.nu, q))
-    return fn.first(x, t, h, d)
-
-
-def locate_crossing(run: Any, it: Any, k: int, h: float, fa: float, fb: float, level: float) -> float:
-    """``events._find_root`` of φ_k(step(x, τ)) − level on [0, h] for a run's step from
-    (run.t, run.x), its iterations in calls of :func:`root_function`."""
-    d, q = segment_column(run, run.t)
-    key = ("illinois", run.mode, q, run.opt.event_tol)
-    R = run.integrators.get(key)
-    if R is None:
-        R = run.integrators[key] = Buffered(root_function(
-            it.step, it.phi, it.c, run.model.nx, run.model.nu, q, run.opt.event_tol))
-    sel = np.zeros(len(it.guard_names))
-    sel[k] = 1.0
-    r = np.array([0.0, h, fa, fb, 0.0, 0.0, 0.0, 0.0, level])
-    while r[6] == 0:
-        r = R.first(r, run.x, run.t, d, sel)
-    return float(r[7])
-
-
-__all__ = ["CROSSING", "DONE", "FROZEN", "ROOT_ITERATIONS", "RUNNING", "SEGMENTS_PER_CALL", "TRIALS_PER_CALL",
-           "UNFINISHED", "ModeIntegrator", "chunk_function", "chunk_of", "crossing_at", "input_degree",
-           "locate_crossing", "root_function", "run_segments", "segment_column", "segment_columns",
-           "segment_ends", "step_phi_function", "step_with_guards", "write_start"]
+__all__ = ["CROSSING", "CSE", "DONE", "FROZEN", "RUNNING", "SEGMENTS_PER_CALL", "TRIALS_PER_CALL",
+           "UNFINISHED", "ModeIntegrator", "chunk_function", "group_size", "group_step"]

@@ -103,7 +103,11 @@ def _stretch_states(traj: Trajectory, times: list[np.ndarray]) -> np.ndarray:
                 last = np.r_[np.diff(t) > 0, True]
                 out[a:b] = _at_times(t[last], X[last], tq)
                 continue
-            sel = [i - a for i in pos[bisect.bisect_left(pos, a):bisect.bisect_left(pos, b)]]
+            # a time before the stretch's first row or after its last is held there: its row
+            # (k, clipped) is that row already, as np.interp would give it
+            first, last_t = float(tK[lo]), float(tK[hi - 1])
+            sel = [i - a for i in pos[bisect.bisect_left(pos, a):bisect.bisect_left(pos, b)]
+                   if first < tq[i - a] < last_t]
             if sel:
                 out[a:b][sel] = _interpolated(tq[sel], tK[lo:hi], XK[lo:hi])
     return out
