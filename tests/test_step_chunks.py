@@ -376,16 +376,20 @@ def _ends_reference(run, i_stop, last):
 def test_segment_ends_by_bisection_are_the_loops():
     """The fast window of stops (bisection in the stop table) gives the loop's segment ends and
     recorded flags: from any start, with ``last`` between, on or within 1e-14 of a stop, with
-    stops closer than 1e-14 (read stop by stop) and more stops than a call takes."""
+    stops closer than 1e-14 (read stop by stop) or none, and more stops than a call takes."""
     knots = np.linspace(0.0, 2.0, 81)[1:-1].tolist()
     out_times = np.linspace(0.0, 2.0, 31)[1:].tolist()
-    stops = events.distinct_ascending(knots + out_times + [0.5 + 5e-15])  # one pair within 1e-14
-    for t in (0.0, 0.26, 0.5, 1.0, 1.97):
-        for last in (2.0, 0.7, 0.75, 0.75 + 5e-15, 1.98, 0.5 + 5e-15):
-            run = _Run(stops, out_times, t, 2.0)
-            i_stop = bisect.bisect_right(stops, t + 1e-14)
-            ends, rec = fast_path.segment_ends(run, i_stop, last)
-            assert (ends, rec) == _ends_reference(run, i_stop, last), (t, last)
+    apart = knots + [2.0]  # no two stops within 1e-14 (the output times among them)
+    # the knots and output times of two grids (some a rounding apart), one pair within 1e-14
+    close = events.distinct_ascending(knots + out_times + [0.5 + 5e-15])
+    for stops, outs in ((apart, apart[2::3]), (close, out_times)):
+        for t in (0.0, 0.26, 0.5, 1.0, 1.97):
+            for last in (2.0, 0.7, 0.75, 0.75 + 5e-15, 1.98, 0.5 + 5e-15):
+                run = _Run(stops, outs, t, 2.0)
+                i_stop = bisect.bisect_right(stops, t + 1e-14)
+                ends, rec = fast_path.segment_ends(run, i_stop, last)
+                assert (ends, rec) == _ends_reference(run, i_stop, last), (t, last)
+        assert (run.stop_table.close is None) == (stops is apart)
 
 
 def test_segment_data_of_a_phase_by_bisection_is_the_general_one():

@@ -40,7 +40,8 @@ def segment_columns(run: Any, starts: np.ndarray, ends: np.ndarray) -> tuple[np.
 class StopTable:
     """A run's stops, built once a run: the stops and each plus 1e-14 (ascending lists, searched
     by bisection), the running count of stops within 1e-14 of the one before (a window without
-    any is read as it is), and which are recorded (output times and the end)."""
+    any is read as it is; None when there is none at all), and which are recorded (output times
+    and the end)."""
 
     __slots__ = ("breakpoint_array", "breakpoints", "close", "out", "plus", "stops")
 
@@ -49,7 +50,9 @@ class StopTable:
         self.breakpoint_array: np.ndarray | None = None  # the same as an array (a jump chunk's)
         self.stops = stops
         plus = self.plus = [s + 1e-14 for s in stops]  # ascending too (rounding is monotone)
-        self.close = list(itertools.accumulate((not s > p for p, s in zip(plus, stops[1:])), initial=0))
+        # None where no stop is (the usual case)
+        self.close = None if all(s > p for p, s in zip(plus, stops[1:])) else \
+            list(itertools.accumulate((not s > p for p, s in zip(plus, stops[1:])), initial=0))
         # the stops equal to an output time (every output time is one of the stops), or the end
         self.out = [s in out_times or abs(s - t_end) < 1e-14 for s in stops]
 
@@ -68,7 +71,8 @@ def segment_ends(run: Any, i_stop: int, last: float,
     n_stops = len(stops)
     j0 = max(i_stop, bisect.bisect_right(stops, t + 1e-14))
     m = min(C, n_stops - j0)
-    if m > 0 and tab.close[j0 + m - 1] == tab.close[j0]:  # consecutive stops, none within 1e-14
+    close = tab.close
+    if m > 0 and (close is None or close[j0 + m - 1] == close[j0]):  # none within 1e-14 of the one before
         hi = j0 + m
         # the loop's exits: the first stop at the end, or within 1e-14 of ``last``
         e = min(bisect.bisect_left(stops, t_end - 1e-14, j0, hi), bisect.bisect_left(tab.plus, last, j0, hi))

@@ -194,7 +194,6 @@ class PlanInput:
         self.plan = plan
         self.nu = len(plan.input_names)
         self._given = _phases
-        self._ends = np.array([ph.t1 for ph in plan.phases])  # each phase's end time
         # the knots, where the interpolant changes polynomial; without inputs there is none
         if _breakpoints is None:
             knots_all = [ph.points_t[::ph.stride] for ph in plan.phases] if self.nu else []
@@ -207,6 +206,11 @@ class PlanInput:
         its knots)."""
         given = self._given
         return given if given is not None else _plan_pieces(self.plan.scheme, self.plan.phases)
+
+    @functools.cached_property
+    def _ends(self) -> np.ndarray:
+        """Each phase's end time (made at its first use: a run in its own phase needs none)."""
+        return np.array([ph.t1 for ph in self.plan.phases])
 
     @property
     def phase_count(self) -> int:
