@@ -112,13 +112,27 @@ def test_a_busy_machine_gets_no_speculative_copy(monkeypatch):
 
 
 @pytest.mark.unit
-def test_the_load_gate_reads_the_load_average(monkeypatch):
+def test_the_load_gate_reads_the_tasks_runnable_now(monkeypatch, tmp_path):
+    """Fewer runnable tasks of other processes than the other cores: a core is free, whatever
+    the minute's average says (this process's own running threads are not others); without
+    the kernel's count, the average with half a core spare."""
     monkeypatch.undo()  # the real gate
     monkeypatch.setattr(forked.os, "cpu_count", lambda: 4)
+    monkeypatch.setattr(forked.os, "getloadavg", lambda: (3.9, 0.0, 0.0))
+    loadavg, tasks = tmp_path / "loadavg", tmp_path / "task"
+    for k, state in enumerate("RSR"):  # two of this process's threads running
+        (tasks / str(100 + k)).mkdir(parents=True)
+        (tasks / str(100 + k) / "stat").write_text(f"{100 + k} (py (th) {k}) {state} 1 2 3\n")
+    monkeypatch.setattr(forked, "LOADAVG", str(loadavg))
+    monkeypatch.setattr(forked, "TASKS", str(tasks))
+    loadavg.write_text("3.90 2.10 1.50 4/412 31456\n")
+    assert forked.others_runnable() == 2 and forked.idle_core()
+    loadavg.write_text("0.20 0.10 0.05 5/412 31456\n")
+    assert forked.others_runnable() == 3 and not forked.idle_core()
+    loadavg.unlink()  # no such count: the load average
+    assert forked.others_runnable() is None and not forked.idle_core()
     monkeypatch.setattr(forked.os, "getloadavg", lambda: (3.4, 0.0, 0.0))
     assert forked.idle_core()  # about one core's worth free
-    monkeypatch.setattr(forked.os, "getloadavg", lambda: (3.6, 0.0, 0.0))
-    assert not forked.idle_core()
 
 
 @pytest.mark.unit

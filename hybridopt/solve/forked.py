@@ -44,17 +44,49 @@ def enabled() -> bool:
 
 
 def idle_core() -> bool:
-    """True when the last minute's load average leaves a core free for a copy: work a copy does
-    on speculation (the start point's measurements) only pays on a core nothing else wants; on
-    a busy machine it takes time from the solve instead (this project's 2-core benchmark VM at a
-    load of 1.6–1.9: a 6 % slower process with it). The margin is half a core, not one, because
-    the load counts this process's own predecessors too: solves run one after another keep the
-    load near 1 with the second core idle."""
+    """True when a core is free for a copy: work a copy does on speculation (the start point's
+    measurements) only pays on a core nothing else wants; on a busy machine it takes time from
+    the solve instead.
+
+    Read from the tasks of other processes runnable *now* (the kernel's count in
+    ``/proc/loadavg`` less this process's own running threads: numpy's BLAS threads spin for a
+    while after a call): fewer than the other cores. Where that is not there, from the last
+    minute's load average, with half a core of margin (it counts this process's own
+    predecessors too: solves run one after another keep it near 1 with the second core idle,
+    and it lags a burst by a minute; on this project's 2-core VM the benchmark's load wandered
+    across 1.5, and each process that gave up its copy there took 0.11 s, a quarter of it,
+    longer)."""
+    cores = os.cpu_count() or 1
+    others = others_runnable()
+    if others is not None:
+        return others < cores - 1
     try:
         load = os.getloadavg()[0]
     except OSError:
         return False
-    return load < (os.cpu_count() or 1) - 0.5
+    return load < cores - 0.5
+
+
+#: the kernel's load file (its fourth field is "runnable/all" scheduling entities) and this
+#: process's threads
+LOADAVG = "/proc/loadavg"
+TASKS = "/proc/self/task"
+
+
+def others_runnable() -> int | None:
+    """Return the tasks (threads) of other processes runnable now, or None where the system
+    does not say."""
+    try:
+        with open(LOADAVG, "rb") as f:
+            runnable = int(f.read().split()[3].split(b"/")[0])
+        own = 0
+        for task in os.listdir(TASKS):
+            with open(f"{TASKS}/{task}/stat", "rb") as f:
+                stat = f.read()
+            own += stat[stat.rindex(b")") + 2:stat.rindex(b")") + 3] == b"R"
+    except (OSError, ValueError, IndexError):
+        return None
+    return max(0, runnable - own)
 
 
 class ForkedCopy:
