@@ -9,9 +9,9 @@ import math
 
 import numpy as np
 import pytest
+from test_phase_switches import pushed_ball  # the ball a hand pushes, of the phase replays' tests
 from test_simulation import H0, E, G, ball  # the bouncing ball of the simulators' tests
 
-from hybridopt.models import HybridModel
 from hybridopt.simulation import events, fast_path, step_jumps
 from hybridopt.simulation.events import SimOptions, simulate_hybrid
 from hybridopt.simulation.plans import Plan, PlanInput, PlannedPhase
@@ -76,17 +76,6 @@ def test_small_jump_calls_follow_each_other_as_the_simulators(monkeypatch):
     fast, n_fast = _runs(monkeypatch, _bounces(opts, 3.0), 2)
     plain, _ = _runs(monkeypatch, _bounces(opts, 3.0), 0)
     assert _same_run(fast, plain) and n_fast > 10
-
-
-def pushed_ball() -> HybridModel:
-    """z' = vz, vz' = u − g; the bounce vz → −0.8 vz on z = 0."""
-    m = HybridModel("pushed")
-    z, vz = m.state("z"), m.state("vz")
-    u = m.input("u")
-    m.add_guard("ground", z)
-    m.add_mode("flight", {"z": vz, "vz": u - G})
-    m.add_transition("flight", "flight", guard="ground", jump={"vz": -0.8 * vz})
-    return m
 
 
 def _dribble_plan(durations: list[float], knots: int = 21) -> Plan:
