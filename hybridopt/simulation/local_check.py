@@ -398,8 +398,8 @@ def _phase_events(model: HybridModel, plan: Plan, inputs: PlanInput, base: dict[
                   ) -> dict[int, tuple[list[Event], str | None]]:
     """Return each phase replay's events and why it stopped (None: it did not), by phase (the
     phases of zero duration left out): the first phase's read off the global ``replay`` where
-    they are the same run, those the first fast-path call decides read off it, every phase of
-    a mode in one call (:mod:`~hybridopt.simulation.phase_switches`), the others simulated."""
+    they are the same run, those its fast-path calls decide read off them
+    (:mod:`~hybridopt.simulation.phase_switches`), the others simulated."""
     out: dict[int, tuple[list[Event], str | None]] = {}
     runs: dict[int, PhaseRun] = {}
     for p, ph in enumerate(plan.phases):
@@ -426,8 +426,8 @@ def _phase_events(model: HybridModel, plan: Plan, inputs: PlanInput, base: dict[
     return out
 
 
-#: read the phase replays' first switches off their first fast-path calls where those decide
-#: them (:mod:`~hybridopt.simulation.phase_switches`); False: simulate every phase replay
+#: read the phase replays' first switches off their fast-path calls where those decide them
+#: (:mod:`~hybridopt.simulation.phase_switches`); False: simulate every phase replay
 FIRST_CALLS = True
 
 
