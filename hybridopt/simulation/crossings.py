@@ -20,6 +20,10 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
+#: SX Functions with their common subexpressions computed once (the same values, ~8 % fewer
+#: instructions in a trial step: repeated constants, the step's shared terms)
+CSE = {"cse": True}
+
 
 def stage_inputs(d: ca.SX, t: ca.SX, h: ca.SX, c: tuple[float, ...], nu: int, q: int) -> ca.SX:
     """Return the inputs at the stages t + c_i h of a segment's polynomial (nu × stages)."""
@@ -44,7 +48,7 @@ def step_phi_function(step: ca.Function, phi: ca.Function, c: tuple[float, ...],
     at both ends."""
     x, t, h, d = ca.SX.sym("x", nx), ca.SX.sym("t"), ca.SX.sym("h"), ca.SX.sym("d", 5 + nu * q)
     xn, err = step(x, stage_inputs(d, t, h, c, nu, q), h)
-    return ca.Function("rk45_step_phi", [x, t, h, d], [ca.vertcat(xn, err, phi(x), phi(xn))], {"cse": True})
+    return ca.Function("rk45_step_phi", [x, t, h, d], [ca.vertcat(xn, err, phi(x), phi(xn))], CSE)
 
 
 #: Illinois iterations in one call of the root function, and the most in all (as ``_find_root``)
@@ -85,7 +89,7 @@ def root_function(step: ca.Function, phi: ca.Function, c: tuple[float, ...], nx:
     stepped = ca.vertcat(a2, b2, fa2, fb2, side2, i2, ca.logic_or(hit, last),
                          ca.if_else(hit, cc, 0.5 * (a2 + b2)), level)
     finished = ca.vertcat(a, b, fa, fb, side, i, 1, 0.5 * (a + b), level)
-    it = ca.Function("illinois", [r, x, t, d, sel], [ca.if_else(conv, finished, stepped)], {"cse": True})
+    it = ca.Function("illinois", [r, x, t, d, sel], [ca.if_else(conv, finished, stepped)], CSE)
     skip = ca.Function("skip", [r, x, t, d, sel], [r])
     maybe = ca.Function.if_else("maybe_illinois", it, skip)
     rm, xm, tm = ca.MX.sym("r", 9), ca.MX.sym("x", nx), ca.MX.sym("t")
@@ -133,5 +137,5 @@ def crossing_stage(step: ca.Function, phi: ca.Function, c: tuple[float, ...], nx
     return ca.Function("crossing_stage", [z, D], [ca.vertcat(r, at[:nx], at[2 * nx + ng:], sel)])
 
 
-__all__ = ["CROSSING_ROOT_CALLS", "ROOT_ITERATIONS", "ROOT_MAX_ITERATIONS", "crossing_stage",
+__all__ = ["CROSSING_ROOT_CALLS", "CSE", "ROOT_ITERATIONS", "ROOT_MAX_ITERATIONS", "crossing_stage",
            "root_function", "stage_inputs", "step_phi_function"]

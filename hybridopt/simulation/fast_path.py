@@ -24,19 +24,6 @@ from hybridopt.simulation.crossings import root_function, step_phi_function
 from hybridopt.simulation.step_chunks import CROSSING, FROZEN, RUNNING, UNFINISHED, ModeIntegrator
 
 
-def segment_columns(run: Any, starts: np.ndarray, ends: np.ndarray) -> tuple[np.ndarray, int]:
-    """Return the segment columns of a run's inputs (a plan's, or constant) and their q."""
-    nu, n = run.model.nu, len(starts)
-    inputs = run.inputs
-    if nu and hasattr(inputs, "segment_data"):
-        return inputs.segment_data(starts, ends, run.phase, run.mode), int(inputs.q)
-    D = np.zeros((5 + nu, n))
-    D[0], D[2], D[4] = ends, 1.0, 1.0
-    if nu:
-        D[5:] = np.asarray(inputs(float(starts[0])), dtype=float).reshape(nu, 1)
-    return D, 1
-
-
 class StopTable:
     """A run's stops, built once a run: the stops and each plus 1e-14 (ascending lists, searched
     by bisection), the running count of stops within 1e-14 of the one before (a window without
@@ -50,9 +37,9 @@ class StopTable:
         self.breakpoint_array: np.ndarray | None = None  # the same as an array (a jump chunk's)
         self.stops = stops
         plus = self.plus = [s + 1e-14 for s in stops]  # ascending too (rounding is monotone)
-        # None where no stop is (the usual case)
-        self.close = None if all(s > p for p, s in zip(plus, stops[1:])) else \
-            list(itertools.accumulate((not s > p for p, s in zip(plus, stops[1:])), initial=0))
+        close = [not s > p for p, s in zip(plus, stops[1:])]  # within 1e-14 of the one before
+        # None where no two stops are that close (the usual case)
+        self.close = list(itertools.accumulate(close, initial=0)) if any(close) else None
         # the stops equal to an output time (every output time is one of the stops), or the end
         self.out = [s in out_times or abs(s - t_end) < 1e-14 for s in stops]
 
@@ -197,16 +184,12 @@ def _jumped(run: Any, it: ModeIntegrator, col: np.ndarray, before: int) -> tuple
     """Fire a jump the chunk took (its column ``col``) as the run would after the call that
     stopped at it: the state and time at the crossing step's start, the guard's event, x⁺;
     return the trials counted up to it and the segment it happened in."""
-    nx, ng = run.model.nx, len(it.guard_names)
-    trials = int(col[3 + 2 * nx + 2 * ng])
-    if trials > before:  # the steps of the leg the jump ends
+    jump = step_jumps.JumpTaken.of(col, run.model.nx, len(it.guard_names))
+    if jump.trials > before:  # the steps of the leg the jump ends
         _off_surface(run, it)
-    x_e, phi_e = col[3:3 + nx].copy(), col[3 + nx:3 + nx + ng].copy()
-    k = 0 if ng == 1 else int(np.argmax(col[3 + nx + ng:3 + nx + 2 * ng]))
-    run.t, run._phi_cache = float(col[1]), None
-    x_plus = col[3 + nx + 2 * ng:3 + 2 * nx + 2 * ng].copy()
-    run.fire(it, float(col[2]), it.guard_names[k], (x_e, phi_e), x_plus)
-    return trials, int(col[-1])
+    run.t, run._phi_cache = jump.t, None
+    run.fire(it, jump.tau, it.guard_names[jump.guard], (jump.x_e, jump.phi_e), jump.x_plus)
+    return jump.trials, jump.seg
 
 
 def _write_legs(F: Buffered, run: Any, it: ModeIntegrator, h_try: float, ends: list[float],
@@ -261,7 +244,7 @@ def write_columns(D: np.ndarray, t: float, ends: list[float], inputs: Any, nu: i
     n = len(ends)
     if nu and hasattr(inputs, "segment_data"):
         inputs.segment_data([t, *ends[:-1]], ends, phase, mode, out=D[:, :n])
-    else:  # constant inputs: every column [t_b; 0; 1; 0; 1; u] (as segment_columns)
+    else:  # constant inputs: every column [t_b; 0; 1; 0; 1; u]
         D[0, :n] = ends
         D[1:5, :n] = _CONSTANT_ROWS
         if nu:
@@ -342,8 +325,11 @@ def segment_column(run: Any, t: float) -> tuple[np.ndarray, int]:
     key = (t, run.phase, run.mode)
     cached = run._column
     if cached is None or cached[0] != key:
-        D, q = segment_columns(run, np.array([t]), np.array([t]))
-        cached = run._column = (key, D[:, 0].copy(), q)
+        nu = run.model.nu
+        q = input_degree(run.inputs, nu)
+        d = np.empty((5 + nu * q, 1))
+        write_columns(d, t, [t], run.inputs, nu, run.phase, run.mode)
+        cached = run._column = (key, d[:, 0], q)
     return cached[1], cached[2]
 
 
@@ -377,4 +363,4 @@ def locate_crossing(run: Any, it: Any, k: int, h: float, fa: float, fb: float, l
 
 
 __all__ = ["StopTable", "chunk_of", "crossing_at", "input_degree", "locate_crossing", "run_segments",
-           "segment_column", "segment_columns", "segment_ends", "step_with_guards", "write_start"]
+           "segment_column", "segment_ends", "step_with_guards", "write_start"]

@@ -326,9 +326,7 @@ def phase_replays(model: HybridModel, plan: Plan, sim: SimOptions,
     ``replay``: the global replay of the plan (made with ``sim``), which is the first phase's
     replay up to its first switch (see :func:`_first_stretch`)."""
     inputs = inputs or plan.inputs()
-    base = {**sim.__dict__, "record_inputs": False}  # each phase's options: these, its own end
-    schedule_all = plan.schedule(model) if replay is not None else []
-    found_by = _phase_events(model, plan, inputs, base, replay, schedule_all)
+    found_by = _phase_events(model, plan, inputs, sim, replay)
     results = []
     for p, ph in enumerate(plan.phases):
         duration = ph.t1 - ph.t0
@@ -393,13 +391,14 @@ def _switch_after(model: HybridModel, plan: Plan, p: int) -> tuple[PlannedPhase 
     return nxt, tr, tr is not None and tr.guard is not None
 
 
-def _phase_events(model: HybridModel, plan: Plan, inputs: PlanInput, base: dict[str, Any],
-                  replay: Trajectory | None, schedule_all: list[ScheduledSwitch]
-                  ) -> dict[int, tuple[list[Event], str | None]]:
+def _phase_events(model: HybridModel, plan: Plan, inputs: PlanInput, sim: SimOptions,
+                  replay: Trajectory | None) -> dict[int, tuple[list[Event], str | None]]:
     """Return each phase replay's events and why it stopped (None: it did not), by phase (the
     phases of zero duration left out): the first phase's read off the global ``replay`` where
     they are the same run, those its fast-path calls decide read off them
     (:mod:`~hybridopt.simulation.phase_switches`), the others simulated."""
+    base = {**sim.__dict__, "record_inputs": False}  # each phase's options: these, its own end
+    schedule_all = plan.schedule(model) if replay is not None else []
     out: dict[int, tuple[list[Event], str | None]] = {}
     runs: dict[int, PhaseRun] = {}
     for p, ph in enumerate(plan.phases):

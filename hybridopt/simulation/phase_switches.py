@@ -60,8 +60,7 @@ class _Start:
             run.options, run.t0, run.duration, run.inputs)
         self.stop_table = None
 
-    def recorded(self, tt: float) -> bool:
-        return tt in self.out_set or abs(tt - self.t_end) < 1e-14
+    recorded = events._HybridRun.recorded  # whether a segment's end is recorded: the run's own rule
 
 
 @dataclass
@@ -80,7 +79,7 @@ class _Call:
     i_stop: int = 0
 
 
-#: what :func:`_decided` returns for a run whose next step is another fast-path call
+#: what :func:`_next_call` returns for a run whose next step is another fast-path call
 _CONTINUE = "continue"
 
 
@@ -92,12 +91,10 @@ def first_switches(model: HybridModel, runs: list[PhaseRun]) -> list[tuple[list[
     out: list[tuple[list[Event], str | None] | None] = []
     for run in runs:
         call = _first_call(model, integrators, run)
-        result = None
-        while call is not None:
+        result = None if call is None else _next_call(model, call)
+        while result is _CONTINUE:
             result = _next_call(model, call)
-            if result is not _CONTINUE:
-                break
-        out.append(None if result is _CONTINUE else result)
+        out.append(result)
     return out
 
 
@@ -140,7 +137,7 @@ def _next_call(model: HybridModel, call: _Call) -> tuple[list[Event], str | None
         return None
     F, nx = call.F, model.nx
     fast_path.write_start(F.args[0], F.segment_columns, call.x, start.t, call.h_try, ends,
-                            run.inputs, model.nu, 0, run.mode)
+                          run.inputs, model.nu, 0, run.mode)
     F.args[2][0] = len(ends)
     F.run()
     z = F.res[0][-(nx + 7):]  # the packed state after the last trial

@@ -36,7 +36,7 @@ import numpy as np
 
 from hybridopt.models import HybridModel
 from hybridopt.simulation.buffered import Buffered
-from hybridopt.simulation.crossings import crossing_stage
+from hybridopt.simulation.crossings import CSE, crossing_stage
 from hybridopt.simulation.crossings import stage_inputs as _stage_inputs
 
 # Dormand–Prince 5(4) tableau
@@ -53,10 +53,6 @@ _DP_A = (
 _DP_B5 = (35 / 384, 0.0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84, 0.0)
 _DP_B4 = (5179 / 57600, 0.0, 7571 / 16695, 393 / 640, -92097 / 339200, 187 / 2100, 1 / 40)
 _RK4_C = (0.0, 0.5, 1.0)
-
-#: SX Functions with their common subexpressions computed once (the same values, ~8 % fewer
-#: instructions in a trial step: repeated constants, the step's shared terms)
-CSE = {"cse": True}
 
 
 class ModeIntegrator:

@@ -26,6 +26,7 @@ group records each jump taken: ``[taken; t; τ; x_e; φ(x_e); guard (one-hot); x
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Any
 
 import casadi as ca
@@ -45,6 +46,30 @@ NEVER = -1e300
 def jump_column_size(nx: int, ng: int) -> int:
     """Rows of a jump's column: taken, t, τ, x_e, φ(x_e), guard, x⁺, trials, seg."""
     return 3 + 2 * nx + 2 * ng + 2
+
+
+@dataclass
+class JumpTaken:
+    """A jump a chunk took, read off its column: the crossing step's start t and τ into it, the
+    state and watched guards at the crossing, the guard crossed (its index), x⁺, the trials
+    counted up to it and the segment it happened in."""
+
+    t: float
+    tau: float
+    x_e: np.ndarray
+    phi_e: np.ndarray
+    guard: int
+    x_plus: np.ndarray
+    trials: int
+    seg: int
+
+    @classmethod
+    def of(cls, col: np.ndarray, nx: int, ng: int) -> JumpTaken:
+        """Read a jump's column (``jump_column_size(nx, ng)`` rows; copies of its vectors)."""
+        sel = col[3 + nx + ng:3 + nx + 2 * ng]
+        return cls(float(col[1]), float(col[2]), col[3:3 + nx].copy(), col[3 + nx:3 + nx + ng].copy(),
+                   0 if ng == 1 else int(np.argmax(sel)), col[3 + nx + 2 * ng:3 + 2 * nx + 2 * ng].copy(),
+                   int(col[3 + 2 * nx + 2 * ng]), int(col[4 + 2 * nx + 2 * ng]))
 
 
 def jump_chunk_function(step: ca.Function, phi: ca.Function, jump: ca.Function, loops: list[float],
@@ -122,5 +147,5 @@ def breakpoints_after(bps: np.ndarray, starts: list[float], out: np.ndarray) -> 
     out[n:] = np.inf
 
 
-__all__ = ["JUMPS_PER_CALL", "JUMP_SEGMENTS_PER_CALL", "JUMP_TRIALS_PER_CALL", "NEVER",
+__all__ = ["JUMPS_PER_CALL", "JUMP_SEGMENTS_PER_CALL", "JUMP_TRIALS_PER_CALL", "NEVER", "JumpTaken",
            "breakpoints_after", "jump_chunk_function", "jump_column_size", "self_loops"]

@@ -83,7 +83,8 @@ def others_runnable() -> int | None:
         for task in os.listdir(TASKS):
             with open(f"{TASKS}/{task}/stat", "rb") as f:
                 stat = f.read()
-            own += stat[stat.rindex(b")") + 2:stat.rindex(b")") + 3] == b"R"
+            state = stat.rindex(b")") + 2  # after the command's name, which may hold ")"
+            own += stat[state:state + 1] == b"R"
     except (OSError, ValueError, IndexError):
         return None
     return max(0, runnable - own)
